@@ -1,0 +1,3 @@
+from granmd.cli import main
+
+main()

@@ -1,0 +1,8 @@
+"""Registry of sub-commands: each module that provides one is listed here, in help order."""
+
+
+def register_all(group):
+    from granmd import run_command
+
+    group.add_command(run_command.run)
+    group.add_command(run_command.config)

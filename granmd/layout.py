@@ -1,0 +1,77 @@
+"""Where everything lives in a granmd output file (H5MD 1.1 plus a ``/granmd`` group).
+
+One module names every path, so the writer, ``analyze``, ``export`` and ``render`` read and
+write the same places. H5MD: https://www.nongnu.org/h5md/h5md.html (version 1.1).
+
+::
+
+    /h5md                              attrs version = [1, 1]
+        author                         attrs name
+        creator                        attrs name = "granmd", version
+    /particles/all
+        box                            attrs dimension = 2,
+                                             boundary = ["periodic", "periodic"] | ["none", "none"]
+            edges                      float64[2]          (Lx, Ly)
+        position/{step, time, value}   int64[F], float64[F], float64[F, N, 2]
+        velocity/{step, time, value}   same frames as position
+    /observables/<name>/{step, time, value}
+        temperature, kinetic_energy, potential_energy, total_energy       float64[K]
+        gravitational_energy, dissipated_work, kick_energy,              (budget terms; only
+        safeguard_energy, refeed_energy                                    when the effect is on)
+        silo_count, exited                                              int64[K] (silo scenes)
+    /parameters                        attrs: one per scene key ("system.n_particles" = 64 ...)
+        scene_toml                     str: the resolved scene as TOML
+    /granmd
+        histograms/{vx, vy, speed}     counts int64[B], edges float64[B + 1];
+                                       attrs underflow, overflow, samples
+        summary                        attrs: status, density, steps, time, final_temperature,
+                                       final_total_energy, n_particles, ...
+        neighbors                      attrs: builds_interval, builds_displacement, builds_forced
+        counters                       attrs: one per effect counter (kicks, close_cutoff, ...)
+        events/temperature_reduction   step int64[E], particle int64[E], ke_before float64[E]
+        checkpoint                     the resumable state (see granmd.checkpoint)
+
+The energy identity stored in the budget terms, constant to integration accuracy:
+``total_energy + gravitational_energy + dissipated_work - kick_energy + safeguard_energy
+- refeed_energy`` (``total_energy`` = kinetic + pair potential).
+
+``summary.status`` is ``"running"`` while a run writes, then ``"complete"``, ``"stopped"``
+(a stop condition, e.g. the cooling target, was met), ``"paused"`` (wall-time limit or signal)
+or ``"fault"`` (a runtime guard fired). A file whose status is ``"running"`` was cut short.
+"""
+
+POSITION = "/particles/all/position"
+VELOCITY = "/particles/all/velocity"
+BOX = "/particles/all/box"
+OBSERVABLES = "/observables"
+PARAMETERS = "/parameters"
+SCENE_TOML = "/parameters/scene_toml"
+HISTOGRAMS = "/granmd/histograms"
+SUMMARY = "/granmd/summary"
+NEIGHBORS = "/granmd/neighbors"
+COUNTERS = "/granmd/counters"
+EVENTS = "/granmd/events"
+CHECKPOINT = "/granmd/checkpoint"
+
+#: Scalar time series written for every scene.
+CORE_OBSERVABLES = ("temperature", "kinetic_energy", "potential_energy", "total_energy")
+
+#: Energy-budget terms and the sign with which each enters the conserved sum
+#: ``total_energy + sum(sign * term)``.
+BUDGET_SIGNS = {
+    "gravitational_energy": +1.0,
+    "dissipated_work": +1.0,
+    "kick_energy": -1.0,
+    "safeguard_energy": +1.0,
+    "refeed_energy": -1.0,
+}
+
+#: Integer time series of silo scenes.
+SILO_OBSERVABLES = ("silo_count", "exited")
+
+HISTOGRAM_NAMES = ("vx", "vy", "speed")
+
+
+def observable(name: str) -> str:
+    """Path of the group of observable ``name``."""
+    return f"{OBSERVABLES}/{name}"
