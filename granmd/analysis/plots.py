@@ -1,0 +1,169 @@
+"""The figures of ``granmd analyze --plots DIR`` (matplotlib, Agg backend: no display needed).
+
+Each ``draw_*`` function fills one axes from a :class:`FileAnalysis` and its open
+:class:`RunFile`; ``granmd render --dashboard`` puts six of them on one figure.
+
+    <stem>_temperature.png   T(t) with the Haff fit T0/(1 + t/τ)²
+    <stem>_velocity.png      vx and vy histograms with their Gaussian fits
+    <stem>_speed.png         speed histogram with the 2D Maxwell–Boltzmann density at T
+    <stem>_silo.png          silo count with the flow-rate line (silo scenes)
+    <stem>_budget.png        energy-budget terms and the conserved sum
+    <stem>_frame.png         the last frame: disks of diameter r_c, aperture marked
+    beverloo.png             flow rate against aperture with both Beverloo curves
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from granmd import layout  # noqa: E402
+from granmd.analysis.beverloo import beverloo  # noqa: E402
+from granmd.analysis.frame_picture import FramePicture, speed_scale  # noqa: E402
+from granmd.analysis.maxwell import speed_density  # noqa: E402
+from granmd.analysis.reader import RunFile  # noqa: E402
+from granmd.analysis.report import FileAnalysis  # noqa: E402
+
+
+def draw_temperature(ax, analysis: FileAnalysis, run: RunFile, t_from=None, t_to=None) -> None:
+    series = run.observable("temperature").window(t_from, t_to)
+    ax.plot(series.time, series.value, lw=1, label="T (mean KE per grain)")
+    cooling = analysis.cooling
+    if cooling is not None and cooling.haff_tau is not None:
+        lo, hi = cooling.window
+        t = np.linspace(lo, hi, 200)
+        ax.plot(t, cooling.curve(t), "--", color="tab:red",
+                label=f"Haff T0/(1+t/τ)², τ = {cooling.haff_tau:.3g}")
+    if series.value.size and np.all(series.value > 0) and series.value.max() > 10 * series.value.min():
+        ax.set_yscale("log")
+    ax.set_xlabel("time t / τ")
+    ax.set_ylabel("temperature T / ε")
+    ax.legend(fontsize="small")
+
+
+def draw_component(ax, analysis: FileAnalysis, name: str) -> None:
+    """Histogram ``name`` (vx or vy) as a density with its Gaussian fit."""
+    h = analysis.histograms[name]
+    total = h.counts.sum()
+    dens = h.counts / (total * np.diff(h.edges)) if total > 0 else h.counts
+    ax.stairs(dens, h.edges, fill=True, alpha=0.4, label=f"{name} histogram")
+    fit = analysis.fits.get(name)
+    if fit is not None:
+        v = np.linspace(h.edges[0], h.edges[-1], 400)
+        ax.plot(v, fit.curve(v), color="tab:red",
+                label=f"Gauss fit σ = {fit.sigma:.4g}, w = {fit.w:.4g}\nR² = {fit.r2:.4f}")
+    ax.set_xlabel(f"{name} / (ε/m)^½")
+    ax.set_ylabel("probability density")
+    ax.legend(fontsize="small")
+
+
+def draw_speed(ax, analysis: FileAnalysis) -> None:
+    h = analysis.histograms["speed"]
+    total = h.counts.sum()
+    dens = h.counts / (total * np.diff(h.edges)) if total > 0 else h.counts
+    ax.stairs(dens, h.edges, fill=True, alpha=0.4, color="tab:green", label="speed histogram")
+    if analysis.maxwell is not None:
+        s = np.linspace(h.edges[0], h.edges[-1], 400)
+        ax.plot(s, speed_density(s, analysis.maxwell.temperature), color="tab:red",
+                label=f"2D Maxwell–Boltzmann, T = {analysis.maxwell.temperature:.4g}")
+    ax.set_xlabel("speed |v| / (ε/m)^½")
+    ax.set_ylabel("probability density")
+    ax.legend(fontsize="small")
+
+
+def draw_silo(ax, analysis: FileAnalysis, run: RunFile, t_from=None, t_to=None) -> None:
+    series = run.observable("silo_count").window(t_from, t_to)
+    ax.plot(series.time, series.value, lw=1, label="grains in the silo")
+    flow = analysis.flow
+    if flow is not None:
+        t = np.array(flow.window)
+        ax.plot(t, flow.line(t), "--", color="tab:red",
+                label=f"W = {flow.flow_rate:.4g} ± {flow.flow_rate_err:.2g} grains/τ")
+    ax.set_xlabel("time t / τ")
+    ax.set_ylabel("silo count")
+    ax.legend(fontsize="small")
+
+
+def draw_budget(ax, analysis: FileAnalysis) -> None:
+    budget = analysis.budget
+    ax.plot(budget.time, budget.total_energy, lw=1, label="total_energy (KE + U)")
+    for name, series in budget.terms.items():
+        sign = layout.BUDGET_SIGNS[name]
+        ax.plot(series.time, sign * np.asarray(series.value, float), lw=1,
+                label=f"{'+' if sign > 0 else '−'} {name}")
+    ax.plot(budget.time, budget.conserved, "k--", lw=1.5, label="conserved sum")
+    ax.set_xlabel("time t / τ")
+    ax.set_ylabel("energy / ε")
+    ax.legend(fontsize="x-small")
+
+
+def draw_last_frame(ax, run: RunFile, t_to=None, colorbar=True) -> None:
+    indices = run.frame_indices(None, t_to)
+    if indices.size == 0:
+        ax.text(0.5, 0.5, "no frames written", transform=ax.transAxes, ha="center")
+        return
+    time, _, pos, vel = run.frame(int(indices[-1]))
+    picture = FramePicture(ax, run, speed_scale(run, vel), colorbar=colorbar)
+    picture.update(time, pos, vel)
+
+
+def draw_beverloo(ax, beverloo_result) -> None:
+    d, w, err = beverloo_result.aperture, beverloo_result.flow_rate, beverloo_result.flow_rate_err
+    ax.errorbar(d, w, yerr=err, fmt="o", label="measured W")
+    x = np.linspace(d.min() * 0.9, d.max() * 1.05, 200)
+    if beverloo_result.C is not None:
+        ax.plot(x, beverloo(x, beverloo_result.C, beverloo_result.k), color="tab:red",
+                label=f"C(D−k)^3/2: C = {beverloo_result.C:.3g}, k = {beverloo_result.k:.3g}")
+    if beverloo_result.beta is not None:
+        ax.plot(x, beverloo(x, beverloo_result.free_C, beverloo_result.free_k, beverloo_result.beta),
+                "--", color="tab:purple", label=f"C(D−k)^β: β = {beverloo_result.beta:.3g}")
+    ax.set_xlabel("aperture D / grain diameters")
+    ax.set_ylabel("flow rate W / (grains/τ)")
+    ax.legend(fontsize="small")
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_plots(directory: Path, analyses: list[FileAnalysis], beverloo_result=None,
+                t_from=None, t_to=None) -> list[Path]:
+    """Write every figure of ``analyses`` into ``directory``; returns the paths written."""
+    directory.mkdir(parents=True, exist_ok=True)
+    written = []
+    for analysis in analyses:
+        stem = Path(analysis.path).stem
+        with RunFile(analysis.path) as run:
+            fig, ax = plt.subplots(figsize=(6, 4))
+            draw_temperature(ax, analysis, run, t_from, t_to)
+            written.append(_save(fig, directory / f"{stem}_temperature.png"))
+            fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+            for ax, name in zip(axes, ("vx", "vy")):
+                draw_component(ax, analysis, name)
+            written.append(_save(fig, directory / f"{stem}_velocity.png"))
+            fig, ax = plt.subplots(figsize=(6, 4))
+            draw_speed(ax, analysis)
+            written.append(_save(fig, directory / f"{stem}_speed.png"))
+            if run.is_silo and run.has_observable("silo_count"):
+                fig, ax = plt.subplots(figsize=(6, 4))
+                draw_silo(ax, analysis, run, t_from, t_to)
+                written.append(_save(fig, directory / f"{stem}_silo.png"))
+            fig, ax = plt.subplots(figsize=(6, 4))
+            draw_budget(ax, analysis)
+            written.append(_save(fig, directory / f"{stem}_budget.png"))
+            fig, ax = plt.subplots(figsize=(6, 6))
+            draw_last_frame(ax, run, t_to)
+            written.append(_save(fig, directory / f"{stem}_frame.png"))
+    if beverloo_result is not None and beverloo_result.aperture.size:
+        fig, ax = plt.subplots(figsize=(6, 4))
+        draw_beverloo(ax, beverloo_result)
+        written.append(_save(fig, directory / "beverloo.png"))
+    return written

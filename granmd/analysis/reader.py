@@ -1,0 +1,251 @@
+"""Read-only access to a granmd output file (paths from :mod:`granmd.layout`).
+
+The file may still be open for writing by a running ``granmd run`` or be the remains of a killed
+one: it is opened read-only without HDF5 file locking (in SWMR read mode when the file was
+written for SWMR),
+every time series is cut to the length all of its datasets have reached, and
+:attr:`RunFile.partial` says when the run did not finish (``summary.status == "running"`` or no
+summary at all).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Iterator
+
+import h5py
+import numpy as np
+
+from granmd import layout
+from granmd.errors import InputFileError
+
+TWO_SIXTH = 2.0 ** (1.0 / 6.0)
+
+
+def _plain(value):
+    """An HDF5 attribute as a plain Python value (bytes → str, numpy scalars → Python)."""
+    if isinstance(value, bytes):
+        return value.decode("utf-8", "replace")
+    if isinstance(value, np.ndarray):
+        return [_plain(v) for v in value.tolist()] if value.dtype.kind in "SO" else value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+def superblock_version(path: Path) -> int:
+    """Version of the HDF5 superblock (at byte 0, 512, 1024, ...); -1 when none is found."""
+    with open(path, "rb") as fh:
+        offset = 0
+        while True:
+            fh.seek(offset)
+            head = fh.read(9)
+            if len(head) < 9:
+                return -1
+            if head[:8] == HDF5_SIGNATURE:
+                return head[8]
+            offset = 512 if offset == 0 else 2 * offset
+
+
+def _attrs(node) -> dict:
+    return {key: _plain(node.attrs[key]) for key in node.attrs}
+
+
+class Series:
+    """One time series ``(step, time, value)`` cut to the length all three datasets have."""
+
+    def __init__(self, step: np.ndarray, time: np.ndarray, value: np.ndarray):
+        self.step, self.time, self.value = step, time, value
+
+    def window(self, t_from: float | None, t_to: float | None) -> "Series":
+        """The samples with ``t_from <= time <= t_to`` (open bounds when None)."""
+        keep = np.ones(self.time.shape, bool)
+        if t_from is not None:
+            keep &= self.time >= t_from
+        if t_to is not None:
+            keep &= self.time <= t_to
+        return Series(self.step[keep], self.time[keep], self.value[keep])
+
+    def __len__(self) -> int:
+        return len(self.time)
+
+
+class RunFile:
+    """A granmd H5MD output file opened read-only; use as a context manager.
+
+    Raises :class:`~granmd.errors.InputFileError` (one line) when ``path`` is missing, is not
+    HDF5, or is HDF5 written by another program.
+    """
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise InputFileError(f"{self.path}: no such file")
+        try:
+            if not h5py.is_hdf5(self.path):
+                raise InputFileError(f"{self.path}: not an HDF5 file")
+            # SWMR reading needs a version-3 superblock (a file written with libver="latest").
+            swmr = superblock_version(self.path) >= 3
+            self._h5 = h5py.File(self.path, "r", locking=False, swmr=swmr)
+        except OSError as err:
+            raise InputFileError(f"{self.path}: cannot be opened as HDF5 ({err})") from None
+        creator = self._h5.get("/h5md/creator")
+        name = _plain(creator.attrs.get("name")) if creator is not None else None
+        if name != "granmd":
+            self._h5.close()
+            what = f"written by {name!r}" if name else "without an /h5md/creator"
+            raise InputFileError(f"{self.path}: not a granmd output file (HDF5 {what})")
+        self.parameters = _attrs(self._h5[layout.PARAMETERS]) if layout.PARAMETERS in self._h5 else {}
+        self.summary = _attrs(self._h5[layout.SUMMARY]) if layout.SUMMARY in self._h5 else {}
+
+    # -- context manager -------------------------------------------------------------------
+    def __enter__(self) -> "RunFile":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._h5.close()
+
+    # -- what the run was ----------------------------------------------------------------------
+    @property
+    def status(self) -> str:
+        """``summary.status``; ``"running"`` when the summary is missing (the run was cut short)."""
+        return str(self.summary.get("status", "running"))
+
+    @property
+    def partial(self) -> bool:
+        """True when the run did not finish writing (killed, or still running)."""
+        return self.status == "running"
+
+    def parameter(self, key: str, default=None):
+        """Scene key ``section.key`` as written to ``/parameters``."""
+        return self.parameters.get(key, default)
+
+    @property
+    def n_particles(self) -> int:
+        n = self.parameter("system.n_particles")
+        if n is None and self.n_frames:
+            n = self._h5[layout.POSITION]["value"].shape[1]
+        return int(n)
+
+    @property
+    def diameter(self) -> float:
+        """Grain diameter r_c = cutoff_factor·2^(1/6)σ (DEVELOPERS.md)."""
+        return float(self.parameter("system.cutoff_factor", 1.0)) * TWO_SIXTH
+
+    @property
+    def is_silo(self) -> bool:
+        return bool(self.parameter("silo.enabled", False))
+
+    @property
+    def aperture(self) -> float:
+        """Aperture D in grain diameters (``silo.aperture``)."""
+        return float(self.parameter("silo.aperture", math.nan))
+
+    @property
+    def box(self) -> tuple[float, float]:
+        """Box edges (Lx, Ly)."""
+        if layout.BOX in self._h5 and "edges" in self._h5[layout.BOX]:
+            lx, ly = np.asarray(self._h5[layout.BOX]["edges"], float)[:2]
+        else:
+            lx, ly = self.parameter("system.lx"), self.parameter("system.ly")
+        return float(lx), float(ly)
+
+    @property
+    def periodic(self) -> bool:
+        if layout.BOX in self._h5:
+            boundary = _plain(self._h5[layout.BOX].attrs.get("boundary", ["periodic"]))
+            return all(b == "periodic" for b in np.atleast_1d(boundary))
+        return not self.is_silo
+
+    def group_attrs(self, path: str) -> dict:
+        """Attributes of ``path`` (e.g. :data:`layout.NEIGHBORS`), empty when absent."""
+        return _attrs(self._h5[path]) if path in self._h5 else {}
+
+    # -- time series ---------------------------------------------------------------------------
+    def has_observable(self, name: str) -> bool:
+        return layout.observable(name) in self._h5
+
+    def observable_names(self) -> list[str]:
+        """Names of the observables in the file, sorted."""
+        return sorted(self._h5[layout.OBSERVABLES]) if layout.OBSERVABLES in self._h5 else []
+
+    def observable(self, name: str) -> Series:
+        """Observable ``name`` as a :class:`Series` (InputFileError when absent)."""
+        path = layout.observable(name)
+        if path not in self._h5:
+            raise InputFileError(f"{self.path}: no observable '{name}' in the file")
+        return self._series(self._h5[path])
+
+    def _series(self, group) -> Series:
+        if self._h5.swmr_mode:
+            for dset in ("step", "time", "value"):
+                group[dset].refresh()
+        n = min(group["step"].shape[0], group["time"].shape[0], group["value"].shape[0])
+        return Series(np.asarray(group["step"][:n]), np.asarray(group["time"][:n], float),
+                      np.asarray(group["value"][:n]))
+
+    # -- trajectory frames ---------------------------------------------------------------------
+    def _frame_length(self) -> int:
+        if layout.POSITION not in self._h5:
+            return 0
+        lengths = []
+        for path in (layout.POSITION, layout.VELOCITY):
+            if path in self._h5:
+                group = self._h5[path]
+                for dset in ("step", "time", "value"):
+                    if self._h5.swmr_mode:
+                        group[dset].refresh()
+                    lengths.append(group[dset].shape[0])
+        return min(lengths)
+
+    @property
+    def n_frames(self) -> int:
+        """Number of complete position+velocity frames."""
+        return self._frame_length()
+
+    @property
+    def frame_times(self) -> np.ndarray:
+        return np.asarray(self._h5[layout.POSITION]["time"][: self.n_frames], float)
+
+    @property
+    def frame_steps(self) -> np.ndarray:
+        return np.asarray(self._h5[layout.POSITION]["step"][: self.n_frames])
+
+    def frame_indices(self, t_from: float | None = None, t_to: float | None = None,
+                      every: int = 1) -> np.ndarray:
+        """Indices of the frames with ``t_from <= time <= t_to``, every ``every``-th one."""
+        times = self.frame_times
+        keep = np.ones(times.shape, bool)
+        if t_from is not None:
+            keep &= times >= t_from
+        if t_to is not None:
+            keep &= times <= t_to
+        return np.flatnonzero(keep)[::every]
+
+    def frame(self, index: int) -> tuple[float, int, np.ndarray, np.ndarray]:
+        """Frame ``index`` as ``(time, step, position[N, 2], velocity[N, 2])``."""
+        pos, vel = self._h5[layout.POSITION], self._h5[layout.VELOCITY]
+        return (float(pos["time"][index]), int(pos["step"][index]),
+                np.asarray(pos["value"][index], float), np.asarray(vel["value"][index], float))
+
+    def frames(self, indices) -> Iterator[tuple[float, int, np.ndarray, np.ndarray]]:
+        """Yield the frames ``indices`` one at a time (memory stays one frame)."""
+        for index in indices:
+            yield self.frame(int(index))
+
+    # -- stored histograms ---------------------------------------------------------------------
+    def has_histogram(self, name: str) -> bool:
+        return f"{layout.HISTOGRAMS}/{name}" in self._h5
+
+    def histogram(self, name: str) -> tuple[np.ndarray, np.ndarray, dict]:
+        """Stored histogram ``name`` (vx, vy or speed) as ``(counts, edges, attrs)``."""
+        group = self._h5[f"{layout.HISTOGRAMS}/{name}"]
+        return (np.asarray(group["counts"][:], float), np.asarray(group["edges"][:], float),
+                _attrs(group))

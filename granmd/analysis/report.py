@@ -1,0 +1,152 @@
+"""Everything ``granmd analyze`` computes for one file, as one JSON-ready dict with stable keys.
+
+    file, status, partial, notes,
+    summary     {status, density, steps, time, final_temperature, final_total_energy, n_particles,
+                 neighbor_builds {...}, counters {...}, budget {...}}
+    velocity    {source, frames, temperature, vx {p0, mean, sigma, A, r2, w, *_err, sigma2_over_T},
+                 vy {...}, speed {maxwell_boltzmann {temperature, total_variation, r2, mean_speed,
+                 mean_speed_mb}}}
+    temperature {T0, final, t_50pct, t_10pct, haff_T0, haff_tau, haff_tau_err, haff_r2, ...}
+    silo        {aperture, flow_rate, flow_rate_err, r2, t_from, t_to, drained}   (silo scenes)
+
+A value that could not be computed is None (null in JSON), with the reason in ``notes``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from granmd import layout
+from granmd.analysis.budget import EnergyBudget
+from granmd.analysis.cooling import Cooling
+from granmd.analysis.flow import SiloFlow
+from granmd.analysis.gaussian import GaussianFit
+from granmd.analysis.histograms import VelocityHistograms, velocity_histograms
+from granmd.analysis.maxwell import MaxwellBoltzmann2D
+from granmd.analysis.reader import RunFile
+from granmd.errors import InputFileError
+
+SUMMARY_KEYS = ("status", "density", "steps", "time", "final_temperature", "final_total_energy",
+                "n_particles")
+
+
+def finite_or_none(value):
+    """NaN and ±inf become None, recursively, so the dict is valid JSON."""
+    if isinstance(value, dict):
+        return {k: finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite_or_none(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+def silo_flow(run: RunFile, t_from: float | None = None, t_to: float | None = None) -> SiloFlow:
+    """The flow rate of a silo file; InputFileError for a scene without a silo."""
+    if not run.is_silo:
+        raise InputFileError(f"{run.path}: not a silo scene (silo.enabled is false), "
+                             f"so it has no flow rate")
+    count = run.observable("silo_count")
+    try:
+        return SiloFlow(t_from, t_to).compute(count.time, count.value)
+    except ValueError as err:
+        raise InputFileError(f"{run.path}: no flow rate: {err}") from None
+
+
+@dataclass
+class FileAnalysis:
+    """The analysis objects of one file (kept for the plots) and the JSON-ready ``result``."""
+
+    path: str
+    result: dict = field(default_factory=dict)
+    histograms: VelocityHistograms | None = None
+    fits: dict[str, GaussianFit] = field(default_factory=dict)
+    maxwell: MaxwellBoltzmann2D | None = None
+    cooling: Cooling | None = None
+    flow: SiloFlow | None = None
+    budget: EnergyBudget | None = None
+
+
+def _summary(run: RunFile, budget: EnergyBudget) -> dict:
+    out = {key: run.summary.get(key) for key in SUMMARY_KEYS}
+    out["status"] = run.status
+    temperature = run.observable("temperature")
+    total = run.observable("total_energy")
+    if out["steps"] is None:
+        out["steps"] = int(temperature.step[-1])
+    if out["time"] is None:
+        out["time"] = float(temperature.time[-1])
+    if out["final_temperature"] is None:
+        out["final_temperature"] = float(temperature.value[-1])
+    if out["final_total_energy"] is None and len(total):
+        out["final_total_energy"] = float(total.value[-1])
+    if out["n_particles"] is None:
+        out["n_particles"] = run.n_particles
+    if out["density"] is None:
+        lx, ly = run.box
+        out["density"] = run.n_particles / (lx * ly)
+    out["neighbor_builds"] = run.group_attrs(layout.NEIGHBORS)
+    out["counters"] = run.group_attrs(layout.COUNTERS)
+    out["budget"] = budget.as_dict()
+    return out
+
+
+def _velocity(run: RunFile, analysis: FileAnalysis, t_from, t_to, notes: list[str]) -> dict:
+    hists = analysis.histograms = velocity_histograms(run, t_from, t_to)
+    out: dict = {"source": hists.source, "frames": hists.frames, "temperature": hists.temperature}
+    for name in ("vx", "vy"):
+        h = hists[name]
+        try:
+            fit = analysis.fits[name] = GaussianFit().compute(h.counts, h.edges)
+        except (ValueError, RuntimeError) as err:
+            notes.append(f"{name}: no Gaussian fit ({err})")
+            out[name] = None
+            continue
+        out[name] = fit.as_dict()
+        out[name]["sigma2_over_T"] = fit.sigma**2 / hists.temperature
+        out[name]["samples"] = h.samples
+    try:
+        mb = analysis.maxwell = MaxwellBoltzmann2D(hists.temperature).compute(
+            hists["speed"].counts, hists["speed"].edges)
+        out["speed"] = {"maxwell_boltzmann": mb.as_dict()}
+    except ValueError as err:
+        notes.append(f"speed: no Maxwell–Boltzmann comparison ({err})")
+        out["speed"] = None
+    return out
+
+
+def analyse_file(path, t_from: float | None = None, t_to: float | None = None) -> FileAnalysis:
+    """Analyse one output file in the window [t_from, t_to] (whole run when None)."""
+    analysis = FileAnalysis(str(path))
+    notes: list[str] = []
+    with RunFile(path) as run:
+        if run.partial:
+            notes.append(f"partial file: the run did not finish (status '{run.status}'); "
+                         f"analysing what was written")
+        if not run.has_observable("temperature") or len(run.observable("temperature")) == 0:
+            raise InputFileError(f"{path}: nothing to analyse (no temperature samples written)")
+        temperature = run.observable("temperature").window(t_from, t_to)
+        if len(temperature) == 0:
+            raise InputFileError(f"{path}: no samples between t = {t_from} and t = {t_to}")
+        analysis.budget = EnergyBudget(t_from, t_to).compute(run)
+        result = {"file": str(path), "status": run.status, "partial": run.partial,
+                  "notes": notes, "summary": _summary(run, analysis.budget)}
+        result["velocity"] = _velocity(run, analysis, t_from, t_to, notes)
+        analysis.cooling = Cooling(t_from, t_to).compute(temperature.time, temperature.value)
+        if analysis.cooling.haff_tau is None:
+            notes.append("temperature: no Haff fit (T does not decay in the window)")
+        result["temperature"] = analysis.cooling.as_dict()
+        result["silo"] = None
+        if run.is_silo:
+            try:
+                analysis.flow = silo_flow(run, t_from, t_to)
+                result["silo"] = {"aperture": run.aperture, **analysis.flow.as_dict()}
+            except InputFileError as err:
+                notes.append(str(err))
+    analysis.result = finite_or_none(result)
+    return analysis

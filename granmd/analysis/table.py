@@ -1,0 +1,85 @@
+"""The readable stdout table of ``granmd analyze``: one block per file, then the Beverloo fit."""
+
+from __future__ import annotations
+
+
+def _num(value, err=None, fmt=".5g") -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return str(value)
+    text = format(value, fmt)
+    return f"{text} ± {err:.2g}" if err is not None else text
+
+
+def _rows(rows) -> list[str]:
+    width = max(len(label) for label, _ in rows)
+    return [f"  {label:<{width}}  {value}" for label, value in rows]
+
+
+def file_block(result: dict) -> str:
+    """The table of one file's ``result`` (see :mod:`granmd.analysis.report`)."""
+    s = result["summary"]
+    lines = [f"== {result['file']}  [{result['status']}]"]
+    lines += [f"  note: {note}" for note in result["notes"]]
+    rows = [("particles", _num(s["n_particles"])), ("density N/(Lx·Ly)", _num(s["density"])),
+            ("steps", _num(s["steps"])), ("time", _num(s["time"])),
+            ("final T", _num(s["final_temperature"])), ("final E", _num(s["final_total_energy"]))]
+    rows += [(f"neighbours: {k}", _num(v)) for k, v in s["neighbor_builds"].items()]
+    rows += [(f"counter: {k}", _num(v)) for k, v in s["counters"].items()]
+    budget = s["budget"]
+    if budget:
+        rows += [(f"budget: {k}", _num(v)) for k, v in budget.items()]
+    lines += ["summary"] + _rows(rows)
+
+    v = result["velocity"]
+    lines.append(f"velocity (histograms: {v['source']}"
+                 + (f", {v['frames']} frames" if v["source"] == "frames" else "")
+                 + f"; measured T = {_num(v['temperature'])})")
+    rows = []
+    for name in ("vx", "vy"):
+        fit = v[name]
+        if fit is None:
+            rows.append((name, "no fit"))
+            continue
+        rows.append((name, f"σ = {_num(fit['sigma'], fit['sigma_err'])}  w = 2σ = {_num(fit['w'])}  "
+                           f"⟨v⟩ = {_num(fit['mean'], fit['mean_err'])}  "
+                           f"A = {_num(fit['A'], fit['A_err'])}  p0 = {_num(fit['p0'], fit['p0_err'])}  "
+                           f"R² = {_num(fit['r2'], fmt='.4f')}  σ²/T = {_num(fit['sigma2_over_T'], fmt='.4f')}"))
+    if v["speed"] is not None:
+        mb = v["speed"]["maxwell_boltzmann"]
+        rows.append(("speed vs 2D MB", f"TV distance = {_num(mb['total_variation'], fmt='.4f')}  "
+                                       f"R² = {_num(mb['r2'], fmt='.4f')}  ⟨s⟩ = {_num(mb['mean_speed'])}"
+                                       f" (MB {_num(mb['mean_speed_mb'])})"))
+    lines += _rows(rows)
+
+    t = result["temperature"]
+    lines.append("temperature")
+    lines += _rows([("T0", _num(t["T0"])), ("final T", _num(t["final"])),
+                    ("t at 50 % of T0", "not reached" if t["t_50pct"] is None else _num(t["t_50pct"])),
+                    ("t at 10 % of T0", "not reached" if t["t_10pct"] is None else _num(t["t_10pct"])),
+                    ("Haff τ", _num(t["haff_tau"], t["haff_tau_err"])),
+                    ("Haff T0", _num(t["haff_T0"], t["haff_T0_err"])),
+                    ("Haff R² (log T)", _num(t["haff_r2"], fmt=".4f"))])
+    if result["silo"] is not None:
+        f = result["silo"]
+        lines.append("silo")
+        lines += _rows([("aperture D / r_c", _num(f["aperture"])),
+                        ("flow rate W", _num(f["flow_rate"], f["flow_rate_err"])),
+                        ("R²", _num(f["r2"], fmt=".4f")),
+                        ("fit window", f"{_num(f['t_from'])} … {_num(f['t_to'])}"),
+                        ("grains drained", _num(f["drained"]))])
+    return "\n".join(lines)
+
+
+def beverloo_block(beverloo: dict) -> str:
+    """Flow rate against aperture and the two Beverloo fits."""
+    lines = ["== Beverloo: flow rate W against aperture D (grain diameters)"]
+    lines += _rows([(f"D = {_num(row['aperture'])}", f"W = {_num(row['flow_rate'], row['flow_rate_err'])}")
+                    for row in beverloo["table"]])
+    lines += _rows([("W = C(D−k)^(3/2): C", _num(beverloo["C"], beverloo["C_err"])),
+                    ("W = C(D−k)^(3/2): k", _num(beverloo["k"], beverloo["k_err"])),
+                    ("W = C(D−k)^β: β", _num(beverloo["beta"], beverloo["beta_err"])),
+                    ("W = C(D−k)^β: C", _num(beverloo["free_C"], beverloo["free_C_err"])),
+                    ("W = C(D−k)^β: k", _num(beverloo["free_k"], beverloo["free_k_err"]))])
+    return "\n".join(lines)

@@ -1,0 +1,95 @@
+"""Small synthetic granmd output files with known answers, written with h5py after granmd.layout.
+
+``write_run`` makes a file whose velocities are drawn from a Gaussian of known variance, whose
+temperature follows Haff's law T0/(1 + t/τ)² (or stays at T), and, for a silo, whose silo count
+drains at a known rate W after a transient.
+"""
+
+from __future__ import annotations
+
+import math
+
+import h5py
+import numpy as np
+
+from granmd import layout
+
+TWO_SIXTH = 2.0 ** (1.0 / 6.0)
+
+
+def _series(h5, path, steps, times, values):
+    group = h5.require_group(path)
+    group.create_dataset("step", data=np.asarray(steps, np.int64), maxshape=(None,))
+    group.create_dataset("time", data=np.asarray(times, float), maxshape=(None,))
+    values = np.asarray(values)
+    group.create_dataset("value", data=values, maxshape=(None,) + values.shape[1:])
+
+
+def write_run(path, *, n=64, frames=20, samples=200, dt=0.01, sigma=1.0, haff_tau=None,
+              silo=False, aperture=5.0, flow_rate=2.0, transient=0.3, status="complete",
+              lx=20.0, ly=20.0, seed=0, histograms=True, bins=80):
+    """Write a synthetic run to ``path`` and return the numbers it was made from."""
+    rng = np.random.default_rng(seed)
+    steps = np.arange(samples) * 10
+    times = steps * dt
+    if haff_tau is None:
+        temperature = np.full(samples, sigma**2)
+    else:
+        temperature = sigma**2 / (1.0 + times / haff_tau) ** 2
+    kinetic = temperature.copy()
+    potential = 0.01 * np.ones(samples)
+    frame_rows = np.linspace(0, samples - 1, frames).astype(int)
+    positions = np.stack([np.column_stack([rng.uniform(0, lx, n), rng.uniform(0, ly, n)])
+                          for _ in frame_rows])
+    velocities = np.stack([rng.normal(0.0, math.sqrt(temperature[i]), (n, 2)) for i in frame_rows])
+    with h5py.File(path, "w") as h5:
+        h5md = h5.create_group("h5md")
+        h5md.attrs["version"] = np.array([1, 1])
+        h5md.create_group("author").attrs["name"] = "tests"
+        h5md.create_group("creator").attrs.update({"name": "granmd", "version": "0.1.0"})
+        box = h5.create_group(layout.BOX)
+        box.attrs["dimension"] = 2
+        box.attrs["boundary"] = ["none", "none"] if silo else ["periodic", "periodic"]
+        box.create_dataset("edges", data=np.array([lx, ly]))
+        _series(h5, layout.POSITION, steps[frame_rows], times[frame_rows], positions)
+        _series(h5, layout.VELOCITY, steps[frame_rows], times[frame_rows], velocities)
+        for name, values in (("temperature", temperature), ("kinetic_energy", kinetic * n),
+                             ("potential_energy", potential),
+                             ("total_energy", kinetic * n + potential)):
+            _series(h5, layout.observable(name), steps, times, values)
+        dissipated = kinetic[0] * n - kinetic * n
+        _series(h5, layout.observable("dissipated_work"), steps, times, dissipated)
+        count = None
+        if silo:
+            drained = np.where(times < transient, 0.0, flow_rate * (times - transient))
+            count = np.round(n * 10 - drained).astype(np.int64)
+            _series(h5, layout.observable("silo_count"), steps, times, count)
+            _series(h5, layout.observable("exited"), steps, times, n * 10 - count)
+        params = h5.create_group(layout.PARAMETERS)
+        params.attrs.update({"system.n_particles": n, "system.lx": lx, "system.ly": ly,
+                             "system.initial_ke": sigma**2, "system.cutoff_factor": 1.0,
+                             "silo.enabled": silo, "silo.aperture": aperture,
+                             "kicks.enabled": haff_tau is None and not silo})
+        params.create_dataset("scene_toml", data="[system]\n")
+        if histograms:
+            edge = 5.0 * sigma
+            all_v = velocities.reshape(-1, 2)
+            for name, values, edges in (
+                    ("vx", all_v[:, 0], np.linspace(-edge, edge, bins + 1)),
+                    ("vy", all_v[:, 1], np.linspace(-edge, edge, bins + 1)),
+                    ("speed", np.hypot(all_v[:, 0], all_v[:, 1]), np.linspace(0, edge, bins + 1))):
+                group = h5.create_group(f"{layout.HISTOGRAMS}/{name}")
+                group.create_dataset("counts", data=np.histogram(values, edges)[0].astype(np.int64))
+                group.create_dataset("edges", data=edges)
+                group.attrs.update({"underflow": 0, "overflow": 0, "samples": values.size})
+        summary = h5.create_group(layout.SUMMARY)
+        summary.attrs.update({"status": status, "density": n / (lx * ly),
+                              "steps": int(steps[-1]), "time": float(times[-1]),
+                              "final_temperature": float(temperature[-1]),
+                              "final_total_energy": float(kinetic[-1] * n + potential[-1]),
+                              "n_particles": n})
+        h5.create_group(layout.NEIGHBORS).attrs.update(
+            {"builds_interval": 10, "builds_displacement": 2, "builds_forced": 0})
+        h5.create_group(layout.COUNTERS).attrs.update({"kicks": 0})
+    return {"temperature": temperature, "times": times, "count": count,
+            "positions": positions, "velocities": velocities}
