@@ -6,3 +6,10 @@ def register_all(group):
 
     group.add_command(run_command.run)
     group.add_command(run_command.config)
+
+    from granmd import export, render
+    from granmd.analysis.command import analyze
+
+    group.add_command(analyze)
+    group.add_command(export.export)
+    group.add_command(render.render)

@@ -9,15 +9,20 @@ returns self, results as attributes.
 - :class:`BeverlooFit` (``beverloo``): W = C(D − k)^(3/2) and W = C(D − k)^β over apertures.
 - :class:`EnergyBudget` (``budget``): the conserved sum of ``layout.BUDGET_SIGNS``.
 - ``report.analyse_file``: all of the above for one file, as ``granmd analyze`` prints it.
+
+The classes are imported on first use, so ``granmd --help`` does not load scipy.
 """
 
-from granmd.analysis.beverloo import BeverlooFit
-from granmd.analysis.budget import EnergyBudget
-from granmd.analysis.cooling import Cooling
-from granmd.analysis.flow import SiloFlow
-from granmd.analysis.gaussian import GaussianFit
-from granmd.analysis.maxwell import MaxwellBoltzmann2D
-from granmd.analysis.reader import RunFile
+import importlib
 
-__all__ = ["BeverlooFit", "Cooling", "EnergyBudget", "GaussianFit", "MaxwellBoltzmann2D",
-           "RunFile", "SiloFlow"]
+_MODULE_OF = {"BeverlooFit": "beverloo", "Cooling": "cooling", "EnergyBudget": "budget",
+              "GaussianFit": "gaussian", "MaxwellBoltzmann2D": "maxwell", "RunFile": "reader",
+              "SiloFlow": "flow"}
+
+__all__ = sorted(_MODULE_OF)
+
+
+def __getattr__(name):
+    if name in _MODULE_OF:
+        return getattr(importlib.import_module(f"granmd.analysis.{_MODULE_OF[name]}"), name)
+    raise AttributeError(f"module 'granmd.analysis' has no attribute {name!r}")

@@ -7,13 +7,13 @@ from pathlib import Path
 
 import click
 
-from granmd.analysis.beverloo import BeverlooFit
-from granmd.analysis.report import analyse_file, finite_or_none
 from granmd.errors import InputFileError
 
 
-def beverloo_over(analyses) -> BeverlooFit:
+def beverloo_over(analyses):
     """The Beverloo fits of the flow rates of several silo files (one aperture each)."""
+    from granmd.analysis.beverloo import BeverlooFit
+
     not_silo = [a.path for a in analyses if a.flow is None]
     if not_silo:
         raise InputFileError(f"{not_silo[0]}: no flow rate (not a silo scene, or no discharge), "
@@ -40,6 +40,8 @@ def analyze(files, as_json, csv_dir, plots_dir, t_from, t_to):
     Several silo FILEs with different apertures also get the Beverloo fits
     W = C(D−k)^(3/2) and W = C(D−k)^β.
     """
+    from granmd.analysis.report import analyse_file, finite_or_none
+
     if t_from is not None and t_to is not None and t_to <= t_from:
         raise InputFileError(f"--to {t_to:g} must be later than --from {t_from:g}")
     analyses = [analyse_file(path, t_from, t_to) for path in files]

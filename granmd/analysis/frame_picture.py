@@ -53,6 +53,16 @@ class FramePicture:
         if colorbar:
             ax.figure.colorbar(self.disks, ax=ax, label="speed |v|", shrink=0.8)
 
+    def set_animated(self, animated: bool) -> None:
+        """Mark the disks and the label as animated (left out of full redraws, for blitting)."""
+        self.disks.set_animated(animated)
+        self.label.set_animated(animated)
+
+    def draw_animated(self) -> None:
+        """Draw the disks and the label onto the canvas (after restoring the background)."""
+        self.ax.draw_artist(self.disks)
+        self.ax.draw_artist(self.label)
+
     def update(self, time: float, position: np.ndarray, velocity: np.ndarray) -> None:
         """Move the disks to ``position`` and colour them by |``velocity``|."""
         self.disks.set_offsets(position)

@@ -1,0 +1,136 @@
+"""``granmd export FILE OUT.gsd`` and ``granmd export FILE OUT.h5md --mdanalysis``.
+
+**GSD** (HOOMD-blue's format, https://gsd.readthedocs.io): one frame per stored position frame,
+a true 2D box ``configuration.box = [Lx, Ly, 0, 0, 0, 0]``, ``configuration.dimensions = 2``,
+positions ``(x − Lx/2, y − Ly/2, 0)``: granmd's box is [0, Lx) × [0, Ly), GSD/HOOMD boxes are
+centred at the origin, [−L/2, L/2). Velocities, ``particles.diameter = r_c``, one type ``"A"``,
+and the time of each frame in ``log/granmd/time``. A silo (closed) box is written the same way;
+GSD has no non-periodic flag. OVITO opens it as a 2D cell; freud and HOOMD read it.
+
+**MDAnalysis H5MD** (what MDAnalysis' H5MD reader accepts): ``/particles/trajectory`` with
+``box`` attrs ``dimension = 3``, a time-dependent ``box/edges/{step, time, value[F, 3]}``
+(Lx, Ly, r_c: one grain layer), ``position`` and ``velocity`` as ``value[F, N, 3]`` with z = 0,
+in granmd's own frame [0, L). No units are written; load with ``convert_units=False``.
+
+Neither ever overwrites OUT unless ``--force``; the file is written beside OUT and renamed into
+place when complete, so an interrupted export leaves no damaged OUT.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import click
+import h5py
+import numpy as np
+
+from granmd import __version__
+from granmd.analysis.reader import RunFile
+from granmd.errors import InputFileError
+
+
+def _check_target(source: Path, out: Path, force: bool) -> None:
+    if out.exists() and out.resolve() == source.resolve():
+        raise InputFileError(f"{out}: the output would replace the input file")
+    if out.exists() and not force:
+        raise InputFileError(f"{out}: exists; use --force to overwrite it")
+    if not out.parent.is_dir():
+        raise InputFileError(f"{out}: directory {out.parent} does not exist")
+
+
+def _temporary_beside(out: Path) -> Path:
+    fd, name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".part", dir=out.parent)
+    os.close(fd)
+    os.unlink(name)
+    return Path(name)
+
+
+def write_gsd(run: RunFile, out: Path) -> int:
+    """Write every frame of ``run`` to the GSD file ``out``; returns the number of frames."""
+    import gsd.hoomd
+
+    lx, ly = run.box
+    shift = np.array([0.5 * lx, 0.5 * ly])
+    n = run.n_particles
+    indices = run.frame_indices()
+    with gsd.hoomd.open(str(out), "w") as traj:
+        for time, step, pos, vel in run.frames(indices):
+            frame = gsd.hoomd.Frame()
+            frame.configuration.step = step
+            frame.configuration.dimensions = 2
+            frame.configuration.box = [lx, ly, 0.0, 0.0, 0.0, 0.0]
+            frame.particles.N = n
+            frame.particles.types = ["A"]
+            frame.particles.typeid = np.zeros(n, np.uint32)
+            frame.particles.diameter = np.full(n, run.diameter, np.float32)
+            frame.particles.position = np.column_stack([pos - shift, np.zeros(n)]).astype(np.float32)
+            frame.particles.velocity = np.column_stack([vel, np.zeros(n)]).astype(np.float32)
+            frame.log["granmd/time"] = np.array([time])
+            traj.append(frame)
+    return int(indices.size)
+
+
+def write_mdanalysis_h5md(run: RunFile, out: Path) -> int:
+    """Write every frame of ``run`` as the H5MD variant MDAnalysis reads; returns the frame count."""
+    lx, ly = run.box
+    n = run.n_particles
+    indices = run.frame_indices()
+    f = indices.size
+    with h5py.File(out, "w") as h5:
+        h5md = h5.create_group("h5md")
+        h5md.attrs["version"] = np.array([1, 1])
+        h5md.create_group("author").attrs["name"] = "granmd export"
+        h5md.create_group("creator").attrs.update({"name": "granmd", "version": __version__})
+        traj = h5.create_group("particles/trajectory")
+        box = traj.create_group("box")
+        box.attrs["dimension"] = 3
+        boundary = ["periodic", "periodic", "none"] if run.periodic else ["none", "none", "none"]
+        box.attrs["boundary"] = np.array(boundary, dtype="S8")
+        groups = {name: traj.create_group(name) for name in ("box/edges", "position", "velocity")}
+        for group in groups.values():
+            group.create_dataset("step", (f,), np.int64)
+            group.create_dataset("time", (f,), np.float64)
+        groups["box/edges"].create_dataset("value", data=np.tile([lx, ly, run.diameter], (f, 1)))
+        for name in ("position", "velocity"):
+            groups[name].create_dataset("value", (f, n, 3), np.float64)
+        for row, (time, step, pos, vel) in enumerate(run.frames(indices)):
+            for group in groups.values():
+                group["step"][row] = step
+                group["time"][row] = time
+            groups["position"]["value"][row, :, :2] = pos
+            groups["velocity"]["value"][row, :, :2] = vel
+            groups["position"]["value"][row, :, 2] = 0.0
+            groups["velocity"]["value"][row, :, 2] = 0.0
+    return int(f)
+
+
+@click.command("export")
+@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("out", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--mdanalysis", is_flag=True,
+              help="Write OUT.h5md in the H5MD variant MDAnalysis reads (3D box, z = 0).")
+@click.option("--force", is_flag=True, help="Overwrite OUT if it exists.")
+def export(file, out, mdanalysis, force):
+    """Export the frames of a granmd output FILE to OUT.gsd (OVITO, freud, HOOMD) or, with
+    --mdanalysis, to OUT.h5md (MDAnalysis)."""
+    suffix = out.suffix.lower()
+    if mdanalysis and suffix not in (".h5md", ".h5", ".hdf5"):
+        raise InputFileError(f"{out}: --mdanalysis writes H5MD; name the output *.h5md")
+    if not mdanalysis and suffix != ".gsd":
+        hint = " (add --mdanalysis for the MDAnalysis H5MD variant)" if suffix in (".h5md", ".h5") else ""
+        raise InputFileError(f"{out}: unknown export format '{suffix}'; use OUT.gsd{hint}")
+    _check_target(file, out, force)
+    with RunFile(file) as run:
+        if run.n_frames == 0:
+            raise InputFileError(f"{file}: no position frames to export")
+        part = _temporary_beside(out)
+        try:
+            frames = (write_mdanalysis_h5md if mdanalysis else write_gsd)(run, part)
+            os.replace(part, out)
+        finally:
+            if part.exists():
+                part.unlink()
+        note = " (partial file: the run did not finish)" if run.partial else ""
+    click.echo(f"wrote {frames} frames to {out}{note}")
