@@ -1,0 +1,329 @@
+"""The scene file: a TOML document validated by pydantic models, one model per section.
+
+Every key carries its seed name (the 2005 program's input label), its unit and its allowed
+range in the field metadata; ``granmd config`` and the README key table are printed from here.
+Errors become one :class:`~granmd.errors.ConfigError` line naming file, key, value and range.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from granmd.errors import ConfigError
+
+TWO_SIXTH = 2.0 ** (1.0 / 6.0)
+#: Explicit pairwise damping is stable while dt·λ_max ≤ 2, λ_max ≤ 2γ·z (Gershgorin bound on
+#: the damping matrix of a grain with z contacts); z = 6 in a close-packed 2D layer gives
+#: γ·dt ≤ 1/6.
+MAX_GAMMA_DT = 1.0 / 6.0
+
+
+def _key(default, description, *, seed=None, unit="", **constraints):
+    extra = {"seed": seed, "unit": unit}
+    return Field(default, description=description, json_schema_extra=extra, **constraints)
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=True)
+
+
+class System(_Section):
+    n_particles: int = _key(64, "number of grains", seed="Number of Particles", ge=2, le=10_000_000)
+    lx: float = _key(20.0, "box width", seed="Lx", unit="σ", gt=0.0, le=1e6)
+    ly: float = _key(20.0, "box height", seed="Ly", unit="σ", gt=0.0, le=1e6)
+    initial_ke: float = _key(10.0, "initial kinetic energy per particle",
+                             seed="initial kinetic energy per particle", unit="ε", ge=0.0, le=1e8)
+    cutoff_factor: float = _key(1.0, "cutoff r_c = cutoff_factor·2^(1/6)σ; r_c is the grain diameter",
+                                seed="CutOff Factor / 2^(1/6)", ge=0.5, le=5.0)
+
+
+class Kicks(_Section):
+    enabled: bool = _key(False, "give one random grain a new Maxwellian velocity every step",
+                         seed="Give Random Kicks?")
+    desired_ke: float = _key(5.0, "mean kinetic energy of a kicked grain (velocity variance per axis)",
+                             seed="Desired KE per particle", unit="ε", ge=0.0, le=1e8)
+
+
+class Dynamics(_Section):
+    damping: float = _key(100.0, "pair damping γ between touching grains (0 turns damping off)",
+                          seed="Damping Factor", unit="(mε)^(1/2)/σ", ge=0.0, le=1e8)
+    dt: float = _key(0.001, "time step", seed="dt", unit="τ", gt=0.0, le=0.1)
+    adaptive: bool = _key(False, "limit each step so no grain moves more than max_move and no pair "
+                                 "closes faster than the potential is resolved")
+    max_move: float = _key(0.01, "adaptive step: largest displacement of a grain in one step",
+                           unit="σ", gt=0.0, le=0.5)
+
+
+class Neighbors(_Section):
+    interval: int = _key(10, "rebuild the neighbour list every this many steps "
+                             "(and whenever a grain moved more than half the skin)",
+                         seed="Find Neighbor Time (steps)", unit="steps", ge=1, le=1_000_000)
+    radius_factor: float = _key(3.0, "neighbour-list radius in units of r_c", ge=1.0, le=10.0)
+
+
+class Silo(_Section):
+    enabled: bool = _key(False, "closed box with gravity and an aperture in the floor; grains that "
+                                "leave are fed back at the top", seed="Silo Set-Up?")
+    aperture: float = _key(5.0, "width of the aperture centred in the floor", seed="Aperture Size",
+                           unit="grain diameters", gt=0.0, le=1e6)
+    gravity: float = _key(1.0, "gravitational acceleration along −y (silo scenes only)",
+                          unit="σ/τ²", ge=0.0, le=1e6)
+
+
+class Safeguards(_Section):
+    close_cutoff: bool = _key(False, "a pair closer than close_distance on both axes feels no force",
+                              seed="Have Close CutOff?")
+    temperature_reduction: bool = _key(False, "a grain with KE above ke_factor·initial_ke is slowed "
+                                              "to KE initial_ke", seed="Artificial Temperature Reduction?")
+    slow_time_down: bool = _key(False, "the step is dt/slow_factor while any pair is closer than "
+                                       "close_distance on both axes", seed="Slow Time Down?")
+    close_distance: float = _key(0.15, "near-overlap distance on each axis", unit="σ", gt=0.0, le=1.0)
+    ke_factor: float = _key(1000.0, "temperature reduction threshold, in units of initial_ke",
+                            gt=1.0, le=1e12)
+    slow_factor: float = _key(100.0, "slow time down: the step is divided by this", gt=1.0, le=1e6)
+
+
+class Output(_Section):
+    path: str = _key("out.h5", "output HDF5 file (H5MD layout)")
+    steps_per_display: int = _key(1, "write positions and velocities every this many steps",
+                                  seed="steps per display", unit="steps", ge=1)
+    observables_every: int = _key(1, "write temperature, energies and counters (and fill the "
+                                     "velocity histograms) every this many steps", unit="steps", ge=1)
+    flush_every: int = _key(100, "flush the file every this many position frames", unit="frames", ge=1)
+
+
+class Run(_Section):
+    steps: int = _key(68000, "number of steps", unit="steps", ge=0, le=10**13)
+    seed: int = _key(1, "random seed (initial state and kicks)", ge=0, le=2**63 - 1)
+    stop_temperature_fraction: float = _key(0.0, "stop when T ≤ this fraction of the initial T "
+                                                 "(0: never)", ge=0.0, lt=1.0)
+    threads: int = _key(1, "threads of the force and neighbour kernels (0: all cores)", ge=0, le=1024)
+
+
+class Guards(_Section):
+    ke_jump_factor: float = _key(100.0, "stop the run (exit 3) when the kinetic energy grows by more "
+                                        "than this factor between two observations (0: off)",
+                                 ge=0.0, le=1e300)
+
+
+class Initial(_Section):
+    file: str = _key("", "start from the last frame of this H5MD file (empty: random start)")
+
+
+class Scene(BaseModel):
+    """A whole scene: every section with its defaults."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    system: System = System()
+    kicks: Kicks = Kicks()
+    dynamics: Dynamics = Dynamics()
+    neighbors: Neighbors = Neighbors()
+    silo: Silo = Silo()
+    safeguards: Safeguards = Safeguards()
+    output: Output = Output()
+    run: Run = Run()
+    guards: Guards = Guards()
+    initial: Initial = Initial()
+
+    # Derived numbers used throughout.
+    @property
+    def cutoff(self) -> float:
+        """r_c = cutoff_factor·2^(1/6)σ, also the grain diameter."""
+        return self.system.cutoff_factor * TWO_SIXTH
+
+    @property
+    def area_fraction(self) -> float:
+        s = self.system
+        return s.n_particles * math.pi * (self.cutoff / 2.0) ** 2 / (s.lx * s.ly)
+
+    def flat(self) -> dict[str, Any]:
+        """``{"section.key": value}`` for every key, in the documented order."""
+        return {f"{sec}.{k}": v for sec, model in self for k, v in model.model_dump().items()}
+
+    def to_toml(self) -> str:
+        import tomli_w
+
+        return tomli_w.dumps(self.model_dump())
+
+
+SECTIONS: dict[str, type[_Section]] = {
+    name: field.annotation for name, field in Scene.model_fields.items()
+}
+
+
+def all_keys() -> list[str]:
+    return [f"{sec}.{k}" for sec, model in SECTIONS.items() for k in model.model_fields]
+
+
+def key_info(key: str) -> dict[str, Any]:
+    """Description, seed name, unit, default and allowed range of ``section.key``."""
+    sec, name = key.split(".", 1)
+    field = SECTIONS[sec].model_fields[name]
+    extra = field.json_schema_extra or {}
+    bounds = []
+    for meta in field.metadata:
+        for attr, sym in (("ge", "≥"), ("gt", ">"), ("le", "≤"), ("lt", "<")):
+            val = getattr(meta, attr, None)
+            if val is not None:
+                bounds.append(f"{sym} {val:g}" if isinstance(val, (int, float)) else f"{sym} {val}")
+    ann = field.annotation
+    kind = {bool: "true/false", int: "integer", float: "number", str: "text"}.get(ann, str(ann))
+    allowed = kind + (" " + ", ".join(bounds) if bounds else "")
+    return {"key": key, "description": field.description, "seed": extra.get("seed"),
+            "unit": extra.get("unit", ""), "default": field.default, "allowed": allowed}
+
+
+def _closest(name: str, candidates) -> str:
+    match = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.5)
+    return f" (did you mean '{match[0]}'?)" if match else ""
+
+
+def _parse_value(text: str) -> Any:
+    """A ``--set`` value as TOML would read it; bare words are strings."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_overrides(data: dict, overrides: list[str], source: str = "--set") -> dict:
+    """Apply ``section.key=value`` overrides to the raw TOML dict."""
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError(f"{source} {item!r}: expected section.key=value")
+        key, text = item.split("=", 1)
+        key = key.strip()
+        if key.count(".") != 1:
+            raise ConfigError(f"{source} {item!r}: key must be section.key{_closest(key, all_keys())}")
+        sec, name = key.split(".")
+        data.setdefault(sec, {})
+        if not isinstance(data[sec], dict):
+            raise ConfigError(f"{source} {item!r}: [{sec}] is not a section")
+        data[sec][name] = _parse_value(text.strip())
+    return data
+
+
+def _check_unknown(data: dict, where: str) -> None:
+    for sec, body in data.items():
+        if sec not in SECTIONS:
+            raise ConfigError(f"{where}: unknown section [{sec}]{_closest(sec, SECTIONS)}")
+        if not isinstance(body, dict):
+            raise ConfigError(f"{where}: '{sec}' must be a section [{sec}], not a value")
+        fields = SECTIONS[sec].model_fields
+        for name in body:
+            if name not in fields:
+                full = [f"{sec}.{k}" for k in fields] + all_keys()
+                raise ConfigError(f"{where}: unknown key '{sec}.{name}'"
+                                  f"{_closest(f'{sec}.{name}', full)}")
+
+
+def _validation_message(err: ValidationError, data: dict, where: str) -> str:
+    first = err.errors()[0]
+    loc = [str(p) for p in first["loc"]]
+    key = ".".join(loc)
+    value = first.get("input")
+    allowed = ""
+    if len(loc) == 2 and loc[0] in SECTIONS and loc[1] in SECTIONS[loc[0]].model_fields:
+        allowed = f"; allowed: {key_info(key)['allowed']}"
+    return f"{where}: {key} = {value!r}: {first['msg']}{allowed}"
+
+
+def cross_check(scene: Scene, where: str) -> None:
+    """Checks that involve several keys; each failure names the keys and a value that would do."""
+    s, d, n = scene.system, scene.dynamics, scene.neighbors
+    phi = scene.area_fraction
+    if not scene.initial.file:
+        from granmd.scene import lattice_spacing
+
+        margin = 0.5 * scene.cutoff if scene.silo.enabled else 0.0
+        spacing = lattice_spacing(s.n_particles, s.lx, s.ly, margin, not scene.silo.enabled)[0]
+        if spacing < scene.cutoff:
+            raise ConfigError(
+                f"{where}: the grains do not fit: area fraction N·π(r_c/2)²/(Lx·Ly) = {phi:.3f}; "
+                f"the densest start lattice of {s.n_particles} grains in {s.lx:g} × {s.ly:g} has "
+                f"spacing {spacing:.4g} < r_c = {scene.cutoff:.4g}; enlarge system.lx/system.ly "
+                f"or lower system.n_particles")
+    gdt = d.damping * d.dt
+    if gdt > MAX_GAMMA_DT:
+        raise ConfigError(
+            f"{where}: dynamics.damping·dynamics.dt = {gdt:g} exceeds the explicit damping's stability "
+            f"limit {MAX_GAMMA_DT:.4g}; use dynamics.dt ≤ {MAX_GAMMA_DT / d.damping:.3g}")
+    r_list = n.radius_factor * scene.cutoff
+    if not scene.silo.enabled and r_list > min(s.lx, s.ly) / 2.0:
+        raise ConfigError(
+            f"{where}: neighbour radius neighbors.radius_factor·r_c = {r_list:.4g} exceeds half the "
+            f"smaller box side ({min(s.lx, s.ly) / 2:.4g}); minimum image needs it smaller")
+    if scene.silo.enabled:
+        width = scene.silo.aperture * scene.cutoff
+        if width > s.lx:
+            raise ConfigError(
+                f"{where}: silo.aperture = {scene.silo.aperture:g} grain diameters is {width:.4g} σ, "
+                f"wider than system.lx = {s.lx:g}; use silo.aperture ≤ {s.lx / scene.cutoff:.4g}")
+
+
+def validate(data: dict, where: str) -> Scene:
+    """Validate a raw dict (from TOML plus overrides) into a :class:`Scene`."""
+    _check_unknown(data, where)
+    try:
+        scene = Scene.model_validate(data)
+    except ValidationError as err:
+        raise ConfigError(_validation_message(err, data, where)) from None
+    cross_check(scene, where)
+    return scene
+
+
+def load_scene(path: str | Path | None, overrides: list[str] = ()) -> Scene:
+    """Read a TOML scene file (or the defaults when ``path`` is None) and apply overrides."""
+    where = "defaults" if path is None else str(path)
+    data: dict = {}
+    if path is not None:
+        p = Path(path)
+        if not p.is_file():
+            raise ConfigError(f"{where}: no such scene file")
+        try:
+            data = tomllib.loads(p.read_text(encoding="utf-8"))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+            raise ConfigError(f"{where}: not valid TOML: {err}") from None
+    apply_overrides(data, list(overrides))
+    return validate(data, where)
+
+
+def scene_from_toml_text(text: str, where: str) -> Scene:
+    return validate(tomllib.loads(text), where)
+
+
+def default_scene_toml() -> str:
+    """The complete default scene with one comment per key: what ``granmd config`` prints."""
+    lines = ["# granmd scene: every key with its default. Reduced units m = σ = ε = 1.", ""]
+    for sec, model in SECTIONS.items():
+        lines.append(f"[{sec}]")
+        for name in model.model_fields:
+            info = key_info(f"{sec}.{name}")
+            seed = f" [seed: {info['seed']}]" if info["seed"] else ""
+            unit = f" ({info['unit']})" if info["unit"] else ""
+            lines.append(f"# {info['description']}{unit}; {info['allowed']}{seed}")
+            import tomli_w
+
+            lines.append(tomli_w.dumps({name: info["default"]}).strip())
+        lines.append("")
+    return "\n".join(lines)
+
+
+def keys_markdown() -> str:
+    """The README table of every key."""
+    rows = ["| key | seed input | default | unit | allowed | meaning |", "|---|---|---|---|---|---|"]
+    for key in all_keys():
+        i = key_info(key)
+        default = repr(i["default"]) if isinstance(i["default"], str) else str(i["default"]).lower() \
+            if isinstance(i["default"], bool) else f"{i['default']}"
+        rows.append(f"| `{key}` | {i['seed'] or ''} | {default} | {i['unit']} | {i['allowed']} | "
+                    f"{i['description']} |")
+    return "\n".join(rows)
+

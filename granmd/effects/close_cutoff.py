@@ -1,0 +1,29 @@
+"""Close cutoff (seed safeguard): a pair within ``close_distance`` on both axes feels no force.
+
+The seed skipped the force between particles "within 0.15σ of each other on either axis"; read as
+a near-overlap test, |dx| < d and |dy| < d. Wraps the pair force: a filtered pair contributes no
+force, energy or damping. Each filtered pair evaluation is counted (once per pair and step).
+"""
+
+from granmd.jit import jit
+
+from granmd.effects import Effect
+
+
+class CloseCutoff(Effect):
+    name = "close_cutoff"
+    params = ("close_distance",)
+    counters = ("close_cutoff",)
+
+    def parameter_values(self, scene):
+        return {"close_distance": scene.safeguards.close_distance}
+
+    def pair_filter(self, s, scene):
+        I_D = s.prm["close_distance"]
+
+        @jit(inline="always")
+        def skip(dx, dy, prm):
+            d = prm[I_D]
+            return abs(dx) < d and abs(dy) < d
+
+        return skip

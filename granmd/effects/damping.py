@@ -1,0 +1,32 @@
+"""Viscous damping between touching grains (r < r_c).
+
+F_i = −γ((v_i − v_j)·r̂_ij) r̂_ij: a dashpot along the line of centres, dissipating the power
+γ((v_i − v_j)·r̂_ij)² per pair. Evaluated with x(n+1) and the half-step velocity v(n+1/2), the
+order of LAMMPS ``fix nve`` with ``pair_style dpd/ext/tstat`` at T = 0 (which is this force).
+"""
+
+import numpy as np
+from granmd.jit import jit
+
+from granmd.effects import Effect
+
+
+class PairDamping(Effect):
+    name = "damping"
+    params = ("gamma",)
+
+    def parameter_values(self, scene):
+        return {"gamma": scene.dynamics.damping}
+
+    def pair_term(self, s, scene):
+        I_GAMMA = s.prm["gamma"]
+
+        @jit(inline="always")
+        def term(dx, dy, r2, dvx, dvy, prm):
+            gamma = prm[I_GAMMA]
+            inv_r2 = 1.0 / r2
+            vr = dvx * dx + dvy * dy  # (v_ij · r_ij)
+            c = -gamma * vr * inv_r2  # force = c·r_ij = −γ (v_ij·r̂) r̂
+            return c * dx, c * dy, 0.0, gamma * vr * vr * inv_r2
+
+        return term

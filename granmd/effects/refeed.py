@@ -1,0 +1,70 @@
+"""Re-feed: a grain that left through the aperture is put back at a free spot near the top.
+
+Random x in a band of height r_c below the ceiling, up to ``tries`` attempts a band; when a band
+is full, the next band down. A spot is free when no other grain is within r_c (checked against
+every grain, so the new grain never overlaps). The grain keeps its velocity, as the seed moved
+it "as it would have with periodic boundaries". The energy the move adds,
+ΔU = g·(y_new − y_old) − Σ_j U_ij(old), is returned for the energy budget (the new spot has no
+pair energy). The silo count drops by one per exit, as in the seed; its slope is the flow rate.
+"""
+
+import numpy as np
+from granmd.jit import jit
+
+from granmd import rng as _rng
+from granmd.effects import Effect
+
+TRIES_PER_BAND = 64
+
+
+class Refeed(Effect):
+    name = "refeed"
+    params = ("rc2", "g")
+    counters = ("exited", "silo_count")
+    accumulators = ("refeed_energy",)
+
+    def parameter_values(self, scene):
+        return {"rc2": scene.cutoff**2, "g": scene.silo.gravity}
+
+    def relocate(self, s, scene, pair_energy):
+        I_RC2, I_G = s.prm["rc2"], s.prm["g"]
+        rc = scene.cutoff
+        margin = 0.5 * rc
+
+        @jit
+        def relocate(i, x, prm, state, lx, ly):
+            n = x.shape[0]
+            rc2 = prm[I_RC2]
+            xi, yi = x[i, 0], x[i, 1]
+            u_old = 0.0
+            for j in range(n):
+                if j != i:
+                    dx = xi - x[j, 0]
+                    dy = yi - x[j, 1]
+                    r2 = dx * dx + dy * dy
+                    if r2 < rc2:
+                        u_old += pair_energy(dx, dy, r2, prm)
+            top = ly - margin
+            band = 0
+            while top - band * rc > margin:
+                hi = top - band * rc
+                lo = max(hi - rc, margin)
+                for _ in range(TRIES_PER_BAND):
+                    nx = margin + (lx - 2.0 * margin) * _rng.uniform(state)
+                    ny = lo + (hi - lo) * _rng.uniform(state)
+                    free = True
+                    for j in range(n):
+                        if j != i:
+                            dx = nx - x[j, 0]
+                            dy = ny - x[j, 1]
+                            if dx * dx + dy * dy < rc2:
+                                free = False
+                                break
+                    if free:
+                        x[i, 0] = nx
+                        x[i, 1] = ny
+                        return True, prm[I_G] * (ny - yi) - u_old
+                band += 1
+            return False, 0.0
+
+        return relocate

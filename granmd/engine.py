@@ -1,0 +1,546 @@
+"""The engine: assemble the scene's enabled effects into one jitted step kernel.
+
+Structure is fixed at compile time, numbers at run time (PyMPDATA's pattern): which effects run,
+the boundary kind and serial/parallel are the kernel's cache key; every number (γ, g, dt,
+aperture, box) sits in the float array ``prm``, so a sweep over numbers compiles once. A hook
+that no enabled effect provides is never called: its guard is a compile-time constant and the
+branch is pruned, so a disabled effect leaves no code in the kernel.
+
+One step, n → n+1 (velocity Verlet; the order of LAMMPS ``fix nve``):
+
+1. half kick  v(n+½) = v(n) + ½dt·F(n);  drift  x(n+1) = x(n) + dt·v(n+½);
+2. boundary: periodic wrap, or silo walls (reflection, exit through the aperture);
+3. grains that left are re-fed at the top;
+4. neighbour list rebuilt when due (interval, displacement beyond half the skin, or a re-feed);
+5. forces F(n+1) from x(n+1) and v(n+½): pair terms (LJ, damping) behind the pair filter
+   (close cutoff), one-body terms (gravity); pair and grain dt limits (slow time down, adaptive);
+6. half kick  v(n+1) = v(n+½) + ½dt·F(n+1);
+7. end-of-step effects: kicks, temperature reduction;
+8. step and time advance; the next dt is the scene's dt or the smallest limit from 5–6;
+9. every ``observables_every`` steps: energies, temperature, histograms, stop condition and
+   KE-jump guard; every ``steps_per_display`` steps: a frame into the frame buffer.
+
+The chunk returns to Python with a status when the requested step is reached, a buffer is full,
+a stop condition is met, or a guard fires (non-finite state, grain outside the box, KE jump,
+nowhere to re-feed).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import prange
+
+from granmd.jit import jit
+
+from granmd.effects import Slots, enabled_effects
+from granmd.neighbors import make_builder
+from granmd.space import make_space
+
+# --- status codes returned by a chunk -------------------------------------------------------
+END, OBS_FULL, FRAMES_FULL, EVENTS_FULL, STOP_TEMPERATURE = 0, 1, 2, 3, 4
+FAULT_NONFINITE, FAULT_OUTSIDE, FAULT_KE_JUMP, FAULT_REFEED = 10, 11, 12, 13
+STATUS_NAMES = {
+    END: "end", OBS_FULL: "observables buffer full", FRAMES_FULL: "frame buffer full",
+    EVENTS_FULL: "event log full", STOP_TEMPERATURE: "temperature target reached",
+    FAULT_NONFINITE: "non-finite position or velocity", FAULT_OUTSIDE: "grain outside the box",
+    FAULT_KE_JUMP: "kinetic-energy jump", FAULT_REFEED: "no free spot to re-feed a grain",
+}
+
+# --- run-time numbers every kernel reads ----------------------------------------------------
+ENGINE_PARAMS = ("lx", "ly", "dt", "rc2", "r_list", "half_skin2", "interval", "obs_every",
+                 "frame_every", "stop_temperature", "ke_jump_factor", "ke_floor", "hist_width",
+                 "hist_vmin")
+# --- integer counters and float accumulators the engine keeps -------------------------------
+ENGINE_COUNTERS = ("step", "since_build", "builds_interval", "builds_displacement",
+                   "builds_forced", "slowed_steps", "time_ref_step", "obs_pending",
+                   "frames_pending", "fault_particle")
+ENGINE_ACCUMULATORS = ("time_ref", "dt_current", "power", "dissipated_work", "last_ke")
+
+#: Columns of one row of the observables buffer.
+OBS_COLUMNS = ("step", "time", "temperature", "kinetic_energy", "potential_energy",
+               "total_energy", "gravitational_energy", "dissipated_work", "kick_energy",
+               "safeguard_energy", "refeed_energy", "silo_count", "exited")
+
+
+@dataclass
+class Kernel:
+    """A compiled kernel for one structure, with the slot tables that index its arrays."""
+
+    effects: list
+    slots: Slots
+    init: object
+    run_chunk: object
+    structure: tuple
+    names: list = field(default_factory=list)
+
+    def pack_params(self, scene, extra: dict) -> np.ndarray:
+        values = dict(extra)
+        for e in self.effects:
+            values.update(e.parameter_values(scene))
+        prm = np.zeros(len(self.slots.prm))
+        for name, i in self.slots.prm.items():
+            prm[i] = values[name]
+        return prm
+
+
+def _assign(names_iter) -> dict:
+    out: dict = {}
+    for name in names_iter:
+        out.setdefault(name, len(out))
+    return out
+
+
+def _sum_pair(a, b):
+    @jit(inline="always")
+    def both(dx, dy, r2, dvx, dvy, prm):
+        ax, ay, au, ap = a(dx, dy, r2, dvx, dvy, prm)
+        bx, by, bu, bp = b(dx, dy, r2, dvx, dvy, prm)
+        return ax + bx, ay + by, au + bu, ap + bp
+
+    return both
+
+
+def _either(a, b):
+    @jit(inline="always")
+    def any_(dx, dy, prm):
+        return a(dx, dy, prm) or b(dx, dy, prm)
+
+    return any_
+
+
+def _min_pair(a, b):
+    @jit(inline="always")
+    def smallest(dx, dy, r2, dvx, dvy, prm):
+        return min(a(dx, dy, r2, dvx, dvy, prm), b(dx, dy, r2, dvx, dvy, prm))
+
+    return smallest
+
+
+def _min_particle(a, b):
+    @jit(inline="always")
+    def smallest(vx, vy, prm):
+        return min(a(vx, vy, prm), b(vx, vy, prm))
+
+    return smallest
+
+
+def _then(a, b):
+    @jit(inline="always")
+    def both(step, x, v, prm, state, facc, icnt, events):
+        a(step, x, v, prm, state, facc, icnt, events)
+        b(step, x, v, prm, state, facc, icnt, events)
+
+    return both
+
+
+def _chain(fns, combine):
+    if not fns:
+        return None
+    out = fns[0]
+    for fn in fns[1:]:
+        out = combine(out, fn)
+    return out
+
+
+@jit(inline="always")
+def _no_pair_filter(dx, dy, prm):
+    return False
+
+
+@jit(inline="always")
+def _no_dt_limit_pair(dx, dy, r2, dvx, dvy, prm):
+    return np.inf
+
+
+@jit(inline="always")
+def _no_dt_limit_particle(vx, vy, prm):
+    return np.inf
+
+
+@jit(inline="always")
+def _no_external(x, y, prm):
+    return 0.0, 0.0, 0.0
+
+
+@jit(inline="always")
+def _no_wall(x, y, vx, vy, prm, lx, ly):
+    return x, y, vx, vy, False
+
+
+@jit
+def _no_relocate(i, x, prm, state, lx, ly):
+    return False, 0.0
+
+
+@jit(inline="always")
+def _no_end_of_step(step, x, v, prm, state, facc, icnt, events):
+    pass
+
+
+def _hooks(effects, name, slots, scene, *args):
+    return [getattr(e, name)(slots, scene, *args) for e in effects if hasattr(e, name)]
+
+
+_KERNELS: dict = {}
+
+
+def structure_of(scene, parallel: bool) -> tuple:
+    """The compile-time structure of a scene: its kernel's cache key."""
+    return (tuple(e.key(scene) for e in enabled_effects(scene)), not scene.silo.enabled, parallel)
+
+
+def kernel_for(scene, parallel: bool = False) -> Kernel:
+    """The kernel for ``scene``'s structure, compiled once per process (and cached on disk)."""
+    key = structure_of(scene, parallel)
+    if key not in _KERNELS:
+        _KERNELS[key] = _build(scene, parallel, key)
+    return _KERNELS[key]
+
+
+def _build(scene, parallel: bool, key) -> Kernel:
+    effects = enabled_effects(scene)
+    periodic = not scene.silo.enabled
+    slots = Slots(
+        prm=_assign(list(ENGINE_PARAMS) + [p for e in effects for p in e.params]),
+        counter=_assign(list(ENGINE_COUNTERS) + [c for e in effects for c in e.counters]),
+        accumulator=_assign(list(ENGINE_ACCUMULATORS) + [a for e in effects for a in e.accumulators]),
+    )
+    P, C, A = slots.prm, slots.counter, slots.accumulator
+
+    pair = _chain(_hooks(effects, "pair_term", slots, scene), _sum_pair)
+    filters = _hooks(effects, "pair_filter", slots, scene)
+    pair_dt = _hooks(effects, "pair_dt_limit", slots, scene)
+    particle_dt = _hooks(effects, "particle_dt_limit", slots, scene)
+    externals = _hooks(effects, "external", slots, scene)
+    walls = _hooks(effects, "wall", slots, scene)
+    ends = _hooks(effects, "end_of_step", slots, scene)
+
+    HAS_FILTER = bool(filters)
+    HAS_PAIR_DT = bool(pair_dt)
+    HAS_PARTICLE_DT = bool(particle_dt)
+    HAS_DT_LIMIT = HAS_PAIR_DT or HAS_PARTICLE_DT
+    HAS_EXTERNAL = bool(externals)
+    HAS_WALLS = bool(walls)
+    HAS_END = bool(ends)
+    pair_filter = _chain(filters, _either) or _no_pair_filter
+    pair_dt_limit = _chain(pair_dt, _min_pair) or _no_dt_limit_pair
+    particle_dt_limit = _chain(particle_dt, _min_particle) or _no_dt_limit_particle
+    external = externals[0] if externals else _no_external
+    wall = walls[0] if walls else _no_wall
+    end_of_step = _chain(ends, _then) or _no_end_of_step
+
+    @jit(inline="always")
+    def pair_energy(dx, dy, r2, prm):
+        """U_ij of one pair at rest (the energy a re-feed removes)."""
+        if HAS_FILTER and pair_filter(dx, dy, prm):
+            return 0.0
+        return pair(dx, dy, r2, 0.0, 0.0, prm)[2]
+
+    relocators = _hooks(effects, "relocate", slots, scene, pair_energy)
+    HAS_REFEED = bool(relocators)
+    relocate = relocators[0] if relocators else _no_relocate
+
+    displacement, wrap = make_space(periodic)
+    build_list = make_builder(displacement, periodic, parallel)
+
+    P_LX, P_LY, P_DT, P_RC2, P_RL = P["lx"], P["ly"], P["dt"], P["rc2"], P["r_list"]
+    P_HS2, P_INT, P_OBS, P_FRAME = P["half_skin2"], P["interval"], P["obs_every"], P["frame_every"]
+    P_STOP, P_JUMP, P_HW, P_HV = P["stop_temperature"], P["ke_jump_factor"], P["hist_width"], P["hist_vmin"]
+    P_FLOOR = P["ke_floor"]
+    C_STEP, C_SINCE, C_BI, C_BD, C_BF = (C["step"], C["since_build"], C["builds_interval"],
+                                         C["builds_displacement"], C["builds_forced"])
+    C_SLOW, C_TREF, C_OBS, C_FRAMES, C_FAULT = (C["slowed_steps"], C["time_ref_step"],
+                                                C["obs_pending"], C["frames_pending"],
+                                                C["fault_particle"])
+    C_EXIT = C.get("exited", -1)
+    C_SILO = C.get("silo_count", -1)
+    C_EVENTS = C.get("events_pending", -1)
+    C_CLOSE = C.get("close_cutoff", -1)
+    HAS_EVENTS = C_EVENTS >= 0
+    A_TREF, A_DT, A_POW, A_DISS, A_LASTKE = (A["time_ref"], A["dt_current"], A["power"],
+                                             A["dissipated_work"], A["last_ke"])
+    A_KICK = A.get("kick_energy", -1)
+    A_SAFE = A.get("safeguard_energy", -1)
+    A_REFEED = A.get("refeed_energy", -1)
+
+    @jit(parallel=parallel)
+    def compute_forces(x, v, f, pe, pw, dtl, ncl, nbr, nnb, prm):
+        """F(n+1) from x(n+1), v(n+½); per grain: ½ΣU_ij, ½Σ power, pair dt limit, filtered."""
+        n = x.shape[0]
+        lx = prm[P_LX]
+        ly = prm[P_LY]
+        rc2 = prm[P_RC2]
+        for i in prange(n):
+            xi = x[i, 0]
+            yi = x[i, 1]
+            vxi = v[i, 0]
+            vyi = v[i, 1]
+            fx = 0.0
+            fy = 0.0
+            u = 0.0
+            pwr = 0.0
+            lim = np.inf
+            nc = 0
+            for k in range(nnb[i]):
+                j = nbr[i, k]
+                dx, dy = displacement(xi, yi, x[j, 0], x[j, 1], lx, ly)
+                r2 = dx * dx + dy * dy
+                if r2 < rc2:
+                    dvx = vxi - v[j, 0]
+                    dvy = vyi - v[j, 1]
+                    if HAS_PAIR_DT:
+                        lim = min(lim, pair_dt_limit(dx, dy, r2, dvx, dvy, prm))
+                    if HAS_FILTER:
+                        if pair_filter(dx, dy, prm):
+                            nc += 1
+                            continue
+                    ax, ay, au, ap = pair(dx, dy, r2, dvx, dvy, prm)
+                    fx += ax
+                    fy += ay
+                    u += au
+                    pwr += ap
+            if HAS_EXTERNAL:
+                ex, ey, eu = external(xi, yi, prm)
+                fx += ex
+                fy += ey
+            f[i, 0] = fx
+            f[i, 1] = fy
+            pe[i] = 0.5 * u
+            pw[i] = 0.5 * pwr
+            if HAS_PAIR_DT:
+                dtl[i] = lim
+            if HAS_FILTER:
+                ncl[i] = nc
+
+    @jit
+    def reduce_forces(pw, dtl, ncl, prm, icnt):
+        """Serial sums (order fixed, so results do not depend on threads): power, dt limit."""
+        n = pw.shape[0]
+        power = 0.0
+        for i in range(n):
+            power += pw[i]
+        lim = np.inf
+        if HAS_DT_LIMIT:
+            for i in range(n):
+                lim = min(lim, dtl[i])
+        if HAS_FILTER:
+            nc = 0
+            for i in range(n):
+                nc += ncl[i]
+            icnt[C_CLOSE] += nc // 2
+        return power, lim
+
+    @jit
+    def observe(x, v, pe, prm, icnt, facc, hist, obs):
+        """Append one row of observables; fill the histograms. Returns KE."""
+        n = x.shape[0]
+        ke = 0.0
+        for i in range(n):
+            ke += 0.5 * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
+        u = 0.0
+        for i in range(n):
+            u += pe[i]
+        ug = 0.0
+        if HAS_EXTERNAL:
+            for i in range(n):
+                ug += external(x[i, 0], x[i, 1], prm)[2]
+        w = prm[P_HW]
+        vmin = prm[P_HV]
+        nb = hist.shape[1] - 2
+        for i in range(n):
+            for a in range(3):
+                if a < 2:
+                    val = v[i, a]
+                    b = (val - vmin) / w
+                else:
+                    val = np.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
+                    b = val / w
+                if b < 0.0:
+                    hist[a, 0] += 1
+                elif b >= nb:
+                    hist[a, nb + 1] += 1
+                else:
+                    hist[a, int(b) + 1] += 1
+        row = icnt[C_OBS]
+        step = icnt[C_STEP]
+        obs[row, 0] = step
+        obs[row, 1] = facc[A_TREF] + (step - icnt[C_TREF]) * facc[A_DT]
+        obs[row, 2] = ke / n
+        obs[row, 3] = ke
+        obs[row, 4] = u
+        obs[row, 5] = ke + u
+        obs[row, 6] = ug
+        obs[row, 7] = facc[A_DISS]
+        obs[row, 8] = facc[A_KICK] if A_KICK >= 0 else 0.0
+        obs[row, 9] = facc[A_SAFE] if A_SAFE >= 0 else 0.0
+        obs[row, 10] = facc[A_REFEED] if A_REFEED >= 0 else 0.0
+        obs[row, 11] = icnt[C_SILO] if C_SILO >= 0 else 0
+        obs[row, 12] = icnt[C_EXIT] if C_EXIT >= 0 else 0
+        icnt[C_OBS] = row + 1
+        return ke
+
+    @jit
+    def store_frame(x, v, icnt, facc, fstep, ftime, fx, fv):
+        k = icnt[C_FRAMES]
+        step = icnt[C_STEP]
+        fstep[k] = step
+        ftime[k] = facc[A_TREF] + (step - icnt[C_TREF]) * facc[A_DT]
+        fx[k, :, :] = x
+        fv[k, :, :] = v
+        icnt[C_FRAMES] = k + 1
+
+    @jit(parallel=parallel)
+    def kick_drift(x, v, f, xb, d2, flag, prm, dt):
+        n = x.shape[0]
+        lx = prm[P_LX]
+        ly = prm[P_LY]
+        h = 0.5 * dt
+        for i in prange(n):
+            vx = v[i, 0] + h * f[i, 0]
+            vy = v[i, 1] + h * f[i, 1]
+            px = x[i, 0] + dt * vx
+            py = x[i, 1] + dt * vy
+            px, py = wrap(px, py, lx, ly)
+            out = 0
+            if HAS_WALLS:
+                px, py, vx, vy, gone = wall(px, py, vx, vy, prm, lx, ly)
+                if gone:
+                    out = 1
+            if out == 0 and not (0.0 <= px <= lx and 0.0 <= py <= ly):
+                out = 2
+            x[i, 0] = px
+            x[i, 1] = py
+            v[i, 0] = vx
+            v[i, 1] = vy
+            flag[i] = out
+            ddx, ddy = displacement(px, py, xb[i, 0], xb[i, 1], lx, ly)
+            d2[i] = ddx * ddx + ddy * ddy
+
+    @jit(parallel=parallel)
+    def half_kick(v, f, dtl, prm, dt):
+        h = 0.5 * dt
+        for i in prange(v.shape[0]):
+            v[i, 0] += h * f[i, 0]
+            v[i, 1] += h * f[i, 1]
+            if HAS_PARTICLE_DT:
+                dtl[i] = min(dtl[i], particle_dt_limit(v[i, 0], v[i, 1], prm)) if HAS_PAIR_DT \
+                    else particle_dt_limit(v[i, 0], v[i, 1], prm)
+
+    @jit
+    def init(x, v, f, xb, nbr, nnb, sc, isc, prm, icnt, facc, hist, obs, fstep, ftime, fx, fv):
+        """State at step 0: list, forces, the first observation and frame."""
+        nbr = build_list(x, prm[P_LX], prm[P_LY], prm[P_RL], nbr, nnb)
+        xb[:] = x
+        compute_forces(x, v, f, sc[0], sc[1], sc[2], isc[0], nbr, nnb, prm)
+        half_kick(v, f, sc[2], prm, 0.0)  # v unchanged; fills the grains' dt limits
+        power, lim = reduce_forces(sc[1], sc[2], isc[0], prm, icnt)
+        facc[A_POW] = power
+        facc[A_DT] = min(prm[P_DT], lim)
+        facc[A_LASTKE] = observe(x, v, sc[0], prm, icnt, facc, hist, obs)
+        store_frame(x, v, icnt, facc, fstep, ftime, fx, fv)
+        return nbr
+
+    @jit
+    def run_chunk(x, v, f, xb, nbr, nnb, sc, isc, prm, icnt, facc, rng, hist, events, obs,
+                  fstep, ftime, fx, fv, end_step):
+        """Advance until ``end_step``, a full buffer, a stop condition or a fault."""
+        n = x.shape[0]
+        pe = sc[0]
+        pw = sc[1]
+        dtl = sc[2]
+        d2 = sc[3]
+        ncl = isc[0]
+        flag = isc[1]
+        lx = prm[P_LX]
+        ly = prm[P_LY]
+        interval = int(prm[P_INT])
+        obs_every = int(prm[P_OBS])
+        frame_every = int(prm[P_FRAME])
+        dt0 = prm[P_DT]
+        while icnt[C_STEP] < end_step:
+            if HAS_EVENTS and icnt[C_EVENTS] + n > events.shape[0]:
+                return EVENTS_FULL, nbr
+            dt = facc[A_DT]
+            # 1-2. half kick, drift, boundary
+            facc[A_DISS] += 0.5 * dt * facc[A_POW]
+            kick_drift(x, v, f, xb, d2, flag, prm, dt)
+            most = 0.0
+            moved = False
+            for i in range(n):
+                if not (d2[i] < 1e300):
+                    icnt[C_FAULT] = i
+                    return FAULT_NONFINITE, nbr
+                if flag[i] == 2:
+                    icnt[C_FAULT] = i
+                    return FAULT_OUTSIDE, nbr
+                most = max(most, d2[i])
+            # 3. re-feed grains that left through the aperture
+            if HAS_REFEED:
+                for i in range(n):
+                    if flag[i] == 1:
+                        ok, du = relocate(i, x, prm, rng, lx, ly)
+                        if not ok:
+                            icnt[C_FAULT] = i
+                            return FAULT_REFEED, nbr
+                        facc[A_REFEED] += du
+                        icnt[C_EXIT] += 1
+                        icnt[C_SILO] -= 1
+                        moved = True
+            # 4. neighbour list
+            icnt[C_SINCE] += 1
+            rebuild = True
+            if icnt[C_SINCE] >= interval:
+                icnt[C_BI] += 1
+            elif most > prm[P_HS2]:
+                icnt[C_BD] += 1
+            elif moved:
+                icnt[C_BF] += 1
+            else:
+                rebuild = False
+            if rebuild:
+                nbr = build_list(x, lx, ly, prm[P_RL], nbr, nnb)
+                xb[:] = x
+                icnt[C_SINCE] = 0
+            # 5-6. forces at x(n+1), v(n+1/2); second half kick
+            compute_forces(x, v, f, pe, pw, dtl, ncl, nbr, nnb, prm)
+            half_kick(v, f, dtl, prm, dt)
+            power, lim = reduce_forces(pw, dtl, ncl, prm, icnt)
+            facc[A_POW] = power
+            facc[A_DISS] += 0.5 * dt * power
+            # 7. end-of-step effects
+            step = icnt[C_STEP] + 1
+            if HAS_END:
+                end_of_step(step, x, v, prm, rng, facc, icnt, events)
+            # 8. step, time, next dt
+            icnt[C_STEP] = step
+            if dt < dt0:
+                icnt[C_SLOW] += 1
+            if HAS_DT_LIMIT:
+                new_dt = min(dt0, lim)
+                if new_dt != dt:
+                    facc[A_TREF] = facc[A_TREF] + (step - icnt[C_TREF]) * dt
+                    icnt[C_TREF] = step
+                    facc[A_DT] = new_dt
+            # 9. observables and frames
+            status = -1
+            if step % obs_every == 0:
+                ke = observe(x, v, pe, prm, icnt, facc, hist, obs)
+                if prm[P_JUMP] > 0.0 and ke > prm[P_JUMP] * max(facc[A_LASTKE], prm[P_FLOOR]):
+                    icnt[C_FAULT] = -1
+                    return FAULT_KE_JUMP, nbr
+                facc[A_LASTKE] = ke
+                if ke / n <= prm[P_STOP]:
+                    status = STOP_TEMPERATURE
+                elif icnt[C_OBS] == obs.shape[0]:
+                    status = OBS_FULL
+            if step % frame_every == 0:
+                store_frame(x, v, icnt, facc, fstep, ftime, fx, fv)
+                if status < 0 and icnt[C_FRAMES] == fx.shape[0]:
+                    status = FRAMES_FULL
+            if status >= 0:
+                return status, nbr
+        return END, nbr
+
+    return Kernel(effects=effects, slots=slots, init=init, run_chunk=run_chunk, structure=key)

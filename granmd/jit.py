@@ -1,0 +1,47 @@
+"""``jit``: numba's ``njit`` for kernel pieces made in factories, with an on-disk cache that works.
+
+numba keys its cache of a closure on the pickled closure cells; a captured jitted function
+pickles with a random per-process UUID, so kernels assembled from closures would miss the cache
+in every new process. Here each dispatcher gets a UUID derived from its module, name and closure
+contents (nested dispatchers by their own derived UUID), so the same structure gives the same
+key in every process and a second run starts from the cache.
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+from numba import njit
+from numba.core.dispatcher import Dispatcher
+
+
+def _describe(value) -> str:
+    if isinstance(value, Dispatcher):
+        return "dispatcher:" + value._uuid
+    if isinstance(value, (tuple, list)):
+        return "(" + ",".join(_describe(v) for v in value) + ")"
+    return f"{type(value).__name__}:{value!r}"
+
+
+def jit(fn=None, **options):
+    """``njit(cache=True, **options)`` with a deterministic identity (see module docstring)."""
+
+    def wrap(f):
+        dispatcher = njit(cache=True, **options)(f)
+        cells = dict(zip(f.__code__.co_freevars, f.__closure__ or ()))
+        parts = [f.__module__, f.__qualname__, repr(sorted(options.items()))]
+        for name, cell in cells.items():
+            try:
+                parts.append(f"{name}={_describe(cell.cell_contents)}")
+            except ValueError:
+                raise RuntimeError(f"{f.__qualname__} uses {name!r} before it is defined") from None
+        text = "|".join(parts)
+        uid = hashlib.sha256(text.encode()).hexdigest()
+        digest = f"{uid[:8]}-{uid[8:12]}-{uid[12:16]}-{uid[16:20]}-{uid[20:32]}"
+        existing = Dispatcher._memo.get(digest)
+        if existing is not None:
+            return existing
+        dispatcher._set_uuid(digest)
+        return dispatcher
+
+    return wrap(fn) if fn is not None else wrap

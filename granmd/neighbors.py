@@ -1,0 +1,107 @@
+"""Verlet neighbour list built in O(N) from a cell list.
+
+Every grain lists every other grain within r_list = radius_factor·r_c (a *full* list: each grain
+sums its own force, so the force loop has no write conflicts and its sums do not depend on the
+number of threads). The list is rebuilt every ``interval`` steps and whenever the largest
+displacement since the last build exceeds half the skin r_list − r_c: two grains can then have
+closed the skin between them, so no interacting pair is ever missed (Allen & Tildesley §5.3).
+
+Cells have side ≥ r_list; a periodic dimension with fewer than three cells is one cell, so no
+cell is visited twice. The list is a 2-D array ``nbr[i, :nnb[i]]``; when a grain has more
+neighbours than the array holds, the builder allocates a wider one and returns it.
+"""
+
+import numpy as np
+from numba import prange
+
+from granmd.jit import jit
+
+
+def make_builder(displacement, periodic: bool, parallel: bool):
+    """Return ``build(x, lx, ly, r_list, nbr, nnb) -> nbr`` for one boundary kind."""
+
+    @jit(parallel=parallel)
+    def fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, ncx, ncy, wx, wy):
+        n = x.shape[0]
+        cap = nbr.shape[1]
+        for i in prange(n):
+            xi, yi = x[i, 0], x[i, 1]
+            cx = min(max(int(xi / wx), 0), ncx - 1)
+            cy = min(max(int(yi / wy), 0), ncy - 1)
+            count = 0
+            for oy in range(-1, 2):
+                ky = cy + oy
+                if ncy == 1:
+                    if oy != 0:
+                        continue
+                elif periodic:
+                    ky = (ky + ncy) % ncy
+                elif ky < 0 or ky >= ncy:
+                    continue
+                for ox in range(-1, 2):
+                    kx = cx + ox
+                    if ncx == 1:
+                        if ox != 0:
+                            continue
+                    elif periodic:
+                        kx = (kx + ncx) % ncx
+                    elif kx < 0 or kx >= ncx:
+                        continue
+                    c = ky * ncx + kx
+                    for p in range(cell_start[c], cell_start[c + 1]):
+                        j = order[p]
+                        if j == i:
+                            continue
+                        dx, dy = displacement(xi, yi, x[j, 0], x[j, 1], lx, ly)
+                        if dx * dx + dy * dy < r_list2:
+                            if count < cap:
+                                nbr[i, count] = j
+                            count += 1
+            nnb[i] = count
+
+    @jit
+    def build(x, lx, ly, r_list, nbr, nnb):
+        n = x.shape[0]
+        ncx = max(int(lx / r_list), 1)
+        ncy = max(int(ly / r_list), 1)
+        if periodic:
+            if ncx < 3:
+                ncx = 1
+            if ncy < 3:
+                ncy = 1
+        wx = lx / ncx
+        wy = ly / ncy
+        ncell = ncx * ncy
+        # counting sort of grains by cell: order[cell_start[c]:cell_start[c+1]] are in cell c
+        cell_of = np.empty(n, np.int64)
+        cell_start = np.zeros(ncell + 1, np.int64)
+        for i in range(n):
+            cx = min(max(int(x[i, 0] / wx), 0), ncx - 1)
+            cy = min(max(int(x[i, 1] / wy), 0), ncy - 1)
+            c = cy * ncx + cx
+            cell_of[i] = c
+            cell_start[c + 1] += 1
+        for c in range(ncell):
+            cell_start[c + 1] += cell_start[c]
+        fillp = cell_start[:-1].copy()
+        order = np.empty(n, np.int64)
+        for i in range(n):
+            c = cell_of[i]
+            order[fillp[c]] = i
+            fillp[c] += 1
+        r_list2 = r_list * r_list
+        fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, ncx, ncy, wx, wy)
+        most = 0
+        for i in range(n):
+            most = max(most, nnb[i])
+        if most > nbr.shape[1]:
+            nbr = np.empty((n, most + most // 4 + 4), np.int32)
+            fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, ncx, ncy, wx, wy)
+        return nbr
+
+    return build
+
+
+def initial_capacity(n: int, density: float, r_list: float) -> int:
+    """Neighbours per grain to allocate at first: 1.5× the mean count in a disk of r_list, + 8."""
+    return int(1.5 * density * np.pi * r_list**2) + 8

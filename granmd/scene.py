@@ -1,0 +1,293 @@
+"""From a validated scene to what the kernel needs: run-time numbers and the initial state.
+
+Initial state (a fresh start): random positions with no pair closer than r_c by random
+sequential insertion; when insertion cannot place every grain (or the area fraction is beyond
+what it reaches, ≈ 0.547 in 2D), a jittered triangular lattice. Velocities of equal magnitude
+in random directions, total momentum removed, then rescaled so the mean kinetic energy per grain
+is exactly ``initial_ke``. Or the last frame of an H5MD file (``initial.file``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from granmd import rng as _rng
+from granmd.errors import InputFileError
+
+#: Above this area fraction random insertion is not tried (its 2D jamming limit is ≈ 0.547).
+RSA_MAX_AREA_FRACTION = 0.45
+#: Insertion attempts per grain before falling back to the lattice.
+RSA_ATTEMPTS_PER_GRAIN = 200
+#: Closest pair an ``initial.file`` may contain, in σ: U_sf(0.8σ) ≈ 43ε, already four times the
+#: seed's kinetic energy per grain; closer starts would be thrown apart with huge speeds.
+MIN_START_DISTANCE = 0.8
+#: Most histogram bins; beyond it the bin width is widened (large N makes 2·KE/N tiny).
+MAX_HISTOGRAM_BINS = 100_000
+
+
+@dataclass
+class InitialState:
+    x: np.ndarray
+    v: np.ndarray
+    placement: str  # "random", "lattice" or "file"
+    note: str = ""
+
+
+def temperature_scale(scene) -> float:
+    """An energy scale per grain for histogram ranges and the KE-jump guard floor."""
+    t = max(scene.system.initial_ke, 1.0)
+    if scene.kicks.enabled:
+        t = max(t, scene.kicks.desired_ke)
+    if scene.silo.enabled:
+        t = max(t, scene.silo.gravity * scene.system.ly)
+    return t
+
+
+def histogram_bins(scene) -> tuple[float, float, int]:
+    """(bin width, lowest v_x/v_y edge, number of bins) of the velocity histograms.
+
+    The seed's bin width 2·initial_ke/N, over ±8√T (T the scene's temperature scale: eight
+    standard deviations of a velocity component); widened when that needs more than
+    MAX_HISTOGRAM_BINS bins.
+    """
+    s = scene.system
+    vmax = 8.0 * math.sqrt(temperature_scale(scene))
+    width = 2.0 * (s.initial_ke if s.initial_ke > 0 else temperature_scale(scene)) / s.n_particles
+    nbins = math.ceil(2.0 * vmax / width)
+    if nbins > MAX_HISTOGRAM_BINS:
+        nbins = MAX_HISTOGRAM_BINS
+        width = 2.0 * vmax / nbins
+    return width, -0.5 * nbins * width, nbins
+
+
+def engine_numbers(scene) -> dict[str, float]:
+    """The engine's own run-time numbers (see ``granmd.engine.ENGINE_PARAMS``)."""
+    s, n, o = scene.system, scene.neighbors, scene.output
+    rc = scene.cutoff
+    r_list = n.radius_factor * rc
+    width, vmin, _ = histogram_bins(scene)
+    return {
+        "lx": s.lx, "ly": s.ly, "dt": scene.dynamics.dt, "rc2": rc * rc, "r_list": r_list,
+        "half_skin2": (0.5 * (r_list - rc)) ** 2, "interval": float(n.interval),
+        "obs_every": float(o.observables_every), "frame_every": float(o.steps_per_display),
+        "stop_temperature": -1.0,  # set by the run from the initial temperature
+        "ke_jump_factor": scene.guards.ke_jump_factor,
+        "ke_floor": s.n_particles * temperature_scale(scene),
+        "hist_width": width, "hist_vmin": vmin,
+    }
+
+
+@njit(cache=True)
+def _insert_random(n, lx, ly, margin, rc, periodic, attempts, state):
+    """Random sequential insertion on a cell grid of side ≥ r_c. Returns (x, placed)."""
+    x = np.empty((n, 2))
+    ncx = max(int(lx / rc), 1)
+    ncy = max(int(ly / rc), 1)
+    wx = lx / ncx
+    wy = ly / ncy
+    cap = 8
+    grid = -np.ones((ncy, ncx, cap), np.int64)
+    fill = np.zeros((ncy, ncx), np.int64)
+    rc2 = rc * rc
+    placed = 0
+    tries = 0
+    while placed < n and tries < attempts:
+        tries += 1
+        px = margin + (lx - 2.0 * margin) * _rng.uniform(state)
+        py = margin + (ly - 2.0 * margin) * _rng.uniform(state)
+        cx = min(int(px / wx), ncx - 1)
+        cy = min(int(py / wy), ncy - 1)
+        ok = True
+        for oy in range(-1, 2):
+            ky = cy + oy
+            if periodic:
+                ky %= ncy
+            elif ky < 0 or ky >= ncy:
+                continue
+            for ox in range(-1, 2):
+                kx = cx + ox
+                if periodic:
+                    kx %= ncx
+                elif kx < 0 or kx >= ncx:
+                    continue
+                for m in range(fill[ky, kx]):
+                    j = grid[ky, kx, m]
+                    dx = px - x[j, 0]
+                    dy = py - x[j, 1]
+                    if periodic:
+                        dx -= lx * np.rint(dx / lx)
+                        dy -= ly * np.rint(dy / ly)
+                    if dx * dx + dy * dy < rc2:
+                        ok = False
+                        break
+                if not ok:
+                    break
+            if not ok:
+                break
+        if ok and fill[cy, cx] < cap:
+            x[placed, 0] = px
+            x[placed, 1] = py
+            grid[cy, cx, fill[cy, cx]] = placed
+            fill[cy, cx] += 1
+            placed += 1
+    return x, placed
+
+
+def lattice_spacing(n, lx, ly, margin, periodic):
+    """(closest site distance, nx, ny, sx, sy) of the best row lattice holding n sites: rows
+    alternately shifted by half a spacing (a stretched triangular lattice), the row count chosen
+    to maximise the closest distance."""
+    w, h = lx - 2 * margin, ly - 2 * margin
+    best = None
+    ny0 = math.sqrt(n * h / max(w, 1e-300))
+    for ny in range(max(1, int(ny0 / 3)), min(n, int(3 * ny0) + 2) + 1):
+        nx = math.ceil(n / ny)
+        sx = lx / nx if periodic else w / (nx + 0.5)
+        sy = ly / ny if periodic else h / ny
+        dmin = min(sx, math.hypot(0.5 * sx, sy), 2 * sy) if ny > 1 else sx
+        if periodic and ny % 2 == 1 and ny > 1:
+            dmin = min(dmin, sy)  # rows 0 and ny−1 are unshifted neighbours across the edge
+        if periodic and ny == 1:
+            dmin = min(dmin, ly)
+        if best is None or dmin > best[0]:
+            best = (dmin, nx, ny, sx, sy)
+    return best
+
+
+def _lattice(n, lx, ly, margin, rc, periodic, state):
+    """N sites of :func:`lattice_spacing`'s lattice drawn at random, each jittered within a disk
+    that keeps every pair at least r_c apart."""
+    dmin, nx, ny, sx, sy = lattice_spacing(n, lx, ly, margin, periodic)
+    if dmin < rc:
+        return None, dmin
+    iy, ix = np.divmod(np.arange(nx * ny), nx)
+    shift = 0.5 * (iy % 2)
+    if periodic:
+        sites = np.stack([(ix + shift) * sx, (iy + 0.5) * sy], axis=1)
+    else:
+        sites = np.stack([margin + (ix + shift + 0.25) * sx, margin + (iy + 0.5) * sy], axis=1)
+    # choose N of the sites at random (Fisher–Yates on the run's generator)
+    idx = np.arange(len(sites))
+    for k in range(len(idx) - 1, 0, -1):
+        j = _rng.below(state, k + 1)
+        idx[k], idx[j] = idx[j], idx[k]
+    x = sites[np.sort(idx[:n])].copy()
+    jitter = 0.5 * (dmin - rc) * 0.999
+    for i in range(n):
+        r = jitter * math.sqrt(_rng.uniform(state))
+        a = 2 * math.pi * _rng.uniform(state)
+        x[i, 0] += r * math.cos(a)
+        x[i, 1] += r * math.sin(a)
+    if periodic:
+        x[:, 0] %= lx
+        x[:, 1] %= ly
+    return x, dmin
+
+
+def random_velocities(n: int, ke: float, state) -> np.ndarray:
+    """Equal speeds in random directions, zero total momentum, mean KE per grain exactly ``ke``."""
+    angles = np.array([2 * math.pi * _rng.uniform(state) for _ in range(n)])
+    v = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    v -= v.mean(axis=0)
+    current = 0.5 * float(np.sum(v * v)) / n
+    if ke == 0.0 or current == 0.0:
+        return np.zeros((n, 2))
+    return v * math.sqrt(ke / current)
+
+
+def initial_positions(scene, state) -> tuple[np.ndarray, str, str]:
+    s = scene.system
+    periodic = not scene.silo.enabled
+    rc = scene.cutoff
+    margin = 0.0 if periodic else 0.5 * rc
+    n = s.n_particles
+    note = ""
+    if scene.area_fraction <= RSA_MAX_AREA_FRACTION:
+        x, placed = _insert_random(n, s.lx, s.ly, margin, rc, periodic,
+                                   RSA_ATTEMPTS_PER_GRAIN * n, state)
+        if placed == n:
+            return x, "random", ""
+        note = f"random insertion placed {placed} of {n} grains; "
+    else:
+        note = f"area fraction {scene.area_fraction:.3f} is beyond random insertion; "
+    x, dmin = _lattice(n, s.lx, s.ly, margin, rc, periodic, state)
+    if x is None:
+        raise InputFileError(
+            f"cannot place {n} grains of diameter {rc:.4g} in a {s.lx:g} × {s.ly:g} box "
+            f"(the best lattice spacing is {dmin:.4g}); enlarge the box or lower system.n_particles")
+    return x, "lattice", note + "using a jittered lattice"
+
+
+def read_initial_file(scene) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and velocities of the last frame of an H5MD file; N and box must match."""
+    import h5py
+
+    from granmd import layout
+
+    path = scene.initial.file
+    s = scene.system
+    try:
+        f = h5py.File(path, "r")
+    except (OSError, ValueError) as err:
+        raise InputFileError(f"initial.file {path!r}: cannot open as HDF5 ({err})") from None
+    with f:
+        try:
+            x = np.array(f[layout.POSITION + "/value"][-1], dtype=float)
+            v = np.array(f[layout.VELOCITY + "/value"][-1], dtype=float)
+        except (KeyError, IndexError, ValueError):
+            raise InputFileError(f"initial.file {path!r}: no {layout.POSITION}/value and "
+                                 f"{layout.VELOCITY}/value frames") from None
+        edges = f.get(layout.BOX + "/edges")
+        edges = None if edges is None else np.array(edges, dtype=float).ravel()
+    n = s.n_particles
+    if x.shape != (n, 2) or v.shape != (n, 2):
+        raise InputFileError(f"initial.file {path!r}: last frame has shape {x.shape}, the scene "
+                             f"needs ({n}, 2) (system.n_particles = {n})")
+    if edges is not None and (edges.shape != (2,) or not np.allclose(edges, [s.lx, s.ly])):
+        raise InputFileError(f"initial.file {path!r}: box {edges.tolist()} differs from the scene's "
+                             f"[{s.lx:g}, {s.ly:g}]")
+    if not (np.isfinite(x).all() and np.isfinite(v).all()):
+        raise InputFileError(f"initial.file {path!r}: last frame holds non-finite values")
+    if (x < 0).any() or (x[:, 0] > s.lx).any() or (x[:, 1] > s.ly).any():
+        raise InputFileError(f"initial.file {path!r}: positions lie outside the box")
+    return x, v
+
+
+def closest_pair(x: np.ndarray, lx: float, ly: float, periodic: bool) -> tuple[float, int, int]:
+    """(distance, i, j) of the closest pair (cell-free O(N²) in blocks; for start checks)."""
+    best = (math.inf, -1, -1)
+    n = len(x)
+    for i0 in range(0, n, 512):
+        d = x[i0:i0 + 512, None, :] - x[None, :, :]
+        if periodic:
+            d[..., 0] -= lx * np.rint(d[..., 0] / lx)
+            d[..., 1] -= ly * np.rint(d[..., 1] / ly)
+        r2 = np.einsum("ijk,ijk->ij", d, d)
+        for k in range(r2.shape[0]):
+            r2[k, i0 + k] = np.inf
+        k = int(np.argmin(r2))
+        a, b = divmod(k, n)
+        if r2[a, b] < best[0] ** 2:
+            best = (math.sqrt(r2[a, b]), i0 + a, b)
+    return best
+
+
+def initial_state(scene, state) -> InitialState:
+    """The state at step 0, drawing from the run's generator ``state``."""
+    s = scene.system
+    if scene.initial.file:
+        x, v = read_initial_file(scene)
+        if s.n_particles <= 20000:
+            d, i, j = closest_pair(x, s.lx, s.ly, not scene.silo.enabled)
+            if d < MIN_START_DISTANCE:
+                raise InputFileError(
+                    f"initial.file {scene.initial.file!r}: grains {i} and {j} are {d:.3g}σ apart, "
+                    f"closer than {MIN_START_DISTANCE}σ (U_sf > 43ε); separate them first")
+        return InitialState(x, v, "file")
+    x, placement, note = initial_positions(scene, state)
+    v = random_velocities(s.n_particles, s.initial_ke, state)
+    return InitialState(x, v, placement, note)

@@ -1,0 +1,173 @@
+"""A simulation: the scene's kernel plus every array of its state, advanced chunk by chunk.
+
+The kernel owns the step loop; this object allocates the arrays, starts the state, asks the
+kernel to advance, and drains the buffers (observables, frames, event log) the kernel fills.
+Everything a step needs from one step to the next lives in these arrays, so saving them is a
+complete checkpoint.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from granmd import engine, rng
+from granmd.neighbors import initial_capacity
+from granmd.scene import engine_numbers, histogram_bins, initial_state
+
+#: Target size of the frame buffer; frames are copied out of the kernel when it fills.
+FRAME_BUFFER_BYTES = 8 << 20
+#: Rows of the observables buffer.
+OBS_BUFFER_ROWS = 8192
+
+
+class Simulation:
+    """Kernel and state of one scene. ``threads`` = 1 compiles the serial kernel."""
+
+    def __init__(self, scene, threads: int | None = None, initial=None):
+        self.scene = scene
+        threads = scene.run.threads if threads is None else threads
+        if threads == 0:
+            threads = numba.config.NUMBA_NUM_THREADS
+        self.threads = threads
+        self.kernel = engine.kernel_for(scene, parallel=threads > 1)
+        if threads > 1:
+            numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+        s = scene.system
+        n = s.n_particles
+        self.n = n
+        self.rng = rng.new_state(scene.run.seed)
+        self.initial = initial if initial is not None else initial_state(scene, self.rng)
+        self.x = np.ascontiguousarray(self.initial.x, dtype=np.float64)
+        self.v = np.ascontiguousarray(self.initial.v, dtype=np.float64)
+        self.f = np.zeros((n, 2))
+        self.xb = self.x.copy()
+        r_list = scene.neighbors.radius_factor * scene.cutoff
+        self.nbr = np.zeros((n, initial_capacity(n, n / (s.lx * s.ly), r_list)), np.int32)
+        self.nnb = np.zeros(n, np.int32)
+        self.sc = np.zeros((4, n))
+        self.isc = np.zeros((2, n), np.int64)
+        numbers = engine_numbers(scene)
+        self.prm = self.kernel.pack_params(scene, numbers)
+        sl = self.kernel.slots
+        self.icnt = np.zeros(len(sl.counter), np.int64)
+        self.facc = np.zeros(len(sl.accumulator))
+        width, vmin, nbins = histogram_bins(scene)
+        self.hist_edges = vmin + width * np.arange(nbins + 1)
+        self.speed_edges = width * np.arange(nbins + 1)
+        self.hist = np.zeros((3, nbins + 2), np.int64)
+        self.events = np.zeros((max(4 * n, 1024), 3))
+        self.obs = np.zeros((OBS_BUFFER_ROWS, len(engine.OBS_COLUMNS)))
+        frames = int(max(1, min(scene.output.flush_every, FRAME_BUFFER_BYTES // (32 * n))))
+        self.fstep = np.zeros(frames, np.int64)
+        self.ftime = np.zeros(frames)
+        self.fx = np.zeros((frames, n, 2))
+        self.fv = np.zeros((frames, n, 2))
+        self.initial_temperature = None
+
+    # --- slots ------------------------------------------------------------------------------
+    def counter(self, name: str) -> int:
+        return int(self.icnt[self.kernel.slots.counter[name]])
+
+    def accumulator(self, name: str) -> float:
+        return float(self.facc[self.kernel.slots.accumulator[name]])
+
+    def set_param(self, name: str, value: float) -> None:
+        self.prm[self.kernel.slots.prm[name]] = value
+
+    @property
+    def step(self) -> int:
+        return self.counter("step")
+
+    @property
+    def time(self) -> float:
+        return (self.accumulator("time_ref")
+                + (self.step - self.counter("time_ref_step")) * self.accumulator("dt_current"))
+
+    # --- running ----------------------------------------------------------------------------
+    def start(self) -> None:
+        """Build the list, compute F(0), record the step-0 observation and frame."""
+        k = self.kernel
+        self.nbr = k.init(self.x, self.v, self.f, self.xb, self.nbr, self.nnb, self.sc, self.isc,
+                          self.prm, self.icnt, self.facc, self.hist, self.obs, self.fstep,
+                          self.ftime, self.fx, self.fv)
+        self.initial_temperature = float(self.obs[0, 2])
+        frac = self.scene.run.stop_temperature_fraction
+        if frac > 0.0:
+            self.set_param("stop_temperature", frac * self.initial_temperature)
+
+    def advance(self, end_step: int) -> int:
+        """Run the kernel until ``end_step`` or an earlier status; returns the status code."""
+        status, self.nbr = self.kernel.run_chunk(
+            self.x, self.v, self.f, self.xb, self.nbr, self.nnb, self.sc, self.isc, self.prm,
+            self.icnt, self.facc, self.rng, self.hist, self.events, self.obs, self.fstep,
+            self.ftime, self.fx, self.fv, end_step)
+        return int(status)
+
+    def take_observables(self) -> np.ndarray:
+        c = self.kernel.slots.counter["obs_pending"]
+        rows = self.obs[: self.icnt[c]].copy()
+        self.icnt[c] = 0
+        return rows
+
+    def take_frames(self):
+        c = self.kernel.slots.counter["frames_pending"]
+        k = self.icnt[c]
+        out = (self.fstep[:k].copy(), self.ftime[:k].copy(), self.fx[:k].copy(), self.fv[:k].copy())
+        self.icnt[c] = 0
+        return out
+
+    def take_events(self) -> np.ndarray:
+        c = self.kernel.slots.counter.get("events_pending")
+        if c is None:
+            return np.zeros((0, 3))
+        rows = self.events[: self.icnt[c]].copy()
+        self.icnt[c] = 0
+        return rows
+
+    # --- what is reported -------------------------------------------------------------------
+    def observable_names(self) -> list[str]:
+        from granmd import layout
+
+        names = list(layout.CORE_OBSERVABLES)
+        have = {e.name for e in self.kernel.effects}
+        if "gravity" in have:
+            names.append("gravitational_energy")
+        if "damping" in have:
+            names.append("dissipated_work")
+        if "kicks" in have:
+            names.append("kick_energy")
+        if "temperature_reduction" in have:
+            names.append("safeguard_energy")
+        if "refeed" in have:
+            names += ["refeed_energy", "silo_count", "exited"]
+        return names
+
+    def counters(self) -> dict[str, int]:
+        skip = {"step", "since_build", "builds_interval", "builds_displacement", "builds_forced",
+                "time_ref_step", "obs_pending", "frames_pending", "fault_particle",
+                "events_pending"}
+        return {k: self.counter(k) for k in self.kernel.slots.counter if k not in skip}
+
+    def neighbor_builds(self) -> dict[str, int]:
+        return {"builds_interval": self.counter("builds_interval"),
+                "builds_displacement": self.counter("builds_displacement"),
+                "builds_forced": self.counter("builds_forced")}
+
+    def energies(self) -> dict[str, float]:
+        ke = 0.5 * float(np.sum(self.v * self.v))
+        u = float(np.sum(self.sc[0]))
+        return {"kinetic_energy": ke, "potential_energy": u, "total_energy": ke + u,
+                "temperature": ke / self.n}
+
+    def memory_bytes(self) -> int:
+        arrays = [self.x, self.v, self.f, self.xb, self.nbr, self.nnb, self.sc, self.isc,
+                  self.hist, self.events, self.obs, self.fstep, self.ftime, self.fx, self.fv]
+        return int(sum(a.nbytes for a in arrays))
+
+
+def steps_per_second_guess(n: int) -> float:
+    """A first guess of the speed, for sizing the first chunk (≈ 30 ns per particle-step)."""
+    return 1.0 / (30e-9 * max(n, 1)) if n else math.inf

@@ -1,0 +1,132 @@
+"""The H5MD writer: streams frames and observables into one HDF5 file (paths in ``layout``).
+
+Datasets are chunked and resizable along time and the file is flushed every ``flush_every``
+frames and at the end; with HDF5's default file format a file killed between flushes opens with
+every flushed frame readable (SWMR is not used: its files do not open in plain readers after a
+crash). Nothing wall-clock-dependent is written, so a scene and seed give identical contents.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import h5py
+
+from granmd import __version__, layout
+
+#: Bytes aimed at per chunk of a time series (HDF5 recommends chunks of 10 KiB–1 MiB).
+CHUNK_BYTES = 1 << 20
+
+
+def _time_series(group: h5py.Group, name: str, shape: tuple, dtype) -> h5py.Group:
+    g = group.require_group(name)
+    row = int(np.prod(shape)) * np.dtype(dtype).itemsize
+    frames = max(1, min(CHUNK_BYTES // max(row, 1), 65536))
+    g.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(max(frames, 1024),))
+    g.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(max(frames, 1024),))
+    chunk = (frames,) + tuple(shape)
+    if row * frames > CHUNK_BYTES and shape:
+        chunk = (1,) + tuple(shape)
+    g.create_dataset("value", shape=(0,) + tuple(shape), maxshape=(None,) + tuple(shape),
+                     dtype=dtype, chunks=chunk)
+    return g
+
+
+def _append(g: h5py.Group, step: np.ndarray, time: np.ndarray, value: np.ndarray) -> None:
+    k = len(step)
+    if k == 0:
+        return
+    n0 = g["step"].shape[0]
+    for name, data in (("step", step), ("time", time), ("value", value)):
+        ds = g[name]
+        ds.resize(n0 + k, axis=0)
+        ds[n0:n0 + k] = data
+
+
+def _set_attrs(obj, values: dict) -> None:
+    for k, v in values.items():
+        obj.attrs[k] = v
+
+
+class H5MDWriter:
+    """Create an output file for a scene and append to it as the run goes."""
+
+    def __init__(self, path: str, scene, observables: list[str], silo: bool, n: int,
+                 hist_edges: np.ndarray, speed_edges: np.ndarray, mode: str = "w-"):
+        self.path = path
+        self.file = h5py.File(path, mode, libver="earliest", track_order=True)
+        f = self.file
+        h5 = f.create_group("h5md")
+        h5.attrs["version"] = np.array([1, 1], dtype=np.int32)
+        h5.create_group("author").attrs["name"] = "granmd"
+        creator = h5.create_group("creator")
+        creator.attrs["name"] = "granmd"
+        creator.attrs["version"] = __version__
+        part = f.create_group("particles/all")
+        box = part.create_group("box")
+        box.attrs["dimension"] = np.int32(2)
+        boundary = ["none", "none"] if silo else ["periodic", "periodic"]
+        box.attrs["boundary"] = np.array(boundary, dtype=h5py.string_dtype())
+        box.create_dataset("edges", data=np.array([scene.system.lx, scene.system.ly]))
+        self.position = _time_series(f, layout.POSITION, (n, 2), np.float64)
+        self.velocity = _time_series(f, layout.VELOCITY, (n, 2), np.float64)
+        self.observables = {}
+        for name in observables:
+            dtype = np.int64 if name in layout.SILO_OBSERVABLES else np.float64
+            self.observables[name] = _time_series(f, layout.observable(name), (), dtype)
+        params = f.create_group(layout.PARAMETERS)
+        _set_attrs(params, scene.flat())
+        params.create_dataset("scene_toml", data=scene.to_toml(), dtype=h5py.string_dtype())
+        hist = f.create_group(layout.HISTOGRAMS)
+        for name in layout.HISTOGRAM_NAMES:
+            g = hist.create_group(name)
+            edges = speed_edges if name == "speed" else hist_edges
+            g.create_dataset("edges", data=edges)
+            g.create_dataset("counts", data=np.zeros(len(edges) - 1, dtype=np.int64))
+            _set_attrs(g, {"underflow": 0, "overflow": 0, "samples": 0})
+        f.create_group(layout.SUMMARY).attrs["status"] = "running"
+        f.create_group(layout.NEIGHBORS)
+        f.create_group(layout.COUNTERS)
+        events = f.create_group(layout.EVENTS + "/temperature_reduction")
+        for name, dt in (("step", np.int64), ("particle", np.int64), ("ke_before", np.float64)):
+            events.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dt, chunks=(1024,))
+        self.frames_since_flush = 0
+
+    def append_frames(self, step, time, x, v) -> None:
+        _append(self.position, step, time, x)
+        _append(self.velocity, step, time, v)
+        self.frames_since_flush += len(step)
+
+    def append_observables(self, columns: dict[str, np.ndarray], step, time) -> None:
+        for name, g in self.observables.items():
+            _append(g, step, time, columns[name].astype(g["value"].dtype))
+
+    def append_events(self, events: np.ndarray) -> None:
+        g = self.file[layout.EVENTS + "/temperature_reduction"]
+        cols = {"step": events[:, 0].astype(np.int64), "particle": events[:, 1].astype(np.int64),
+                "ke_before": events[:, 2]}
+        n0 = g["step"].shape[0]
+        for name, data in cols.items():
+            g[name].resize(n0 + len(data), axis=0)
+            g[name][n0:] = data
+
+    def write_histograms(self, hist: np.ndarray) -> None:
+        """``hist[a]`` holds underflow, the bins, overflow for a = vx, vy, speed."""
+        for a, name in enumerate(layout.HISTOGRAM_NAMES):
+            g = self.file[layout.HISTOGRAMS][name]
+            g["counts"][...] = hist[a, 1:-1]
+            _set_attrs(g, {"underflow": int(hist[a, 0]), "overflow": int(hist[a, -1]),
+                           "samples": int(hist[a].sum())})
+
+    def write_state(self, summary: dict, neighbors: dict, counters: dict) -> None:
+        _set_attrs(self.file[layout.SUMMARY], summary)
+        _set_attrs(self.file[layout.NEIGHBORS], neighbors)
+        _set_attrs(self.file[layout.COUNTERS], counters)
+
+    def flush(self) -> None:
+        self.file.flush()
+        self.frames_since_flush = 0
+
+    def close(self) -> None:
+        if self.file.id.valid:
+            self.file.flush()
+            self.file.close()
