@@ -95,7 +95,8 @@ class Output(_Section):
                                   seed="steps per display", unit="steps", ge=1)
     observables_every: int = _key(1, "write temperature, energies and counters (and fill the "
                                      "velocity histograms) every this many steps", unit="steps", ge=1)
-    flush_every: int = _key(100, "flush the file every this many position frames", unit="frames", ge=1)
+    flush_every: int = _key(1000, "flush the file every this many position frames (and at the end)",
+                            unit="frames", ge=1)
 
 
 class Run(_Section):

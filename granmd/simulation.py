@@ -149,6 +149,9 @@ class Simulation:
         skip = {"step", "since_build", "builds_interval", "builds_displacement", "builds_forced",
                 "time_ref_step", "obs_pending", "frames_pending", "fault_particle",
                 "events_pending"}
+        if not any(hasattr(e, "pair_dt_limit") or hasattr(e, "particle_dt_limit")
+                   for e in self.kernel.effects):
+            skip.add("slowed_steps")
         return {k: self.counter(k) for k in self.kernel.slots.counter if k not in skip}
 
     def neighbor_builds(self) -> dict[str, int]:

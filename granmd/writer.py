@@ -1,6 +1,7 @@
 """The H5MD writer: streams frames and observables into one HDF5 file (paths in ``layout``).
 
-Datasets are chunked and resizable along time and the file is flushed every ``flush_every``
+Series written together share one ``step`` and ``time`` dataset (hard links: position and
+velocity; all observables). Datasets are chunked and resizable along time and the file is flushed every ``flush_every``
 frames and at the end; with HDF5's default file format a file killed between flushes opens with
 every flushed frame readable (SWMR is not used: its files do not open in plain readers after a
 crash). Nothing wall-clock-dependent is written, so a scene and seed give identical contents.
@@ -17,29 +18,46 @@ from granmd import __version__, layout
 CHUNK_BYTES = 1 << 20
 
 
-def _time_series(group: h5py.Group, name: str, shape: tuple, dtype) -> h5py.Group:
-    g = group.require_group(name)
+def _chunk_rows(shape: tuple, dtype) -> int:
     row = int(np.prod(shape)) * np.dtype(dtype).itemsize
-    frames = max(1, min(CHUNK_BYTES // max(row, 1), 65536))
-    g.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(max(frames, 1024),))
-    g.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(max(frames, 1024),))
-    chunk = (frames,) + tuple(shape)
-    if row * frames > CHUNK_BYTES and shape:
-        chunk = (1,) + tuple(shape)
-    g.create_dataset("value", shape=(0,) + tuple(shape), maxshape=(None,) + tuple(shape),
-                     dtype=dtype, chunks=chunk)
-    return g
+    return max(1, min(CHUNK_BYTES // max(row, 1), 65536))
 
 
-def _append(g: h5py.Group, step: np.ndarray, time: np.ndarray, value: np.ndarray) -> None:
-    k = len(step)
-    if k == 0:
-        return
-    n0 = g["step"].shape[0]
-    for name, data in (("step", step), ("time", time), ("value", value)):
-        ds = g[name]
-        ds.resize(n0 + k, axis=0)
-        ds[n0:n0 + k] = data
+class _Clocked:
+    """Several H5MD time series sharing one ``step`` and one ``time`` dataset (hard links, as
+    H5MD allows), appended together."""
+
+    def __init__(self, file: h5py.File, paths: dict[str, tuple[tuple, object]]):
+        self.values = {}
+        step = time = None
+        for name, (path, shape, dtype) in paths.items():
+            g = file.require_group(path)
+            if step is None:
+                step = g.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64,
+                                        chunks=(4096,))
+                time = g.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64,
+                                        chunks=(4096,))
+            else:
+                g["step"] = step
+                g["time"] = time
+            rows = _chunk_rows(shape, dtype)
+            self.values[name] = g.create_dataset(
+                "value", shape=(0,) + tuple(shape), maxshape=(None,) + tuple(shape), dtype=dtype,
+                chunks=(rows,) + tuple(shape))
+        self.step, self.time = step, time
+
+    def append(self, step: np.ndarray, time: np.ndarray, values: dict) -> None:
+        k = len(step)
+        if k == 0:
+            return
+        n0 = self.step.shape[0]
+        for ds, data in [(self.step, step), (self.time, time)] + [
+                (self.values[name], values[name]) for name in self.values]:
+            ds.resize(n0 + k, axis=0)
+            ds[n0:n0 + k] = data
+
+    def __len__(self) -> int:
+        return self.step.shape[0]
 
 
 def _set_attrs(obj, values: dict) -> None:
@@ -67,12 +85,12 @@ class H5MDWriter:
         boundary = ["none", "none"] if silo else ["periodic", "periodic"]
         box.attrs["boundary"] = np.array(boundary, dtype=h5py.string_dtype())
         box.create_dataset("edges", data=np.array([scene.system.lx, scene.system.ly]))
-        self.position = _time_series(f, layout.POSITION, (n, 2), np.float64)
-        self.velocity = _time_series(f, layout.VELOCITY, (n, 2), np.float64)
-        self.observables = {}
-        for name in observables:
-            dtype = np.int64 if name in layout.SILO_OBSERVABLES else np.float64
-            self.observables[name] = _time_series(f, layout.observable(name), (), dtype)
+        self.frames = _Clocked(f, {"position": (layout.POSITION, (n, 2), np.float64),
+                                   "velocity": (layout.VELOCITY, (n, 2), np.float64)})
+        self.observables = _Clocked(f, {
+            name: (layout.observable(name), (),
+                   np.int64 if name in layout.SILO_OBSERVABLES else np.float64)
+            for name in observables})
         params = f.create_group(layout.PARAMETERS)
         _set_attrs(params, scene.flat())
         params.create_dataset("scene_toml", data=scene.to_toml(), dtype=h5py.string_dtype())
@@ -92,13 +110,12 @@ class H5MDWriter:
         self.frames_since_flush = 0
 
     def append_frames(self, step, time, x, v) -> None:
-        _append(self.position, step, time, x)
-        _append(self.velocity, step, time, v)
+        self.frames.append(step, time, {"position": x, "velocity": v})
         self.frames_since_flush += len(step)
 
     def append_observables(self, columns: dict[str, np.ndarray], step, time) -> None:
-        for name, g in self.observables.items():
-            _append(g, step, time, columns[name].astype(g["value"].dtype))
+        self.observables.append(step, time, {
+            name: columns[name].astype(ds.dtype) for name, ds in self.observables.values.items()})
 
     def append_events(self, events: np.ndarray) -> None:
         g = self.file[layout.EVENTS + "/temperature_reduction"]

@@ -16,7 +16,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import curve_fit
+
+from granmd.analysis.fitting import fit, r_squared
 
 
 def beverloo(d, c, k, beta=1.5):
@@ -34,11 +35,6 @@ class BeverlooFit:
         self.beta = self.beta_err = self.free_r2 = None
         self.aperture = self.flow_rate = self.flow_rate_err = np.empty(0)
 
-    @staticmethod
-    def _r2(y, model):
-        ss_tot = np.sum((y - y.mean()) ** 2)
-        return float(1.0 - np.sum((y - model) ** 2) / ss_tot) if ss_tot > 0 else None
-
     def compute(self, aperture, flow_rate, flow_rate_err=None) -> "BeverlooFit":
         """Fit W(``aperture``) = ``flow_rate`` (± ``flow_rate_err``); returns self."""
         order = np.argsort(np.asarray(aperture, float))
@@ -53,27 +49,23 @@ class BeverlooFit:
         k_max = float(d.min()) - 1e-9
         c0 = float(w.max() / d.max() ** 1.5) if w.max() > 0 else 1.0
         try:
-            popt, pcov = curve_fit(lambda x, c, k: beverloo(x, c, k), d, w, p0=(c0, 0.0),
-                                   sigma=sigma, bounds=([0.0, -np.inf], [np.inf, k_max]),
-                                   maxfev=20000)
+            popt, perr = fit(lambda x, c, k: beverloo(x, c, k), d, w, p0=(c0, 0.0), sigma=sigma,
+                             bounds=([0.0, -np.inf], [np.inf, k_max]))
         except (RuntimeError, ValueError):
             return self
-        perr = np.sqrt(np.abs(np.diag(pcov)))
         self.C, self.k = float(popt[0]), float(popt[1])
         self.C_err, self.k_err = float(perr[0]), float(perr[1])
-        self.r2 = self._r2(w, beverloo(d, self.C, self.k))
+        self.r2 = r_squared(w, beverloo(d, self.C, self.k))
         if len(np.unique(d)) < 4:
             return self
         try:
-            popt, pcov = curve_fit(beverloo, d, w, p0=(self.C, self.k, 1.5), sigma=sigma,
-                                   bounds=([0.0, -np.inf, 0.1], [np.inf, k_max, 10.0]),
-                                   maxfev=20000)
+            popt, perr = fit(beverloo, d, w, p0=(self.C, self.k, 1.5), sigma=sigma,
+                             bounds=([0.0, -np.inf, 0.1], [np.inf, k_max, 10.0]))
         except (RuntimeError, ValueError):
             return self
-        perr = np.sqrt(np.abs(np.diag(pcov)))
         self.free_C, self.free_k, self.beta = map(float, popt)
         self.free_C_err, self.free_k_err, self.beta_err = map(float, perr)
-        self.free_r2 = self._r2(w, beverloo(d, *popt))
+        self.free_r2 = r_squared(w, beverloo(d, *popt))
         return self
 
     def as_dict(self) -> dict:

@@ -18,7 +18,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import curve_fit
+
+from granmd.analysis.fitting import fit, r_squared
 
 #: T must fall below this fraction of T0 before a Haff fit is attempted.
 MIN_DECAY = 0.9
@@ -88,16 +89,13 @@ class Cooling:
             return np.log(t0_temperature) - 2.0 * np.log1p(tt / tau)
 
         try:
-            popt, pcov = curve_fit(log_haff, t, np.log(temp), p0=(temp[0], max(tau0, 1e-12)),
-                                   bounds=([1e-300, 1e-300], [np.inf, np.inf]), maxfev=20000)
+            popt, perr = fit(log_haff, t, np.log(temp), p0=(temp[0], max(tau0, 1e-12)),
+                             bounds=([1e-300, 1e-300], [np.inf, np.inf]))
         except (RuntimeError, ValueError):
             return self
-        perr = np.sqrt(np.abs(np.diag(pcov)))
         self.haff_t0, self.haff_tau = float(popt[0]), float(popt[1])
         self.haff_t0_err, self.haff_tau_err = float(perr[0]), float(perr[1])
-        residual = np.log(temp) - log_haff(t, *popt)
-        ss_tot = np.sum((np.log(temp) - np.log(temp).mean()) ** 2)
-        self.haff_r2 = float(1.0 - np.sum(residual**2) / ss_tot) if ss_tot > 0 else None
+        self.haff_r2 = r_squared(np.log(temp), log_haff(t, *popt))
         return self
 
     def curve(self, time: np.ndarray) -> np.ndarray:

@@ -5,8 +5,9 @@
 (OriginLab, "Gauss" fitting function: y = y0 + A/(w√(π/2))·exp(−2(x − xc)²/w²), so w = 2σ.)
 The histogram is normalised to a probability density (counts / (in-range samples · bin width)),
 so A ≈ 1 and p0 ≈ 0 for a clean Gaussian. The fit is an unweighted least-squares fit
-(``scipy.optimize.curve_fit``); standard errors are the square roots of the diagonal of the
-covariance scaled by the residual variance (Origin's default), and R² = 1 − SS_res/SS_tot.
+(``scipy.optimize.curve_fit`` via :mod:`granmd.analysis.fitting`); standard errors are the square
+roots of the diagonal of the covariance scaled by the residual variance (Origin's default), and
+R² = 1 − SS_res/SS_tot.
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import curve_fit
+
+from granmd.analysis.fitting import fit, r_squared
 
 SQRT_2PI = math.sqrt(2.0 * math.pi)
 
@@ -65,16 +67,14 @@ class GaussianFit:
             def model(v, mean, sigma, area):
                 return gaussian(v, 0.0, mean, sigma, area)
             guess = (mean0, sigma0, 1.0)
-        popt, pcov = curve_fit(model, x, y, p0=guess, maxfev=20000)
-        perr = np.sqrt(np.abs(np.diag(pcov)))
+        popt, perr = fit(model, x, y, p0=guess)
         if not self.with_offset:
             popt, perr = np.concatenate([[0.0], popt]), np.concatenate([[0.0], perr])
         popt[2] = abs(popt[2])
         self.params = dict(zip(self.NAMES, map(float, popt)))
         self.errors = dict(zip(self.NAMES, map(float, perr)))
-        residual = y - gaussian(x, *popt)
-        total = np.sum((y - y.mean()) ** 2)
-        self.r2 = float(1.0 - np.sum(residual**2) / total) if total > 0 else math.nan
+        r2 = r_squared(y, gaussian(x, *popt))
+        self.r2 = math.nan if r2 is None else r2
         return self
 
     @property

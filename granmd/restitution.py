@@ -1,0 +1,96 @@
+"""Coefficient of restitution of a head-on pair: what a damping γ means.
+
+Two grains approach along a line, each with kinetic energy KE (relative speed 2√(2KE)), from
+contact at r = r_c. The separation r obeys r̈ = 2(F_sf(r) − γṙ) (m = 1, reduced mass ½), which
+is integrated with the kernel's scheme: velocity Verlet with the damping evaluated from the
+half-step velocity. e = ṙ_out/|ṙ_in| when the pair separates past r_c again; a pair that does not
+get back to r_c within ``t_max`` is overdamped (e = 0).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from granmd.effects.lj import lj_force
+
+
+@njit(cache=True)
+def _head_on(rc, f_rc, gamma, v_rel, dt, t_max):
+    r = rc
+    u = -v_rel  # ṙ < 0: approaching
+
+    def force(r, u):
+        ir2 = 1.0 / (r * r)
+        ir6 = ir2 * ir2 * ir2
+        fr = 24.0 * ir6 * (2.0 * ir6 - 1.0) / r - f_rc
+        return 2.0 * (fr - gamma * u)
+
+    uh = u
+    a = force(r, uh)
+    t = 0.0
+    while t < t_max:
+        uh = u + 0.5 * dt * a
+        r = r + dt * uh
+        t += dt
+        if r >= rc and uh > 0.0:
+            return uh / v_rel, t
+        a = force(r, uh)
+        u = uh + 0.5 * dt * a
+    return 0.0, -1.0
+
+
+def restitution(rc: float, gamma: float, ke: float, dt: float, t_max: float = 50.0):
+    """(e, contact time) of a head-on collision; contact time −1 when the pair never separates.
+
+    The returned velocity is the half-step velocity of the step that crosses r_c, where the
+    force (zero at r_c) no longer acts.
+    """
+    if ke <= 0.0:
+        return math.nan, -1.0
+    v_rel = 2.0 * math.sqrt(2.0 * ke)
+    e, t = _head_on(rc, lj_force(rc), gamma, v_rel, dt, t_max)
+    return float(e), float(t)
+
+
+def restitution_reference(rc: float, gamma: float, ke: float, t_max: float = 50.0,
+                          rtol: float = 1e-11) -> float:
+    """The same collision integrated by scipy's DOP853 to high accuracy (tests' reference)."""
+    from scipy.integrate import solve_ivp
+
+    f_rc = lj_force(rc)
+    v_rel = 2.0 * math.sqrt(2.0 * ke)
+
+    def rhs(t, y):
+        r, u = y
+        return [u, 2.0 * (lj_force(r) - f_rc - gamma * u)]
+
+    def out(t, y):
+        return y[0] - rc
+
+    out.terminal = True
+    out.direction = 1.0
+    sol = solve_ivp(rhs, (0.0, t_max), [rc * (1 - 1e-12), -v_rel], method="DOP853", rtol=rtol,
+                    atol=1e-13, events=out)
+    if not sol.t_events[0].size:
+        return 0.0
+    return float(sol.y_events[0][0][1] / v_rel)
+
+
+def describe(scene) -> str:
+    """One line for the start of a run: what the scene's γ does to a head-on pair."""
+    gamma = scene.dynamics.damping
+    ke = scene.system.initial_ke
+    if ke <= 0.0:
+        return "restitution: no initial kinetic energy to collide with"
+    e, t = restitution(scene.cutoff, gamma, ke, min(scene.dynamics.dt, 1e-4))
+    if gamma == 0.0:
+        return f"restitution: γ = 0, elastic collisions (e = {e:.4f})"
+    if t < 0:
+        return (f"restitution: γ = {gamma:g} is overdamped at KE {ke:g}: a head-on pair does not "
+                f"separate (e = 0)")
+    return f"restitution: γ = {gamma:g} gives e = {e:.3f} for a head-on pair at KE {ke:g} each"
+
+
+__all__ = ["restitution", "restitution_reference", "describe"]
