@@ -1,0 +1,703 @@
+"""LAMMPS side of the granmd-vs-LAMMPS benchmark and cross-check (issue 9).
+
+Independent of the granmd engine: builds the 2D WCA / shifted-force-LJ scenes of
+DEVELOPERS.md in LAMMPS through its Python module (``pip install "lammps[mpi]"``) and runs them.
+
+API (importable from ``scripts/`` and, via ``sys.path``, from tests):
+
+* :func:`run_lammps` — run one scene, return final state in input order plus timings;
+* :func:`wca_scene` — the benchmark's initial states (no pair closer than r_c);
+* :func:`check_pair_forces`, :func:`check_energy_conservation`, :func:`check_damping` — LAMMPS-side
+  checks that need no granmd;
+* :func:`crosscheck` — compare a granmd runner against :func:`run_lammps` (the engine developer
+  wires ``granmd_runner``);
+* ``python scripts/lammps_reference.py check|bench`` — run the checks / the timing grid.
+
+LAMMPS setup (DEVELOPERS.md is the reference): units lj, dimension 2, atom_style atomic, mass 1,
+``fix nve`` + ``fix enforce2d``; conservative part ``lj/cut rc`` with ``pair_modify shift yes`` at
+cutoff_factor 1 (r_c = 2^(1/6) is the LJ minimum, U'(r_c) = 0, so that *is* shifted-force WCA) and
+``lj/smooth/linear`` otherwise (LAMMPS's shifted-force LJ, U − U(r_c) − (r − r_c)U'(r_c), verified
+by :func:`check_pair_forces`); damping for γ > 0 through
+``pair_style hybrid/overlay <lj> dpd/ext/tstat 0 0 rc SEED`` and
+``pair_coeff 1 1 dpd/ext/tstat γ 0 0 0`` (parallel friction only, weight (1 − r/r_c)^0 = 1 for
+r < r_c), which needs ``comm_modify vel yes``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import math
+import os
+import re
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+TWO_SIXTH = 2.0 ** (1.0 / 6.0)
+
+_lammps_class = None
+
+
+def _lammps():
+    """The ``lammps.lammps`` class, with libmpi loaded globally first (the wheel needs it)."""
+    global _lammps_class
+    if _lammps_class is None:
+        libmpi = os.path.join(sys.prefix, "lib", "libmpi.so.12")
+        if os.path.exists(libmpi):
+            ctypes.CDLL(libmpi, mode=ctypes.RTLD_GLOBAL)
+        from lammps import lammps  # noqa: PLC0415 — optional dependency, imported on demand
+
+        _lammps_class = lammps
+    return _lammps_class
+
+
+def lammps_available() -> bool:
+    try:
+        _lammps()
+    except (ImportError, OSError):
+        return False
+    return True
+
+
+def lammps_version() -> str:
+    """LAMMPS version as reported by the library, e.g. ``'22 Jul 2025 (20250722)'``."""
+    lmp = _lammps()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    try:
+        v = lmp.version()
+        return f"{time.strftime('%d %b %Y', time.strptime(str(v), '%Y%m%d'))} ({v})"
+    finally:
+        lmp.close()
+
+
+def lj_sf(r, cutoff_factor=1.0):
+    """Shifted-force LJ (ε = σ = 1) of DEVELOPERS.md: returns ``(U_sf(r), F(r) = −dU_sf/dr)``."""
+    r = np.asarray(r, dtype=float)
+    rc = cutoff_factor * TWO_SIXTH
+
+    def u(x):
+        return 4.0 * (x ** -12 - x ** -6)
+
+    def f(x):  # −dU/dr
+        return 24.0 * (2.0 * x ** -13 - x ** -7)
+
+    inside = r < rc
+    energy = np.where(inside, u(r) - u(rc) + (r - rc) * f(rc), 0.0)
+    force = np.where(inside, f(r) - f(rc), 0.0)
+    return energy, force
+
+
+# ----------------------------------------------------------------------------------------------
+# run_lammps
+# ----------------------------------------------------------------------------------------------
+
+def _pair_commands(cutoff_factor, gamma, seed, force_dpd=False, lj_style=None):
+    rc = cutoff_factor * TWO_SIXTH
+    if lj_style is None:
+        lj_style = "lj/cut" if cutoff_factor == 1.0 else "lj/smooth/linear"
+    lj = f"{lj_style} {rc!r}"
+    if gamma > 0.0 or force_dpd:
+        cmds = [
+            f"pair_style hybrid/overlay {lj} dpd/ext/tstat 0.0 0.0 {rc!r} {int(seed)}",
+            f"pair_coeff 1 1 {lj_style} 1.0 1.0 {rc!r}",
+            f"pair_coeff 1 1 dpd/ext/tstat {float(gamma)!r} 0.0 0.0 0.0",
+        ]
+        if lj_style == "lj/cut":
+            cmds.append("pair_modify pair lj/cut shift yes")
+        cmds.append("comm_modify vel yes")  # DPD needs ghost-atom velocities
+    else:
+        cmds = [f"pair_style {lj}", f"pair_coeff 1 1 1.0 1.0 {rc!r}"]
+        if lj_style == "lj/cut":
+            cmds.append("pair_modify shift yes")
+    return cmds
+
+
+def _image_bits(lmp):
+    return (lmp.extract_setting("IMGMAX"), lmp.extract_setting("IMGBITS"),
+            lmp.extract_setting("IMG2BITS"), lmp.extract_setting("IMGMASK"))
+
+
+def _encode_images(lmp, img):
+    """Packed LAMMPS image flags for (N, 2) integer images (z image 0), vectorised."""
+    imgmax, bits, bits2, _ = _image_bits(lmp)
+    img = np.asarray(img, dtype=np.int64)
+    if np.any(np.abs(img) >= imgmax):
+        raise ValueError(f"image flags beyond ±{imgmax}: positions too far outside the box")
+    return ((np.int64(imgmax) << bits2) | ((img[:, 1] + imgmax) << bits)
+            | (img[:, 0] + imgmax))
+
+
+def _decode_images(lmp, packed):
+    imgmax, bits, _, mask = _image_bits(lmp)
+    packed = np.asarray(packed, dtype=np.int64)
+    return np.column_stack([(packed & mask) - imgmax, ((packed >> bits) & mask) - imgmax])
+
+
+def _local_order(lmp, n):
+    """Atom ids of the owned atoms (ghosts excluded) and the index order that sorts them."""
+    nlocal = lmp.extract_global("nlocal")
+    ids = lmp.numpy.extract_atom("id")[:nlocal].copy()
+    order = np.argsort(ids)
+    if nlocal != n or not np.array_equal(ids[order], np.arange(1, n + 1)):
+        raise RuntimeError(f"LAMMPS holds {nlocal} of {n} atoms (lost atoms?)")
+    return ids, order
+
+
+_THERMO_HEADER = re.compile(r"^\s*Step\s+PotEng\s+KinEng\s+TotEng\s*$")
+
+
+def _parse_log(text):
+    """Thermo rows of every run, neighbour-build counts and loop time of the last run."""
+    runs, rows, in_table = [], None, False
+    for line in text.splitlines():
+        if _THERMO_HEADER.match(line):
+            rows, in_table = [], True
+            continue
+        if in_table:
+            if line.startswith("Loop time"):
+                runs.append(np.array(rows, dtype=float).reshape(-1, 4))
+                in_table = False
+                continue
+            parts = line.split()
+            try:
+                rows.append([float(p) for p in parts])
+            except ValueError:
+                pass  # warnings interleaved with thermo output
+    info = {"thermo_runs": runs}
+    m = re.findall(r"Loop time of ([0-9.eE+-]+) on", text)
+    info["loop_seconds"] = float(m[-1]) if m else float("nan")
+    m = re.findall(r"Neighbor list builds = (\d+)", text)
+    info["neighbor_builds"] = int(m[-1]) if m else -1
+    m = re.findall(r"Dangerous builds = (\d+)", text)
+    info["dangerous_builds"] = int(m[-1]) if m else -1
+    return info
+
+
+def run_lammps(positions, velocities, box=(20.0, 20.0), periodic=True, cutoff_factor=1.0,
+               gamma=0.0, dt=0.001, steps=1000, skin=None, neigh_every=10, threads=1, seed=1,
+               *, warmup=0, neigh_check=True, thermo_every=0, force_dpd=False, lj_style=None,
+               keep_log=None):
+    """Run one 2D scene in LAMMPS; return the final state in input order and the timing.
+
+    ``positions``, ``velocities``: (N, 2) arrays; particle i gets LAMMPS id i + 1.
+    ``box``: (Lx, Ly); box from (0, 0) to (Lx, Ly), ``p p p`` when ``periodic`` else ``f f p``
+    (no walls: a grain leaving a non-periodic box is lost and LAMMPS stops with an error).
+    ``skin``: neighbour skin (default (3 − 1)·r_c, granmd's default neighbour radius 3·r_c);
+    ``neigh_every``: ``neigh_modify every N delay 0 check yes|no`` (``neigh_check``).
+    ``threads`` > 1 uses the OPENMP styles (``-sf omp -pk omp threads``); 1 the plain styles.
+    ``seed``: the dpd/ext/tstat seed (irrelevant at T = 0, but LAMMPS still draws 4 gaussians per
+    pair). ``thermo_every`` > 0 records step, pe, ke, etotal (totals, not per particle) every that
+    many steps in ``result["thermo"]`` (it costs an energy evaluation per record; keep 0 when
+    timing). ``force_dpd`` uses the hybrid/overlay setup even at γ = 0. ``lj_style`` overrides
+    the conservative style (``lj/cut`` shifted, ``lj/smooth/linear``, ``lj/sf``).
+
+    The setup (``run 0``) is excluded; ``wall_seconds`` is ``time.perf_counter`` around
+    ``run steps pre no post yes`` alone, ``loop_seconds`` LAMMPS's own "Loop time". ``warmup``
+    steps are run (untimed, not counted in ``steps``) before the timed run: the cost per step
+    depends on the state (pairs inside r_c; none at t = 0 in :func:`wca_scene`).
+
+    Returns a dict: ``positions`` (N, 2) unwrapped and continuous with the input positions,
+    ``positions_wrapped``, ``velocities``, ``image`` (N, 2) int, ``wall_seconds``,
+    ``loop_seconds``, ``ns_per_particle_step``, ``neighbor_builds``, ``dangerous_builds``,
+    ``thermo`` (dict of arrays, or None), ``n``, ``steps``, ``setup_seconds``.
+    """
+    x0 = np.asarray(positions, dtype=float)
+    v0 = np.asarray(velocities, dtype=float)
+    if x0.ndim != 2 or x0.shape[1] != 2 or v0.shape != x0.shape:
+        raise ValueError(f"positions and velocities must be (N, 2); got {x0.shape}, {v0.shape}")
+    n = len(x0)
+    lx, ly = (float(box[0]), float(box[1]))
+    rc = cutoff_factor * TWO_SIXTH
+    if skin is None:
+        skin = (3.0 - 1.0) * rc
+    steps = int(steps)
+
+    # Wrap into [0, L) for periodic boxes and keep the image so the unwrapped output continues
+    # from the input positions.
+    edges = np.array([lx, ly])
+    if periodic:
+        img = np.floor(x0 / edges).astype(np.int64)
+        xw = x0 - img * edges
+        over = xw >= edges  # floor rounding at the upper edge
+        xw[over] -= edges[np.nonzero(over)[1]]
+        img[over] += 1
+    else:
+        if np.any(x0 < 0.0) or np.any(x0 >= edges):
+            raise ValueError("non-periodic box: every position must lie in [0, L)")
+        img = np.zeros_like(x0, dtype=np.int64)
+        xw = x0.copy()
+
+    tmpdir = tempfile.TemporaryDirectory(prefix="granmd_lammps_")
+    logfile = os.path.join(tmpdir.name, "log.lammps")
+    cmdargs = ["-log", logfile, "-screen", "none", "-nocite"]
+    if threads > 1:
+        cmdargs += ["-sf", "omp", "-pk", "omp", str(int(threads))]
+    lmp = _lammps()(cmdargs=cmdargs)
+    try:
+        t_setup = time.perf_counter()
+        bnd = "p p p" if periodic else "f f p"
+        cmds = [
+            "units lj",
+            "dimension 2",
+            "atom_style atomic",
+            "atom_modify map array",
+            f"boundary {bnd}",
+            f"region box block 0.0 {lx!r} 0.0 {ly!r} -0.5 0.5",
+            "create_box 1 box",
+            "mass 1 1.0",
+        ]
+        lmp.commands_list(cmds)
+        x3 = np.zeros((n, 3))
+        x3[:, :2] = xw
+        v3 = np.zeros((n, 3))
+        v3[:, :2] = v0
+        images = _encode_images(lmp, img).tolist()
+        created = lmp.create_atoms(n, list(range(1, n + 1)), [1] * n, x3.ravel().tolist(),
+                                   v3.ravel().tolist(), images)
+        if created != n:
+            raise RuntimeError(f"LAMMPS created {created} of {n} atoms (positions outside box?)")
+        cmds = _pair_commands(cutoff_factor, gamma, seed, force_dpd, lj_style)
+        cmds += [
+            f"neighbor {float(skin)!r} bin",
+            f"neigh_modify every {int(neigh_every)} delay 0 check {'yes' if neigh_check else 'no'}",
+            f"timestep {float(dt)!r}",
+            "fix integrate all nve",
+            "fix twod all enforce2d",
+            "thermo_style custom step pe ke etotal",
+            "thermo_modify norm no format float %.17g",
+            f"thermo {int(thermo_every)}",
+            "run 0",
+        ]
+        lmp.commands_list(cmds)
+        setup_seconds = time.perf_counter() - t_setup
+
+        if warmup > 0:
+            lmp.command(f"run {int(warmup)} pre no post no")
+        t0 = time.perf_counter()
+        lmp.command(f"run {steps} pre no post yes")
+        wall = time.perf_counter() - t0
+
+        _, order = _local_order(lmp, n)
+        xf = lmp.numpy.extract_atom("x")[order, :2].copy()
+        vf = lmp.numpy.extract_atom("v")[order, :2].copy()
+        imf = _decode_images(lmp, lmp.numpy.extract_atom("image")[order])
+    finally:
+        lmp.close()
+    log_text = Path(logfile).read_text()
+    if keep_log is not None:
+        Path(keep_log).write_text(log_text)
+    tmpdir.cleanup()
+    info = _parse_log(log_text)
+
+    thermo = None
+    if thermo_every > 0 and len(info["thermo_runs"]) >= 2:
+        rows = info["thermo_runs"][-1]
+        thermo = {"step": rows[:, 0].astype(np.int64), "pe": rows[:, 1], "ke": rows[:, 2],
+                  "etotal": rows[:, 3]}
+    return {
+        "positions": xf + imf * edges,
+        "positions_wrapped": xf,
+        "velocities": vf,
+        "image": imf,
+        "wall_seconds": wall,
+        "loop_seconds": info["loop_seconds"],
+        "ns_per_particle_step": wall / (n * steps) * 1e9 if steps else float("nan"),
+        "neighbor_builds": info["neighbor_builds"],
+        "dangerous_builds": info["dangerous_builds"],
+        "thermo": thermo,
+        "n": n,
+        "steps": steps,
+        "setup_seconds": setup_seconds,
+    }
+
+
+# ----------------------------------------------------------------------------------------------
+# Scenes
+# ----------------------------------------------------------------------------------------------
+
+#: Below this density the positions are random sequential addition (truly random, no lattice);
+#: above it a jittered lattice (RSA in 2D jams at area fraction 0.547, ρ·r_c² ≈ 0.70, and gets slow
+#: well before).
+RSA_MAX_DENSITY = 0.4
+
+
+def _min_pair_distance(x, box, periodic=True):
+    from scipy.spatial import cKDTree  # noqa: PLC0415
+
+    pts = np.mod(x, box) if periodic else x
+    tree = cKDTree(pts, boxsize=box if periodic else None)
+    d, _ = tree.query(pts, k=2)
+    return float(d[:, 1].min())
+
+
+def _rsa(n, lx, ly, rc, rng):
+    """Random sequential addition in a periodic box, in vectorised rounds."""
+    from scipy.spatial import cKDTree  # noqa: PLC0415
+
+    box = np.array([lx, ly])
+    acc = np.empty((0, 2))
+    for _ in range(1000):
+        need = n - len(acc)
+        if need == 0:
+            return acc
+        cand = rng.random((max(2 * need, 64), 2)) * box
+        cand = np.mod(cand, box)
+        ok = np.ones(len(cand), dtype=bool)
+        if len(acc):
+            d, _ = cKDTree(acc, boxsize=box).query(cand, k=1)
+            ok &= d >= rc
+        cand = cand[ok]
+        # resolve conflicts among candidates greedily in order
+        pairs = cKDTree(cand, boxsize=box).query_pairs(rc, output_type="ndarray")
+        drop = np.zeros(len(cand), dtype=bool)
+        if len(pairs):
+            pairs = pairs[np.argsort(pairs.max(axis=1))]
+            for i, j in pairs:  # keep the lower index unless it was dropped already
+                lo, hi = (i, j) if i < j else (j, i)
+                if not drop[lo]:
+                    drop[hi] = True
+        cand = cand[~drop][:need]
+        acc = np.vstack([acc, cand])
+    raise RuntimeError(f"random sequential addition did not place {n} grains")
+
+
+def _jittered_lattice(n, lx, ly, rc, rng):
+    """A (distorted) hexagonal lattice with nx·ny ≥ n sites, n of them chosen at random,
+    each jittered uniformly in a disk of radius (d_min − r_c)/2 so no pair gets closer than r_c."""
+    best = None
+    ny_ideal = math.sqrt(n * 2.0 / math.sqrt(3.0) * ly / lx)
+    for ny in range(max(2, int(ny_ideal) - 6), int(ny_ideal) + 8):
+        if ny % 2:
+            continue  # even row count keeps the hexagonal stacking periodic
+        nx = math.ceil(n / ny)
+        dx, dy = lx / nx, ly / ny
+        dmin = min(dx, math.hypot(dx / 2.0, dy), dy * 2.0 if nx > 1 else dy)
+        if best is None or dmin > best[0]:
+            best = (dmin, nx, ny)
+    dmin, nx, ny = best
+    if dmin <= rc:
+        raise ValueError(f"density {n / (lx * ly):.4g} too high for a lattice with spacing > r_c")
+    ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
+    sites = np.column_stack([((ix + 0.5 * (iy % 2)) * (lx / nx)).ravel(),
+                             (iy * (ly / ny)).ravel()]) + [0.25 * lx / nx, 0.5 * ly / ny]
+    sites = sites[rng.permutation(len(sites))[:n]]
+    radius = 0.5 * (dmin - rc) * (1.0 - 1e-9)
+    r = radius * np.sqrt(rng.random(n))
+    phi = rng.random(n) * 2.0 * math.pi
+    x = sites + np.column_stack([r * np.cos(phi), r * np.sin(phi)])
+    return np.mod(x, [lx, ly])
+
+
+def wca_scene(n, density, seed, kinetic_energy=10.0, cutoff_factor=1.0):
+    """Initial state for the benchmark: ``(positions, velocities, box)``.
+
+    Square periodic box with N/(Lx·Ly) = ``density``; no pair closer than r_c (random sequential
+    addition for density ≤ ``RSA_MAX_DENSITY``, a jittered hexagonal lattice above); velocities
+    of equal speed in uniformly random directions, then the mean removed (zero total momentum)
+    and rescaled so the mean kinetic energy per particle (m = 1) is ``kinetic_energy``.
+    Deterministic in ``seed`` (numpy PCG64).
+    """
+    n = int(n)
+    if n < 2:
+        raise ValueError("need n ≥ 2 (zero momentum with one grain means zero kinetic energy)")
+    rc = cutoff_factor * TWO_SIXTH
+    lx = ly = math.sqrt(n / density)
+    rng = np.random.default_rng(seed)
+    if density <= RSA_MAX_DENSITY:
+        x = _rsa(n, lx, ly, rc, rng)
+    else:
+        x = _jittered_lattice(n, lx, ly, rc, rng)
+    dmin = _min_pair_distance(x, np.array([lx, ly]))
+    if dmin < rc:
+        raise RuntimeError(f"scene has a pair at {dmin} < r_c = {rc}")
+    phi = rng.random(n) * 2.0 * math.pi
+    v = np.column_stack([np.cos(phi), np.sin(phi)])
+    v -= v.mean(axis=0)
+    v *= math.sqrt(2.0 * kinetic_energy / np.mean(np.sum(v * v, axis=1)))
+    return x, v, (lx, ly)
+
+
+def default_scene(seed=1):
+    """granmd's default scene: N = 64 in a 20 × 20 periodic box (ρ = 0.16), KE 10 per grain."""
+    return wca_scene(64, 64 / 400.0, seed)
+
+
+# ----------------------------------------------------------------------------------------------
+# LAMMPS-side checks
+# ----------------------------------------------------------------------------------------------
+
+def pair_forces(r, cutoff_factor=1.0, dv=None, gamma=0.0, lj_style=None):
+    """Force on grain 1 and pair energy for isolated pairs at separations ``r`` (along x).
+
+    Each pair sits far from all others in one LAMMPS box; ``dv`` (array like r) is the relative
+    normal velocity v_1 − v_2 along x. Returns ``(energy, F, r_eff)`` from a ``run 0``: F is the
+    force on grain 2 along x (= −dU/dr for the conservative part), r_eff the separation as stored
+    in double precision.
+    """
+    r = np.asarray(r, dtype=float)
+    dv = np.zeros_like(r) if dv is None else np.asarray(dv, dtype=float)
+    k = len(r)
+    rc = cutoff_factor * TWO_SIXTH
+    spacing = 4.0 * rc + 2.0
+    ncol = int(math.ceil(math.sqrt(k)))
+    nrow = int(math.ceil(k / ncol))
+    lx, ly = ncol * spacing, nrow * spacing
+    cx = (np.arange(k) % ncol + 0.25) * spacing
+    cy = (np.arange(k) // ncol + 0.5) * spacing
+    pos = np.empty((2 * k, 2))
+    vel = np.zeros((2 * k, 2))
+    pos[0::2] = np.column_stack([cx, cy])
+    pos[1::2] = np.column_stack([cx + r, cy])
+    vel[0::2, 0] = dv
+    lmp = _lammps()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    try:
+        lmp.commands_list([
+            "units lj", "dimension 2", "atom_style atomic", "atom_modify map array",
+            "boundary p p p", f"region box block 0 {lx!r} 0 {ly!r} -0.5 0.5", "create_box 1 box",
+            "mass 1 1.0"])
+        x3 = np.zeros((2 * k, 3))
+        x3[:, :2] = pos
+        v3 = np.zeros((2 * k, 3))
+        v3[:, :2] = vel
+        lmp.create_atoms(2 * k, list(range(1, 2 * k + 1)), [1] * (2 * k), x3.ravel().tolist(),
+                         v3.ravel().tolist())
+        lmp.commands_list(_pair_commands(cutoff_factor, gamma, 1, gamma > 0, lj_style) + [
+            "neighbor 0.3 bin", "compute pe all pe/atom", "compute s all reduce sum c_pe",
+            "thermo_style custom step pe c_s",
+            "fix twod all enforce2d", "run 0"])
+        _, order = _local_order(lmp, 2 * k)
+        f = lmp.numpy.extract_atom("f")[order].copy()
+        pe = lmp.numpy.extract_compute("pe", 1, 1)[order].copy()  # per-atom, style atom
+    finally:
+        lmp.close()
+    r_eff = x3[1::2, 0] - x3[0::2, 0]  # the separation LAMMPS sees (cx + r is rounded)
+    return pe[0::2] + pe[1::2], -f[0::2, 0], r_eff  # fx on grain 1 (at the left) is −F(r)
+
+
+def check_pair_forces(cutoff_factors=(1.0, 1.5, 2.5 / TWO_SIXTH), lj_styles=(None,)):
+    """Max relative deviation of LAMMPS's pair energy and force from U_sf and −U_sf' of
+    DEVELOPERS.md, per (cutoff_factor, style); r sampled from 0.85 to past r_c."""
+    out = {}
+    for cf in cutoff_factors:
+        rc = cf * TWO_SIXTH
+        r = np.linspace(0.85, rc * 1.05, 400)
+        r = r[np.abs(r - rc) > 1e-9]
+        for style in lj_styles:
+            u, f, r_eff = pair_forces(r, cf, lj_style=style)
+            u_ref, f_ref = lj_sf(r_eff, cf)
+            scale_u = np.max(np.abs(u_ref))
+            scale_f = np.max(np.abs(f_ref))
+            name = style or ("lj/cut" if cf == 1.0 else "lj/smooth/linear")
+            out[(cf, name)] = (float(np.max(np.abs(u - u_ref)) / scale_u),
+                               float(np.max(np.abs(f - f_ref)) / scale_f))
+    return out
+
+
+def check_damping_force(gamma=100.0, cutoff_factor=1.0):
+    """Max relative deviation of the LAMMPS pair force with damping from
+    F_sf(r) − γ·(v_1 − v_2)·r̂ (r < r_c) — the damping law of DEVELOPERS.md."""
+    rc = cutoff_factor * TWO_SIXTH
+    r = np.linspace(0.9, rc * 1.1, 200)
+    r = r[np.abs(r - rc) > 1e-9]
+    dv = np.linspace(-3.0, 3.0, len(r))
+    _, f, r_eff = pair_forces(r, cutoff_factor, dv=dv, gamma=gamma)
+    _, f_lj = lj_sf(r_eff, cutoff_factor)
+    # pair force along r̂ = x̂ from 2 to 1 on grain 2, i.e. grain 1 sits at −r̂: the repulsion on
+    # grain 1 is −F; damping on grain 1 is −γ((v1 − v2)·r̂_12) r̂_12 with r̂_12 = −x̂ → −γ dv x̂.
+    ref = f_lj + np.where(r < rc, gamma * dv, 0.0)  # pair_forces returns −fx of grain 1
+    return float(np.max(np.abs(f - ref)) / np.max(np.abs(ref)))
+
+
+def energy_fluctuation(dt, steps, n=64, density=0.16, seed=1, cutoff_factor=1.0, every=None):
+    """(max − min)/|mean| of the total energy over a γ = 0 run of ``steps`` steps of ``dt``."""
+    x, v, box = wca_scene(n, density, seed, cutoff_factor=cutoff_factor)
+    res = run_lammps(x, v, box, cutoff_factor=cutoff_factor, gamma=0.0, dt=dt, steps=steps,
+                     thermo_every=every or max(1, steps // 200))
+    e = res["thermo"]["etotal"]
+    return float((e.max() - e.min()) / abs(e.mean())), res
+
+
+def check_energy_conservation(n=256, density=0.7, time_total=2.0, dt=0.001):
+    """Energy fluctuation at dt and dt/2 over the same physical time; velocity Verlet's energy
+    error is O(dt²), so the ratio should be ≈ 4."""
+    f1, _ = energy_fluctuation(dt, int(round(time_total / dt)), n, density)
+    f2, _ = energy_fluctuation(dt / 2, int(round(time_total / dt * 2)), n, density,
+                               every=int(round(time_total / dt * 2)) // 200)
+    return {"dt": dt, "fluct_dt": f1, "fluct_dt_half": f2, "ratio": f1 / f2}
+
+
+def check_damping(gamma=100.0, n=256, density=0.7, steps=2000, seed=1):
+    """A damped run: total energy per record, total momentum and KE ratio final/initial."""
+    x, v, box = wca_scene(n, density, seed)
+    res = run_lammps(x, v, box, gamma=gamma, steps=steps, thermo_every=10)
+    th = res["thermo"]
+    de = np.diff(th["etotal"])
+    return {
+        "ke_ratio": float(th["ke"][-1] / th["ke"][0]),
+        "max_energy_increase": float(de.max() / abs(th["etotal"][0])),
+        "momentum": float(np.abs(res["velocities"].sum(axis=0)).max()),
+        "result": res,
+    }
+
+
+# ----------------------------------------------------------------------------------------------
+# Cross-check against granmd
+# ----------------------------------------------------------------------------------------------
+
+#: Cross-check scenes: (name, n, density, gamma). Dilute default scene and a dense one.
+CROSSCHECK_CASES = (
+    ("default ρ=0.16 γ=0", 64, 0.16, 0.0),
+    ("default ρ=0.16 γ=100", 64, 0.16, 100.0),
+    ("N=1024 ρ=0.7 γ=0", 1024, 0.7, 0.0),
+    ("N=1024 ρ=0.7 γ=100", 1024, 0.7, 100.0),
+)
+
+
+def _max_displacement(a, b, box, periodic=True):
+    d = np.asarray(a) - np.asarray(b)
+    if periodic:
+        edges = np.asarray(box, dtype=float)
+        d -= edges * np.round(d / edges)
+    return float(np.max(np.abs(d)))
+
+
+def crosscheck(granmd_runner, cases=CROSSCHECK_CASES, steps=1000, dt=0.001, seed=1, tol=1e-8,
+               tol_v=1e-6):
+    """Run each case from a shared initial state in granmd and in LAMMPS and compare.
+
+    ``granmd_runner(positions, velocities, box, periodic, cutoff_factor, gamma, dt, steps, skin,
+    neigh_every, seed)`` (keyword arguments, same meaning as :func:`run_lammps`) must return a
+    dict with ``positions`` ((N, 2), input order, wrapped or unwrapped — compared by minimum
+    image) and ``velocities``. Returns one dict per case with the max |Δx|, max |Δv| and whether
+    they are ≤ ``tol`` and ≤ ``tol_v`` (``ok``); the caller asserts. ``tol_v`` = 100·``tol``:
+    a round-off difference δx is turned into δv ~ δx/τ by collisions lasting τ ~ 0.01–0.05 in
+    the WCA core (LAMMPS against itself measures δv/δx ≈ 2–15). As a yardstick for round-off amplification
+    each case also reports ``lammps_self``: LAMMPS against itself with a different neighbour
+    setup (skin 0.3, every 1), which changes only the summation order.
+    """
+    out = []
+    for name, n, density, gamma in cases:
+        x, v, box = wca_scene(n, density, seed)
+        kw = dict(positions=x, velocities=v, box=box, periodic=True, cutoff_factor=1.0,
+                  gamma=gamma, dt=dt, steps=steps, skin=2.0 * TWO_SIXTH, neigh_every=10,
+                  seed=seed)
+        ref = run_lammps(**kw)
+        alt = run_lammps(**{**kw, "skin": 0.3, "neigh_every": 1})
+        got = granmd_runner(**kw)
+        dx = _max_displacement(got["positions"], ref["positions"], box)
+        dvel = float(np.max(np.abs(np.asarray(got["velocities"]) - ref["velocities"])))
+        out.append({"case": name, "max_dx": dx, "max_dv": dvel,
+                    "lammps_self": _max_displacement(alt["positions"], ref["positions"], box),
+                    "ok": dx <= tol and dvel <= tol_v})
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# Command line: checks and the timing grid
+# ----------------------------------------------------------------------------------------------
+
+def _cmd_check(_args):
+    print(f"LAMMPS {lammps_version()}")
+    styles = (None, "lj/smooth/linear", "lj/sf", "lj/cut")
+    for (cf, style), (du, df) in check_pair_forces(lj_styles=styles).items():
+        print(f"pair  cutoff_factor={cf:.4f} {style:18s} max|ΔU|/max|U| = {du:.2e}  "
+              f"max|ΔF|/max|F| = {df:.2e}")
+    print(f"damping force γ=100: max relative deviation {check_damping_force():.2e}")
+    ec = check_energy_conservation()
+    print(f"energy fluctuation (N=256, ρ=0.7, t=2): dt={ec['dt']}: {ec['fluct_dt']:.3e}, "
+          f"dt/2: {ec['fluct_dt_half']:.3e}, ratio {ec['ratio']:.2f} (Verlet: ≈ 4)")
+    dm = check_damping()
+    print(f"damping γ=100, 2000 steps: KE final/initial {dm['ke_ratio']:.3e}, largest energy "
+          f"increase per record {dm['max_energy_increase']:.1e} of E0, |P| {dm['momentum']:.1e}")
+    x, v, box = default_scene()
+    a = run_lammps(x, v, box, gamma=0.0, steps=1000)
+    b = run_lammps(x, v, box, gamma=0.0, steps=1000, force_dpd=True)
+    print("γ=0 hybrid with dpd/ext/tstat vs plain lj/cut: max |Δx| = "
+          f"{_max_displacement(a['positions'], b['positions'], box):.1e}")
+
+
+def _timed_case(n, density, gamma, steps, repeats, skin, every, check, threads, seed=1):
+    x, v, box = wca_scene(n, density, seed)
+    runs = [run_lammps(x, v, box, gamma=gamma, steps=steps, skin=skin, neigh_every=every,
+                       neigh_check=check, threads=threads, seed=seed) for _ in range(repeats)]
+    walls = [r["wall_seconds"] for r in runs]
+    med = statistics.median(walls)
+    return {"n": n, "density": density, "gamma": gamma, "steps": steps, "walls": walls,
+            "median_s": med, "ns": med / (n * steps) * 1e9, "builds": runs[0]["neighbor_builds"],
+            "dangerous": runs[0]["dangerous_builds"]}
+
+
+def _steps_for(n, density, gamma, skin, every, check, threads, target_s, min_steps):
+    """Steps so one run takes ≈ target_s, from a short calibration run."""
+    x, v, box = wca_scene(n, density, 1)
+    cal = max(10, int(2e6 // n))
+    r = run_lammps(x, v, box, gamma=gamma, steps=cal, skin=skin, neigh_every=every,
+                   neigh_check=check, threads=threads)
+    per_step = r["wall_seconds"] / cal
+    return max(min_steps, int(math.ceil(target_s / per_step / 10.0)) * 10)
+
+
+def _cmd_bench(args):
+    rc = TWO_SIXTH
+    lines = []
+
+    def emit(s=""):
+        print(s, flush=True)
+        lines.append(s)
+
+    emit(f"LAMMPS {lammps_version()}, threads={args.threads}, repeats={args.repeats}, "
+         f"median wall seconds of `run steps` (setup excluded)")
+    t_all = time.perf_counter()
+    grids = []
+    if not args.skip_default:
+        for check in (True, False):
+            grids.append(("default", 64, 64 / 400.0, 2 * rc, 10, check, [0.0, 100.0], 68000))
+    for skin_name in args.skins:
+        skin, every = (2 * rc, 10) if skin_name == "granmd" else (0.3, 1)
+        for n in args.sizes:
+            for density in args.densities:
+                grids.append((skin_name, n, density, skin, every, True, args.gammas, None))
+    emit("| set | N | ρ | γ | skin / every / check | steps | median s | ns/particle-step "
+         "| runs (s) | builds |")
+    emit("|---|---|---|---|---|---|---|---|---|---|")
+    for name, n, density, skin, every, check, gammas, steps in grids:
+        for gamma in gammas:
+            st = steps or _steps_for(n, density, gamma, skin, every, check, args.threads,
+                                     args.target, args.min_steps)
+            c = _timed_case(n, density, gamma, st, args.repeats, skin, every, check, args.threads)
+            emit(f"| {name} | {n} | {density:g} | {gamma:g} | {skin:.4g} / {every} / "
+                 f"{'yes' if check else 'no'} | {st} | {c['median_s']:.3f} | {c['ns']:.1f} | "
+                 + ", ".join(f"{w:.3f}" for w in c["walls"])
+                 + f" | {c['builds']} ({c['dangerous'] if c['dangerous'] >= 0 else 'n/a'} dangerous) |")
+    emit()
+    emit(f"total benchmark time {time.perf_counter() - t_all:.0f} s")
+    if args.out:
+        Path(args.out).write_text("\n".join(lines) + "\n")
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="cmd", required=True)
+    sub.add_parser("check", help="LAMMPS-side checks (pair forces, energy, damping)")
+    b = sub.add_parser("bench", help="timing grid")
+    b.add_argument("--sizes", type=int, nargs="*", default=[4096, 65536, 262144])
+    b.add_argument("--densities", type=float, nargs="*", default=[0.16, 0.7])
+    b.add_argument("--gammas", type=float, nargs="*", default=[0.0, 100.0])
+    b.add_argument("--skins", nargs="*", default=["granmd"], choices=["granmd", "lammps"],
+                   help="granmd: skin 2·r_c, every 10; lammps: skin 0.3, every 1 (both check yes)")
+    b.add_argument("--repeats", type=int, default=3)
+    b.add_argument("--threads", type=int, default=1)
+    b.add_argument("--target", type=float, default=2.5, help="seconds per timed run")
+    b.add_argument("--min-steps", type=int, default=100)
+    b.add_argument("--skip-default", action="store_true")
+    b.add_argument("--out", help="also write the table to this file")
+    args = p.parse_args(argv)
+    {"check": _cmd_check, "bench": _cmd_bench}[args.cmd](args)
+
+
+if __name__ == "__main__":
+    main()

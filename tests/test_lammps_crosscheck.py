@@ -1,0 +1,135 @@
+"""LAMMPS reference of issue 9: LAMMPS-side properties now, the granmd cross-check once wired.
+
+Skips when the ``lammps`` module (``pip install "lammps[mpi]"``, the ``[bench]`` extra) cannot be
+imported. The scene tests need only numpy and scipy.
+"""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+import lammps_reference as ref  # noqa: E402
+
+needs_lammps = pytest.mark.skipif(not ref.lammps_available(), reason="lammps not importable")
+
+#: The granmd side of the cross-check: a callable with the signature described in
+#: ``lammps_reference.crosscheck``. The engine developer sets this (e.g. a thin wrapper around
+#: the engine's run function); until then the cross-check test skips.
+GRANMD_RUNNER = None
+
+
+# ---------------------------------------------------------------------------------------- scenes
+
+@pytest.mark.parametrize("n, density", [(64, 0.16), (1000, 0.16), (1000, 0.7), (4096, 0.85)])
+def test_scene_has_no_pair_inside_cutoff_and_exact_energy(n, density):
+    x, v, box = ref.wca_scene(n, density, seed=3, kinetic_energy=10.0)
+    assert x.shape == v.shape == (n, 2)
+    assert box[0] == box[1]
+    assert n / (box[0] * box[1]) == pytest.approx(density, rel=1e-12)
+    assert np.all((x >= 0.0) & (x < np.array(box)))
+    # the placement guarantees d_min ≥ r_c by construction; checked independently here
+    assert ref._min_pair_distance(x, np.array(box)) >= ref.TWO_SIXTH
+    # mean KE is set by one rescaling: exact up to a few ulp
+    assert 0.5 * np.mean(np.sum(v * v, axis=1)) == pytest.approx(10.0, rel=1e-12)
+    # zero momentum up to the round-off of summing n terms of size |v| ≈ 4.5
+    assert np.all(np.abs(v.sum(axis=0)) < 1e-12 * n * 4.5)
+
+
+def test_scene_is_deterministic_in_seed():
+    a = ref.wca_scene(500, 0.16, seed=7)
+    b = ref.wca_scene(500, 0.16, seed=7)
+    c = ref.wca_scene(500, 0.16, seed=8)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    assert not np.array_equal(a[0], c[0])
+
+
+# ------------------------------------------------------------------------------- LAMMPS physics
+
+@needs_lammps
+@pytest.mark.parametrize("cutoff_factor", [1.0, 1.5, 2.5 / ref.TWO_SIXTH])
+def test_lammps_pair_is_shifted_force_lj(cutoff_factor):
+    # r_eff from the stored doubles; what is left is the round-off of ~10 flops: ≲ 1e-14 relative
+    (du, df), = ref.check_pair_forces((cutoff_factor,)).values()
+    assert du < 1e-13 and df < 1e-13
+
+
+@needs_lammps
+def test_plain_lj_cut_is_not_shifted_force_beyond_wca():
+    # the check above can fail: lj/cut with shift yes misses the −(r − r_c)U'(r_c) term
+    (du, df), = ref.check_pair_forces((1.5,), lj_styles=("lj/cut",)).values()
+    assert du > 1e-3 and df > 1e-4
+
+
+@needs_lammps
+def test_lammps_damping_is_pairwise_normal_friction():
+    # F = F_sf − γ((v_i − v_j)·r̂)r̂ for r < r_c, nothing beyond: round-off only
+    assert ref.check_damping_force(gamma=100.0) < 1e-13
+
+
+@needs_lammps
+def test_energy_conservation_is_second_order_in_dt():
+    ec = ref.check_energy_conservation(n=256, density=0.7, time_total=2.0, dt=0.001)
+    # velocity Verlet: the energy error is O(dt²) → halving dt divides it by ≈ 4 (3.8 measured)
+    assert 3.0 < ec["ratio"] < 5.0
+    # and it is small at the production dt (1.2e-4 measured at KE 10 per grain, ρ = 0.7)
+    assert ec["fluct_dt"] < 1e-3
+
+
+@needs_lammps
+def test_damping_removes_energy_and_keeps_momentum():
+    dm = ref.check_damping(gamma=100.0, n=256, density=0.7, steps=2000)
+    # dE/dt = −γ Σ (Δv·r̂)² ≤ 0; the only allowed rise is Verlet's O(dt²) energy fluctuation,
+    # 1e-4 of E0 at this dt without damping (test above)
+    assert dm["max_energy_increase"] < 1e-4
+    # γ·dt = 0.1 in a dense packing: ~1 % of the kinetic energy survives 2000 steps (measured)
+    assert dm["ke_ratio"] < 0.1
+    # pairwise forces conserve momentum up to round-off (256 grains, |v| ≈ 4.5)
+    assert dm["momentum"] < 1e-10
+
+
+@needs_lammps
+def test_dpd_tstat_at_zero_temperature_and_zero_gamma_adds_nothing():
+    # dpd/ext/tstat at T = 0 draws random numbers but multiplies them by σ = 0: with γ = 0 the
+    # hybrid must reproduce plain lj/cut (exactly here; 1e-12 allows a different pair order)
+    x, v, box = ref.default_scene()
+    a = ref.run_lammps(x, v, box, gamma=0.0, steps=1000)
+    b = ref.run_lammps(x, v, box, gamma=0.0, steps=1000, force_dpd=True)
+    assert np.max(np.abs(a["positions"] - b["positions"])) < 1e-12
+
+
+@needs_lammps
+def test_run_lammps_keeps_input_order_and_unwraps():
+    x, v, box = ref.wca_scene(300, 0.5, seed=2)
+    shifted = x + np.array([box[0], -2 * box[1]])  # outside the box: wrapped in, unwrapped out
+    r0 = ref.run_lammps(shifted, v, box, steps=0)
+    assert np.max(np.abs(r0["positions"] - shifted)) < 1e-12 * box[0]
+    assert np.array_equal(r0["velocities"], v)
+    perm = np.random.default_rng(0).permutation(len(x))
+    a = ref.run_lammps(x, v, box, steps=200)
+    b = ref.run_lammps(x[perm], v[perm], box, steps=200)
+    # same physics, different ids: only the summation order differs → round-off level
+    assert np.max(np.abs(a["positions"][perm] - b["positions"])) < 1e-9
+    assert a["ns_per_particle_step"] > 0 and a["neighbor_builds"] >= 0
+
+
+# ----------------------------------------------------------------------------------- cross-check
+
+@needs_lammps
+def test_crosscheck_machinery_against_lammps_itself():
+    # a "runner" that is LAMMPS with another neighbour setup: differs only by summation order,
+    # so it must pass the 1e-8 criterion of issue 9 (measured ≲ 2e-11 after 1000 steps)
+    def other_lammps(**kw):
+        return ref.run_lammps(**{**kw, "skin": 0.5, "neigh_every": 2})
+
+    for case in ref.crosscheck(other_lammps):
+        assert case["ok"], case
+
+
+@needs_lammps
+@pytest.mark.skipif(GRANMD_RUNNER is None, reason="granmd runner not wired yet")
+def test_granmd_agrees_with_lammps():
+    for case in ref.crosscheck(GRANMD_RUNNER):
+        assert case["ok"], case
