@@ -27,7 +27,7 @@ nowhere to re-feed).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numba import prange
@@ -56,7 +56,7 @@ ENGINE_PARAMS = ("lx", "ly", "dt", "rc2", "r_list", "half_skin2", "interval", "o
 ENGINE_COUNTERS = ("step", "since_build", "builds_interval", "builds_displacement",
                    "builds_forced", "slowed_steps", "time_ref_step", "obs_pending",
                    "frames_pending", "fault_particle")
-ENGINE_ACCUMULATORS = ("time_ref", "dt_current", "power", "dissipated_work", "last_ke")
+ENGINE_ACCUMULATORS = ("time_ref", "dt_current", "dissipated_work", "last_ke")
 
 #: Columns of one row of the observables buffer.
 OBS_COLUMNS = ("step", "time", "temperature", "kinetic_energy", "potential_energy",
@@ -73,7 +73,8 @@ class Kernel:
     init: object
     run_chunk: object
     structure: tuple
-    names: list = field(default_factory=list)
+    compute_forces: object = None
+    build_list: object = None
 
     def pack_params(self, scene, extra: dict) -> np.ndarray:
         values = dict(extra)
@@ -95,9 +96,9 @@ def _assign(names_iter) -> dict:
 def _sum_pair(a, b):
     @jit(inline="always")
     def both(dx, dy, r2, dvx, dvy, prm):
-        ax, ay, au, ap = a(dx, dy, r2, dvx, dvy, prm)
-        bx, by, bu, bp = b(dx, dy, r2, dvx, dvy, prm)
-        return ax + bx, ay + by, au + bu, ap + bp
+        ax, ay, au, adx, ady = a(dx, dy, r2, dvx, dvy, prm)
+        bx, by, bu, bdx, bdy = b(dx, dy, r2, dvx, dvy, prm)
+        return ax + bx, ay + by, au + bu, adx + bdx, ady + bdy
 
     return both
 
@@ -217,6 +218,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
     walls = _hooks(effects, "wall", slots, scene)
     ends = _hooks(effects, "end_of_step", slots, scene)
 
+    HAS_DISSIPATION = any(getattr(e, "dissipative", False) for e in effects)
     HAS_FILTER = bool(filters)
     HAS_PAIR_DT = bool(pair_dt)
     HAS_PARTICLE_DT = bool(particle_dt)
@@ -259,15 +261,16 @@ def _build(scene, parallel: bool, key) -> Kernel:
     C_EVENTS = C.get("events_pending", -1)
     C_CLOSE = C.get("close_cutoff", -1)
     HAS_EVENTS = C_EVENTS >= 0
-    A_TREF, A_DT, A_POW, A_DISS, A_LASTKE = (A["time_ref"], A["dt_current"], A["power"],
-                                             A["dissipated_work"], A["last_ke"])
+    A_TREF, A_DT, A_DISS, A_LASTKE = (A["time_ref"], A["dt_current"], A["dissipated_work"],
+                                      A["last_ke"])
     A_KICK = A.get("kick_energy", -1)
     A_SAFE = A.get("safeguard_energy", -1)
     A_REFEED = A.get("refeed_energy", -1)
 
     @jit(parallel=parallel)
-    def compute_forces(x, v, f, pe, pw, dtl, ncl, nbr, nnb, prm):
-        """F(n+1) from x(n+1), v(n+½); per grain: ½ΣU_ij, ½Σ power, pair dt limit, filtered."""
+    def compute_forces(x, v, f, fd, pe, dtl, ncl, nbr, nnb, prm):
+        """F(n+1) from x(n+1), v(n+½) into f (its dissipative part also into fd); per grain
+        ½ΣU_ij, the pair dt limit and the number of filtered pairs."""
         n = x.shape[0]
         lx = prm[P_LX]
         ly = prm[P_LY]
@@ -279,8 +282,9 @@ def _build(scene, parallel: bool, key) -> Kernel:
             vyi = v[i, 1]
             fx = 0.0
             fy = 0.0
+            gx = 0.0
+            gy = 0.0
             u = 0.0
-            pwr = 0.0
             lim = np.inf
             nc = 0
             for k in range(nnb[i]):
@@ -296,31 +300,35 @@ def _build(scene, parallel: bool, key) -> Kernel:
                         if pair_filter(dx, dy, prm):
                             nc += 1
                             continue
-                    ax, ay, au, ap = pair(dx, dy, r2, dvx, dvy, prm)
+                    ax, ay, au, adx, ady = pair(dx, dy, r2, dvx, dvy, prm)
                     fx += ax
                     fy += ay
                     u += au
-                    pwr += ap
+                    if HAS_DISSIPATION:
+                        gx += adx
+                        gy += ady
             if HAS_EXTERNAL:
                 ex, ey, eu = external(xi, yi, prm)
                 fx += ex
                 fy += ey
-            f[i, 0] = fx
-            f[i, 1] = fy
+            if HAS_DISSIPATION:
+                f[i, 0] = fx + gx
+                f[i, 1] = fy + gy
+                fd[i, 0] = gx
+                fd[i, 1] = gy
+            else:
+                f[i, 0] = fx
+                f[i, 1] = fy
             pe[i] = 0.5 * u
-            pw[i] = 0.5 * pwr
             if HAS_PAIR_DT:
                 dtl[i] = lim
             if HAS_FILTER:
                 ncl[i] = nc
 
     @jit
-    def reduce_forces(pw, dtl, ncl, prm, icnt):
-        """Serial sums (order fixed, so results do not depend on threads): power, dt limit."""
-        n = pw.shape[0]
-        power = 0.0
-        for i in range(n):
-            power += pw[i]
+    def reduce_forces(dtl, ncl, prm, icnt):
+        """Serial reductions (fixed order, independent of threads): dt limit, filtered pairs."""
+        n = dtl.shape[0]
         lim = np.inf
         if HAS_DT_LIMIT:
             for i in range(n):
@@ -330,7 +338,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
             for i in range(n):
                 nc += ncl[i]
             icnt[C_CLOSE] += nc // 2
-        return power, lim
+        return lim
 
     @jit
     def observe(x, v, pe, prm, icnt, facc, hist, obs):
@@ -392,7 +400,9 @@ def _build(scene, parallel: bool, key) -> Kernel:
         icnt[C_FRAMES] = k + 1
 
     @jit(parallel=parallel)
-    def kick_drift(x, v, f, xb, d2, flag, prm, dt):
+    def kick_drift(x, v, f, fd, xb, d2, wd, flag, prm, dt):
+        """Half kick and drift, boundary, displacement since the last build; wd[i] is the work
+        the dissipative force removes in this half kick, −(dt/2)·F_d·(v_before + v_after)/2."""
         n = x.shape[0]
         lx = prm[P_LX]
         ly = prm[P_LY]
@@ -400,6 +410,8 @@ def _build(scene, parallel: bool, key) -> Kernel:
         for i in prange(n):
             vx = v[i, 0] + h * f[i, 0]
             vy = v[i, 1] + h * f[i, 1]
+            if HAS_DISSIPATION:
+                wd[i] = -h * (fd[i, 0] * 0.5 * (v[i, 0] + vx) + fd[i, 1] * 0.5 * (v[i, 1] + vy))
             px = x[i, 0] + dt * vx
             py = x[i, 1] + dt * vy
             px, py = wrap(px, py, lx, ly)
@@ -419,36 +431,48 @@ def _build(scene, parallel: bool, key) -> Kernel:
             d2[i] = ddx * ddx + ddy * ddy
 
     @jit(parallel=parallel)
-    def half_kick(v, f, dtl, prm, dt):
+    def half_kick(v, f, fd, wd, dtl, prm, dt):
+        """Second half kick (with its dissipated work in wd) and the grains' dt limits."""
         h = 0.5 * dt
         for i in prange(v.shape[0]):
-            v[i, 0] += h * f[i, 0]
-            v[i, 1] += h * f[i, 1]
+            vx = v[i, 0] + h * f[i, 0]
+            vy = v[i, 1] + h * f[i, 1]
+            if HAS_DISSIPATION:
+                wd[i] = -h * (fd[i, 0] * 0.5 * (v[i, 0] + vx) + fd[i, 1] * 0.5 * (v[i, 1] + vy))
+            v[i, 0] = vx
+            v[i, 1] = vy
             if HAS_PARTICLE_DT:
-                dtl[i] = min(dtl[i], particle_dt_limit(v[i, 0], v[i, 1], prm)) if HAS_PAIR_DT \
-                    else particle_dt_limit(v[i, 0], v[i, 1], prm)
+                lim = particle_dt_limit(vx, vy, prm)
+                dtl[i] = min(dtl[i], lim) if HAS_PAIR_DT else lim
 
     @jit
-    def init(x, v, f, xb, nbr, nnb, sc, isc, prm, icnt, facc, hist, obs, fstep, ftime, fx, fv):
+    def total(a):
+        s = 0.0
+        for i in range(a.shape[0]):
+            s += a[i]
+        return s
+
+    @jit
+    def init(x, v, f, fd, xb, nbr, nnb, sc, isc, prm, icnt, facc, hist, obs, fstep, ftime, fx,
+             fv):
         """State at step 0: list, forces, the first observation and frame."""
         nbr = build_list(x, prm[P_LX], prm[P_LY], prm[P_RL], nbr, nnb)
         xb[:] = x
-        compute_forces(x, v, f, sc[0], sc[1], sc[2], isc[0], nbr, nnb, prm)
-        half_kick(v, f, sc[2], prm, 0.0)  # v unchanged; fills the grains' dt limits
-        power, lim = reduce_forces(sc[1], sc[2], isc[0], prm, icnt)
-        facc[A_POW] = power
+        compute_forces(x, v, f, fd, sc[0], sc[2], isc[0], nbr, nnb, prm)
+        half_kick(v, f, fd, sc[1], sc[2], prm, 0.0)  # v unchanged; fills the grains' dt limits
+        lim = reduce_forces(sc[2], isc[0], prm, icnt)
         facc[A_DT] = min(prm[P_DT], lim)
         facc[A_LASTKE] = observe(x, v, sc[0], prm, icnt, facc, hist, obs)
         store_frame(x, v, icnt, facc, fstep, ftime, fx, fv)
         return nbr
 
     @jit
-    def run_chunk(x, v, f, xb, nbr, nnb, sc, isc, prm, icnt, facc, rng, hist, events, obs,
+    def run_chunk(x, v, f, fd, xb, nbr, nnb, sc, isc, prm, icnt, facc, rng, hist, events, obs,
                   fstep, ftime, fx, fv, end_step):
         """Advance until ``end_step``, a full buffer, a stop condition or a fault."""
         n = x.shape[0]
         pe = sc[0]
-        pw = sc[1]
+        wd = sc[1]
         dtl = sc[2]
         d2 = sc[3]
         ncl = isc[0]
@@ -464,8 +488,9 @@ def _build(scene, parallel: bool, key) -> Kernel:
                 return EVENTS_FULL, nbr
             dt = facc[A_DT]
             # 1-2. half kick, drift, boundary
-            facc[A_DISS] += 0.5 * dt * facc[A_POW]
-            kick_drift(x, v, f, xb, d2, flag, prm, dt)
+            kick_drift(x, v, f, fd, xb, d2, wd, flag, prm, dt)
+            if HAS_DISSIPATION:
+                facc[A_DISS] += total(wd)
             most = 0.0
             moved = False
             for i in range(n):
@@ -504,11 +529,11 @@ def _build(scene, parallel: bool, key) -> Kernel:
                 xb[:] = x
                 icnt[C_SINCE] = 0
             # 5-6. forces at x(n+1), v(n+1/2); second half kick
-            compute_forces(x, v, f, pe, pw, dtl, ncl, nbr, nnb, prm)
-            half_kick(v, f, dtl, prm, dt)
-            power, lim = reduce_forces(pw, dtl, ncl, prm, icnt)
-            facc[A_POW] = power
-            facc[A_DISS] += 0.5 * dt * power
+            compute_forces(x, v, f, fd, pe, dtl, ncl, nbr, nnb, prm)
+            half_kick(v, f, fd, wd, dtl, prm, dt)
+            if HAS_DISSIPATION:
+                facc[A_DISS] += total(wd)
+            lim = reduce_forces(dtl, ncl, prm, icnt)
             # 7. end-of-step effects
             step = icnt[C_STEP] + 1
             if HAS_END:
@@ -543,4 +568,5 @@ def _build(scene, parallel: bool, key) -> Kernel:
                 return status, nbr
         return END, nbr
 
-    return Kernel(effects=effects, slots=slots, init=init, run_chunk=run_chunk, structure=key)
+    return Kernel(effects=effects, slots=slots, init=init, run_chunk=run_chunk, structure=key,
+                  compute_forces=compute_forces, build_list=build_list)

@@ -43,6 +43,7 @@ class Simulation:
         self.x = np.ascontiguousarray(self.initial.x, dtype=np.float64)
         self.v = np.ascontiguousarray(self.initial.v, dtype=np.float64)
         self.f = np.zeros((n, 2))
+        self.fd = np.zeros((n, 2))
         self.xb = self.x.copy()
         r_list = scene.neighbors.radius_factor * scene.cutoff
         self.nbr = np.zeros((n, initial_capacity(n, n / (s.lx * s.ly), r_list)), np.int32)
@@ -90,7 +91,7 @@ class Simulation:
     def start(self) -> None:
         """Build the list, compute F(0), record the step-0 observation and frame."""
         k = self.kernel
-        self.nbr = k.init(self.x, self.v, self.f, self.xb, self.nbr, self.nnb, self.sc, self.isc,
+        self.nbr = k.init(self.x, self.v, self.f, self.fd, self.xb, self.nbr, self.nnb, self.sc, self.isc,
                           self.prm, self.icnt, self.facc, self.hist, self.obs, self.fstep,
                           self.ftime, self.fx, self.fv)
         self.initial_temperature = float(self.obs[0, 2])
@@ -101,10 +102,22 @@ class Simulation:
     def advance(self, end_step: int) -> int:
         """Run the kernel until ``end_step`` or an earlier status; returns the status code."""
         status, self.nbr = self.kernel.run_chunk(
-            self.x, self.v, self.f, self.xb, self.nbr, self.nnb, self.sc, self.isc, self.prm,
+            self.x, self.v, self.f, self.fd, self.xb, self.nbr, self.nnb, self.sc, self.isc, self.prm,
             self.icnt, self.facc, self.rng, self.hist, self.events, self.obs, self.fstep,
             self.ftime, self.fx, self.fv, end_step)
         return int(status)
+
+    def evaluate_forces(self) -> tuple[np.ndarray, float, float]:
+        """Rebuild the list at the current x and return (F, pair energy, dissipative part of F)
+        as the kernel computes them (for tests and references; the step loop does this itself)."""
+        k = self.kernel
+        p = self.kernel.slots.prm
+        self.nbr = k.build_list(self.x, self.prm[p["lx"]], self.prm[p["ly"]],
+                                self.prm[p["r_list"]], self.nbr, self.nnb)
+        self.xb[:] = self.x
+        k.compute_forces(self.x, self.v, self.f, self.fd, self.sc[0], self.sc[2], self.isc[0],
+                         self.nbr, self.nnb, self.prm)
+        return self.f.copy(), float(self.sc[0].sum()), self.fd.copy()
 
     def take_observables(self) -> np.ndarray:
         c = self.kernel.slots.counter["obs_pending"]
@@ -166,7 +179,7 @@ class Simulation:
                 "temperature": ke / self.n}
 
     def memory_bytes(self) -> int:
-        arrays = [self.x, self.v, self.f, self.xb, self.nbr, self.nnb, self.sc, self.isc,
+        arrays = [self.x, self.v, self.f, self.fd, self.xb, self.nbr, self.nnb, self.sc, self.isc,
                   self.hist, self.events, self.obs, self.fstep, self.ftime, self.fx, self.fv]
         return int(sum(a.nbytes for a in arrays))
 

@@ -8,9 +8,10 @@ leaves no code in the kernel.
 
 Hooks (each a factory taking a :class:`Slots` and returning a jitted function):
 
-``pair_term(s)``     → f(dx, dy, r2, dvx, dvy, prm) -> (fx, fy, u, power)
-                       force on i from j (r_ij = (dx, dy), v_ij = (dvx, dvy), r < r_c), the pair
-                       energy U_ij, and the power it dissipates.
+``pair_term(s)``     → f(dx, dy, r2, dvx, dvy, prm) -> (fx, fy, u, fdx, fdy)
+                       on i from j (r_ij = (dx, dy), v_ij = (dvx, dvy), r < r_c): the
+                       conservative force, the pair energy U_ij, and the dissipative force (an
+                       effect with ``dissipative = True``; the engine books the work it does).
 ``pair_filter(s)``   → f(dx, dy, prm) -> bool: True means the pair feels no force.
 ``pair_dt_limit(s)`` → f(dx, dy, r2, dvx, dvy, prm) -> largest dt this pair allows.
 ``particle_dt_limit(s)`` → f(vx, vy, prm) -> largest dt this grain allows.

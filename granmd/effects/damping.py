@@ -1,7 +1,7 @@
 """Viscous damping between touching grains (r < r_c).
 
 F_i = −γ((v_i − v_j)·r̂_ij) r̂_ij: a dashpot along the line of centres, dissipating the power
-γ((v_i − v_j)·r̂_ij)² per pair. Evaluated with x(n+1) and the half-step velocity v(n+1/2), the
+γ((v_i − v_j)·r̂_ij)² per pair; the engine books the work it does in each half kick. Evaluated with x(n+1) and the half-step velocity v(n+1/2), the
 order of LAMMPS ``fix nve`` with ``pair_style dpd/ext/tstat`` at T = 0 (which is this force).
 """
 
@@ -14,6 +14,7 @@ from granmd.effects import Effect
 class PairDamping(Effect):
     name = "damping"
     params = ("gamma",)
+    dissipative = True
 
     def parameter_values(self, scene):
         return {"gamma": scene.dynamics.damping}
@@ -27,6 +28,6 @@ class PairDamping(Effect):
             inv_r2 = 1.0 / r2
             vr = dvx * dx + dvy * dy  # (v_ij · r_ij)
             c = -gamma * vr * inv_r2  # force = c·r_ij = −γ (v_ij·r̂) r̂
-            return c * dx, c * dy, 0.0, gamma * vr * vr * inv_r2
+            return 0.0, 0.0, 0.0, c * dx, c * dy
 
         return term

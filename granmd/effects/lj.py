@@ -58,7 +58,7 @@ class ShiftedForceLJ(Effect):
                 ir6 = ir2 * ir2 * ir2
                 f_over_r = 24.0 * ir6 * (2.0 * ir6 - 1.0) * ir2
                 u = 4.0 * ir6 * (ir6 - 1.0) - prm[I_URC]
-                return f_over_r * dx, f_over_r * dy, u, 0.0
+                return f_over_r * dx, f_over_r * dy, u, 0.0, 0.0
 
         else:
 
@@ -70,6 +70,6 @@ class ShiftedForceLJ(Effect):
                 f_rc = prm[I_FRC]
                 f_over_r = 24.0 * ir6 * (2.0 * ir6 - 1.0) * ir2 - f_rc / r
                 u = 4.0 * ir6 * (ir6 - 1.0) - prm[I_URC] + (r - prm[I_RC]) * f_rc
-                return f_over_r * dx, f_over_r * dy, u, 0.0
+                return f_over_r * dx, f_over_r * dy, u, 0.0, 0.0
 
         return term

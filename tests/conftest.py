@@ -1,0 +1,30 @@
+"""Shared helpers for the tests: build scenes from overrides and run them to a file."""
+
+from __future__ import annotations
+
+import pytest
+
+from granmd import config
+
+
+def scene(*overrides, path=None):
+    """A validated scene from the defaults and ``section.key=value`` overrides."""
+    items = list(overrides) + ([f"output.path='{path}'"] if path else [])
+    return config.load_scene(None, items)
+
+
+def run_scene(sc):
+    """Run a scene quietly to its output.path; returns the RunResult."""
+    from granmd.runner import Run
+
+    return Run(sc, quiet=True, force=True).execute()
+
+
+@pytest.fixture
+def make_scene():
+    return scene
+
+
+@pytest.fixture
+def run():
+    return run_scene
