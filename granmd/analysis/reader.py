@@ -11,6 +11,7 @@ summary at all).
 from __future__ import annotations
 
 import math
+import time as _time
 from pathlib import Path
 from typing import Iterator
 
@@ -21,6 +22,11 @@ from granmd import layout
 from granmd.errors import InputFileError
 
 TWO_SIXTH = 2.0 ** (1.0 / 6.0)
+#: Reads of a file being written are retried this often, RETRY_SECONDS apart, after reopening it.
+READ_ATTEMPTS = 8
+RETRY_SECONDS = 0.05
+#: A frame value beyond this many box lengths is garbage read from a file being written.
+GARBAGE_BOX_LENGTHS = 1e6
 
 
 def _plain(value):
@@ -88,9 +94,7 @@ class RunFile:
         try:
             if not h5py.is_hdf5(self.path):
                 raise InputFileError(f"{self.path}: not an HDF5 file")
-            # SWMR reading needs a version-3 superblock (a file written with libver="latest").
-            swmr = superblock_version(self.path) >= 3
-            self._h5 = h5py.File(self.path, "r", locking=False, swmr=swmr)
+            self._h5 = self._open()
         except OSError as err:
             raise InputFileError(f"{self.path}: cannot be opened as HDF5 ({err})") from None
         creator = self._h5.get("/h5md/creator")
@@ -101,6 +105,31 @@ class RunFile:
             raise InputFileError(f"{self.path}: not a granmd output file (HDF5 {what})")
         self.parameters = _attrs(self._h5[layout.PARAMETERS]) if layout.PARAMETERS in self._h5 else {}
         self.summary = _attrs(self._h5[layout.SUMMARY]) if layout.SUMMARY in self._h5 else {}
+
+    def _open(self) -> h5py.File:
+        # SWMR reading needs a version-3 superblock (a file written with libver="latest").
+        swmr = superblock_version(self.path) >= 3
+        return h5py.File(self.path, "r", locking=False, swmr=swmr)
+
+    def _read(self, what: str, read, valid=lambda value: True):
+        """``read()``, retried after reopening the file while it fails or ``valid`` says no."""
+        reason = "unreadable"
+        for attempt in range(READ_ATTEMPTS):
+            try:
+                value = read()
+                if valid(value):
+                    return value
+                reason = "garbage values"
+            except (OSError, RuntimeError, KeyError, ValueError) as err:
+                reason = str(err).split("(")[0].strip() or type(err).__name__
+            _time.sleep(RETRY_SECONDS)
+            try:
+                self._h5.close()
+                self._h5 = self._open()
+            except OSError:
+                pass
+        raise InputFileError(f"{self.path}: cannot read {what} ({reason}); "
+                             f"if a run is still writing the file, try again")
 
     # -- context manager -------------------------------------------------------------------
     def __enter__(self) -> "RunFile":
@@ -181,28 +210,31 @@ class RunFile:
         path = layout.observable(name)
         if path not in self._h5:
             raise InputFileError(f"{self.path}: no observable '{name}' in the file")
-        return self._series(self._h5[path])
+        return self._series(path)
 
-    def _series(self, group) -> Series:
-        if self._h5.swmr_mode:
-            for dset in ("step", "time", "value"):
-                group[dset].refresh()
-        n = min(group["step"].shape[0], group["time"].shape[0], group["value"].shape[0])
-        return Series(np.asarray(group["step"][:n]), np.asarray(group["time"][:n], float),
-                      np.asarray(group["value"][:n]))
+    def _series(self, path: str) -> Series:
+        def read():
+            group = self._h5[path]
+            if self._h5.swmr_mode:
+                for dset in ("step", "time", "value"):
+                    group[dset].refresh()
+            n = min(group["step"].shape[0], group["time"].shape[0], group["value"].shape[0])
+            return Series(np.asarray(group["step"][:n]), np.asarray(group["time"][:n], float),
+                          np.asarray(group["value"][:n]))
+
+        return self._read(path, read)
 
     # -- trajectory frames ---------------------------------------------------------------------
     def _frame_length(self) -> int:
-        if layout.POSITION not in self._h5:
+        if layout.POSITION not in self._h5 or layout.VELOCITY not in self._h5:
             return 0
         lengths = []
         for path in (layout.POSITION, layout.VELOCITY):
-            if path in self._h5:
-                group = self._h5[path]
-                for dset in ("step", "time", "value"):
-                    if self._h5.swmr_mode:
-                        group[dset].refresh()
-                    lengths.append(group[dset].shape[0])
+            group = self._h5[path]
+            for dset in ("step", "time", "value"):
+                if self._h5.swmr_mode:
+                    group[dset].refresh()
+                lengths.append(group[dset].shape[0])
         return min(lengths)
 
     @property
@@ -212,11 +244,8 @@ class RunFile:
 
     @property
     def frame_times(self) -> np.ndarray:
-        return np.asarray(self._h5[layout.POSITION]["time"][: self.n_frames], float)
-
-    @property
-    def frame_steps(self) -> np.ndarray:
-        return np.asarray(self._h5[layout.POSITION]["step"][: self.n_frames])
+        return self._read("the frame times", lambda: np.asarray(
+            self._h5[layout.POSITION]["time"][: self.n_frames], float))
 
     def frame_indices(self, t_from: float | None = None, t_to: float | None = None,
                       every: int = 1) -> np.ndarray:
@@ -231,9 +260,19 @@ class RunFile:
 
     def frame(self, index: int) -> tuple[float, int, np.ndarray, np.ndarray]:
         """Frame ``index`` as ``(time, step, position[N, 2], velocity[N, 2])``."""
-        pos, vel = self._h5[layout.POSITION], self._h5[layout.VELOCITY]
-        return (float(pos["time"][index]), int(pos["step"][index]),
-                np.asarray(pos["value"][index], float), np.asarray(vel["value"][index], float))
+        limit = GARBAGE_BOX_LENGTHS * max(self.box)
+
+        def read():
+            pos, vel = self._h5[layout.POSITION], self._h5[layout.VELOCITY]
+            return (float(pos["time"][index]), int(pos["step"][index]),
+                    np.asarray(pos["value"][index], float), np.asarray(vel["value"][index], float))
+
+        def valid(frame):
+            # An all-zero frame is a row resized but not yet written: grains never all sit at 0.
+            return (all(np.all(np.isfinite(a)) and np.all(np.abs(a) < limit) for a in frame[2:])
+                    and np.any(frame[2] != 0.0))
+
+        return self._read(f"frame {index}", read, valid)
 
     def frames(self, indices) -> Iterator[tuple[float, int, np.ndarray, np.ndarray]]:
         """Yield the frames ``indices`` one at a time (memory stays one frame)."""
@@ -246,6 +285,9 @@ class RunFile:
 
     def histogram(self, name: str) -> tuple[np.ndarray, np.ndarray, dict]:
         """Stored histogram ``name`` (vx, vy or speed) as ``(counts, edges, attrs)``."""
-        group = self._h5[f"{layout.HISTOGRAMS}/{name}"]
-        return (np.asarray(group["counts"][:], float), np.asarray(group["edges"][:], float),
-                _attrs(group))
+        def read():
+            group = self._h5[f"{layout.HISTOGRAMS}/{name}"]
+            return (np.asarray(group["counts"][:], float), np.asarray(group["edges"][:], float),
+                    _attrs(group))
+
+        return self._read(f"histogram {name}", read)

@@ -1,0 +1,273 @@
+"""Analysis objects on synthetic data of known answer, and ``granmd analyze`` on synthetic files.
+
+Tolerances: a histogram of M samples fixes σ to a relative standard error 1/√(2M); with
+M = 2·10⁵ that is 0.16 %, so the 2 % of issue 4 is a > 10-standard-error margin. Noise-free inputs
+(binned exactly from the CDF, or an exact Haff curve) must be recovered to fit precision.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import h5py
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from scipy.stats import norm
+
+from granmd import layout
+from granmd.analysis.beverloo import BeverlooFit, beverloo
+from granmd.analysis.budget import EnergyBudget
+from granmd.analysis.cooling import Cooling, haff
+from granmd.analysis.flow import SiloFlow
+from granmd.analysis.gaussian import GaussianFit
+from granmd.analysis.maxwell import MaxwellBoltzmann2D
+from granmd.analysis.reader import RunFile
+from granmd.analysis.report import analyse_file
+from granmd.errors import InputFileError
+from synthetic import write_run
+
+
+def _cli(*args):
+    from granmd.cli import main
+
+    return CliRunner().invoke(main, list(args))
+
+
+# -- Gaussian fits -----------------------------------------------------------------------------
+def test_gaussian_recovers_sigma_of_sampled_histogram_within_2_percent():
+    rng = np.random.default_rng(4)
+    sigma, mean = 0.7, 0.3
+    edges = np.linspace(-4, 4, 81)
+    counts = np.histogram(rng.normal(mean, sigma, 200_000), edges)[0]
+    fit = GaussianFit().compute(counts, edges)
+    assert fit.sigma == pytest.approx(sigma, rel=0.02)
+    assert fit.params["mean"] == pytest.approx(mean, abs=0.02)
+    assert fit.w == pytest.approx(2 * fit.sigma)
+    assert fit.r2 > 0.99
+    assert 0 < fit.errors["sigma"] < 0.01
+
+
+def test_gaussian_recovers_offset_and_area_of_exact_histogram():
+    edges = np.linspace(-5, 5, 201)
+    sigma, area, p0 = 1.3, 0.8, 0.02
+    # Exact bin averages of p0 + A·N(0, σ): no noise, so only the fit's precision remains.
+    exact = p0 * np.diff(edges) + area * np.diff(norm.cdf(edges, 0.0, sigma))
+    total = exact.sum()
+    fit = GaussianFit().compute(exact, edges)
+    # The fit sees the density normalised to unit area over the range.
+    assert fit.params["p0"] == pytest.approx(p0 / total, rel=1e-3)
+    assert fit.params["A"] == pytest.approx(area / total, rel=1e-3)
+    assert fit.sigma == pytest.approx(sigma, rel=1e-3)
+    assert fit.r2 == pytest.approx(1.0, abs=1e-8)
+
+
+def test_gaussian_rejects_too_few_bins():
+    with pytest.raises(ValueError, match="four non-empty bins"):
+        GaussianFit().compute(np.array([0, 5, 3, 0, 0]), np.arange(6.0))
+
+
+# -- Maxwell–Boltzmann --------------------------------------------------------------------------
+def test_speed_histogram_matches_2d_maxwell_boltzmann_at_its_temperature_only():
+    rng = np.random.default_rng(5)
+    temperature = 1.7
+    v = rng.normal(0.0, math.sqrt(temperature), (200_000, 2))
+    edges = np.linspace(0, 8, 81)
+    counts = np.histogram(np.hypot(v[:, 0], v[:, 1]), edges)[0]
+    good = MaxwellBoltzmann2D(temperature).compute(counts, edges)
+    # Multinomial noise of 80 bins and 2·10⁵ samples gives a TV distance of order 0.005.
+    assert good.total_variation < 0.02
+    assert good.r2 > 0.99
+    assert good.mean_speed == pytest.approx(math.sqrt(math.pi * temperature / 2), rel=0.01)
+    wrong = MaxwellBoltzmann2D(2 * temperature).compute(counts, edges)
+    assert wrong.total_variation > 0.1
+
+
+# -- cooling ------------------------------------------------------------------------------------
+def test_haff_fit_recovers_tau_and_thresholds_of_exact_curve():
+    t = np.linspace(0, 20, 2001)
+    tau, t0 = 0.8, 2.0
+    cooling = Cooling().compute(t, haff(t, t0, tau))
+    assert cooling.haff_tau == pytest.approx(tau, rel=1e-6)
+    assert cooling.haff_t0 == pytest.approx(t0, rel=1e-6)
+    # T = T0/(1 + t/τ)² reaches f·T0 at t = τ(1/√f − 1); linear interpolation on a 0.01 grid.
+    assert cooling.t_50pct == pytest.approx(tau * (math.sqrt(2) - 1), abs=1e-4)
+    assert cooling.t_10pct == pytest.approx(tau * (math.sqrt(10) - 1), abs=1e-3)
+    assert cooling.window[1] == pytest.approx(cooling.t_10pct)
+
+
+def test_haff_fit_with_noise_and_a_later_window():
+    rng = np.random.default_rng(6)
+    t = np.linspace(0, 10, 1001)
+    temperature = haff(t, 1.0, 0.5) * np.exp(rng.normal(0, 0.02, t.size))
+    cooling = Cooling(t_from=1.0, t_to=8.0).compute(t, temperature)
+    assert cooling.haff_tau == pytest.approx(0.5, rel=0.03)
+    assert cooling.haff_tau_err < 0.02
+
+
+def test_constant_temperature_reaches_no_threshold_and_gets_no_haff_fit():
+    t = np.linspace(0, 5, 100)
+    cooling = Cooling().compute(t, np.full(t.size, 3.0))
+    assert cooling.t_50pct is None and cooling.t_10pct is None
+    assert cooling.haff_tau is None
+
+
+# -- silo flow and Beverloo ---------------------------------------------------------------------
+def test_flow_rate_recovers_slope_after_transient():
+    t = np.linspace(0, 50, 5001)
+    rate, start = 3.2, 5.0
+    count = np.round(1000 - np.where(t < start, 0.0, rate * (t - start)))
+    flow = SiloFlow().compute(t, count)
+    # Integer counts change the slope by less than 1/(rate·span) per grain.
+    assert flow.flow_rate == pytest.approx(rate, rel=0.005)
+    assert flow.window[0] > start
+    assert flow.r2 > 0.999
+
+
+def test_flow_rate_from_given_start_and_no_discharge():
+    t = np.linspace(0, 10, 101)
+    count = np.where(t < 4, 500.0, 500.0 - 10 * (t - 4))
+    assert SiloFlow(t_from=4.0).compute(t, count).flow_rate == pytest.approx(10.0, rel=1e-9)
+    # From t = 0 the flat start biases the line: the detected transient must be skipped.
+    assert SiloFlow(t_from=0.0).compute(t, count).flow_rate < 9.0
+    still = SiloFlow().compute(t, np.full(t.size, 500.0))
+    assert still.flow_rate == 0.0
+
+
+def test_beverloo_recovers_c_and_k_and_exponent():
+    d = np.array([3.0, 4, 5, 6, 8, 10, 12])
+    c, k = 2.3, 1.4
+    exact = BeverlooFit().compute(d, beverloo(d, c, k))
+    assert exact.C == pytest.approx(c, rel=1e-6)
+    assert exact.k == pytest.approx(k, abs=1e-6)
+    assert exact.beta == pytest.approx(1.5, abs=1e-5)
+    rng = np.random.default_rng(7)
+    w = beverloo(d, c, k) * (1 + rng.normal(0, 0.01, d.size))
+    noisy = BeverlooFit().compute(d, w, 0.01 * w)
+    assert noisy.C == pytest.approx(c, rel=0.05)
+    assert noisy.k == pytest.approx(k, abs=0.15)
+    assert abs(noisy.beta - 1.5) < 3 * noisy.beta_err + 0.05
+
+
+def test_beverloo_needs_three_apertures():
+    fit = BeverlooFit().compute([3.0, 5.0], [1.0, 2.0])
+    assert fit.C is None and fit.beta is None
+
+
+# -- reading files ------------------------------------------------------------------------------
+def test_energy_budget_conserved_sum(tmp_path):
+    path = tmp_path / "cool.h5"
+    write_run(path, haff_tau=1.0)
+    with RunFile(path) as run:
+        budget = EnergyBudget().compute(run)
+    assert budget.conserved == pytest.approx(budget.conserved[0], abs=1e-12)
+    assert budget.as_dict()["dissipated_work"] > 0
+
+
+def test_bad_files_give_one_clear_error(tmp_path):
+    text = tmp_path / "notes.h5"
+    text.write_text("not hdf5")
+    with pytest.raises(InputFileError, match="not an HDF5 file"):
+        RunFile(text)
+    other = tmp_path / "other.h5"
+    with h5py.File(other, "w") as h5:
+        h5.create_group("h5md/creator").attrs["name"] = "lammps"
+    with pytest.raises(InputFileError, match="not a granmd output file .*'lammps'"):
+        RunFile(other)
+    with pytest.raises(InputFileError, match="no such file"):
+        RunFile(tmp_path / "missing.h5")
+
+
+def test_partial_file_is_analysed_with_a_note(tmp_path):
+    path = tmp_path / "killed.h5"
+    write_run(path, status="running")
+    analysis = analyse_file(path)
+    assert analysis.result["partial"] is True
+    assert any("partial" in note for note in analysis.result["notes"])
+    assert analysis.result["velocity"]["vx"]["sigma"] == pytest.approx(1.0, rel=0.1)
+
+
+def test_empty_partial_file_cannot_be_analysed(tmp_path):
+    path = tmp_path / "empty.h5"
+    write_run(path, status="running")
+    with h5py.File(path, "a") as h5:
+        for name in layout.CORE_OBSERVABLES:
+            for dset in ("step", "time", "value"):
+                h5[layout.observable(name)][dset].resize(0, axis=0)
+    with pytest.raises(InputFileError, match="nothing to analyse"):
+        analyse_file(path)
+
+
+def test_window_recomputes_histograms_from_frames(tmp_path):
+    path = tmp_path / "cool.h5"
+    made = write_run(path, haff_tau=2.0, frames=40, samples=400)
+    late = analyse_file(path, t_from=2.0)
+    velocity = late.result["velocity"]
+    assert velocity["source"] == "frames"
+    with RunFile(path) as run:
+        frames = run.frame_indices(2.0, None)
+    assert velocity["frames"] == frames.size
+    expected = np.mean([0.5 * np.mean(np.sum(made["velocities"][i] ** 2, axis=1)) for i in frames])
+    assert velocity["temperature"] == pytest.approx(expected, rel=1e-12)
+    whole = analyse_file(path).result["velocity"]
+    assert whole["source"] == "stored"
+    assert velocity["vx"]["sigma"] < whole["vx"]["sigma"]
+
+
+# -- the command --------------------------------------------------------------------------------
+def test_analyze_json_has_the_stable_keys(tmp_path):
+    path = tmp_path / "silo.h5"
+    write_run(path, silo=True, aperture=4.0, flow_rate=3.0)
+    result = _cli("analyze", str(path), "--json")
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.output)
+    for key in ("p0", "mean", "sigma", "A", "r2", "w", "p0_err", "mean_err", "sigma_err", "A_err"):
+        assert key in doc["velocity"]["vx"] and key in doc["velocity"]["vy"]
+    for key in ("t_50pct", "t_10pct", "haff_tau"):
+        assert key in doc["temperature"]
+    assert doc["silo"]["flow_rate"] == pytest.approx(3.0, rel=0.02)
+    assert {"flow_rate_err", "r2", "aperture"} <= set(doc["silo"])
+    assert doc["beverloo"] is None
+    assert {"density", "steps", "time", "final_temperature", "budget", "counters",
+            "neighbor_builds"} <= set(doc["summary"])
+
+
+def test_analyze_several_silos_fits_beverloo_and_writes_outputs(tmp_path):
+    files = []
+    for i, d in enumerate([3.0, 4.0, 6.0, 8.0]):
+        path = tmp_path / f"silo_{d:g}.h5"
+        write_run(path, silo=True, aperture=d, flow_rate=1.5 * (d - 1.0) ** 1.5, seed=i, samples=400)
+        files.append(str(path))
+    plots, csv = tmp_path / "plots", tmp_path / "csv"
+    result = _cli("analyze", *files, "--json", "--plots", str(plots), "--csv", str(csv))
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.stdout)
+    assert len(doc["files"]) == 4
+    # Counts are rounded to whole grains: C and k within 2 % and 0.05 grain diameters.
+    assert doc["beverloo"]["C"] == pytest.approx(1.5, rel=0.02)
+    assert doc["beverloo"]["k"] == pytest.approx(1.0, abs=0.05)
+    assert doc["beverloo"]["beta"] == pytest.approx(1.5, abs=0.05)
+    assert (plots / "beverloo.png").stat().st_size > 0
+    assert (plots / "silo_3_silo.png").stat().st_size > 0
+    assert (plots / "silo_3_frame.png").stat().st_size > 0
+    table = (csv / "silo_3_observables.csv").read_text().splitlines()
+    assert table[0].startswith("step,time") and "silo_count" in table[0]
+    assert len(table) == 401
+
+
+def test_analyze_table_and_bad_inputs(tmp_path):
+    periodic = tmp_path / "kicks.h5"
+    write_run(periodic)
+    silo = tmp_path / "silo.h5"
+    write_run(silo, silo=True)
+    ok = _cli("analyze", str(periodic))
+    assert ok.exit_code == 0 and "σ =" in ok.output and "silo" not in ok.output.split("temperature")[-1]
+    mixed = _cli("analyze", str(silo), str(periodic))
+    assert mixed.exit_code == 2
+    assert "not a silo scene" in mixed.output and "Traceback" not in mixed.output
+    bad = tmp_path / "bad.h5"
+    bad.write_bytes(b"\x00" * 64)
+    result = _cli("analyze", str(bad))
+    assert result.exit_code == 2
+    assert result.output.strip().splitlines() == [f"granmd: error: {bad}: not an HDF5 file"]

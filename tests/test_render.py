@@ -1,0 +1,142 @@
+"""``granmd render``: a GIF and a dashboard of the right size with content, a file rendered while
+another process appends to it, and bad input.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from PIL import Image
+
+from granmd.analysis.film import GifStream
+from granmd.render import DASHBOARD_PIXELS
+from synthetic import write_run
+
+
+def _cli(*args):
+    from granmd.cli import main
+
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def _is_drawn(image: Image.Image) -> bool:
+    """Not blank: many distinct colours and a spread of values."""
+    pixels = np.asarray(image.convert("RGB")).astype(np.int64)
+    colours = np.unique(pixels[..., 0] << 16 | pixels[..., 1] << 8 | pixels[..., 2])
+    return pixels.std() > 20 and colours.size > 20
+
+
+def test_gif_of_a_silo_has_every_frame_and_content(tmp_path):
+    path = tmp_path / "silo.h5"
+    write_run(path, silo=True, frames=6)
+    out = tmp_path / "silo.gif"
+    result = _cli("render", path, out, "--fps", 10, "--no-progress")
+    assert result.exit_code == 0, result.output
+    with Image.open(out) as gif:
+        assert gif.n_frames == 6
+        width, height = gif.size
+        assert width % 2 == 0 and height % 2 == 0
+        gif.seek(3)
+        assert _is_drawn(gif)
+        assert gif.info["duration"] == 100
+
+
+def test_every_and_window_select_frames(tmp_path):
+    path = tmp_path / "run.h5"
+    write_run(path, frames=10, samples=100, dt=0.01)     # frames at t = 0 … 9.9
+    out = tmp_path / "part.gif"
+    result = _cli("render", path, out, "--every", 2, "--from", 2.0, "--to", 8.0, "--no-progress")
+    assert result.exit_code == 0, result.output
+    assert "wrote 3 frames" in result.output        # t = 2.2, 4.4, 6.6 of 2.2, 3.3, … 7.7
+    with Image.open(out) as gif:
+        assert gif.n_frames == 3
+
+
+def test_dashboard_png_size_and_content(tmp_path):
+    for silo in (False, True):
+        path = tmp_path / f"run_{silo}.h5"
+        write_run(path, silo=silo, haff_tau=None if silo else 1.0)
+        out = tmp_path / f"dash_{silo}.png"
+        result = _cli("render", path, out, "--dashboard")
+        assert result.exit_code == 0, result.output
+        with Image.open(out) as png:
+            assert png.size == DASHBOARD_PIXELS
+            assert _is_drawn(png)
+
+
+def test_gif_stream_writes_as_it_goes(tmp_path):
+    out = tmp_path / "stream.gif"
+    rng = np.random.default_rng(1)
+    sizes = []
+    with GifStream(out, 5) as gif:
+        for _ in range(4):
+            gif.add(rng.integers(0, 255, (40, 60, 3), dtype=np.uint8))
+            gif._fh.flush()
+            sizes.append(out.stat().st_size)
+    assert all(b > a for a, b in zip(sizes, sizes[1:]))
+    with Image.open(out) as back:
+        assert back.n_frames == 4 and back.size == (60, 40)
+
+
+APPENDER = textwrap.dedent("""
+    import sys, time
+    import h5py, numpy as np
+    from granmd import layout
+    path, rounds = sys.argv[1], int(sys.argv[2])
+    rng = np.random.default_rng(0)
+    with h5py.File(path, "a") as h5:
+        groups = [h5[layout.POSITION], h5[layout.VELOCITY]]
+        print("ready", flush=True)
+        for _ in range(rounds):
+            for g in groups:
+                n0 = g["step"].shape[0]
+                for name in ("step", "time", "value"):
+                    g[name].resize(n0 + 1, axis=0)
+                g["step"][n0] = g["step"][n0 - 1] + 10
+                g["time"][n0] = g["time"][n0 - 1] + 0.1
+                g["value"][n0] = rng.uniform(1, 19, g["value"].shape[1:])
+            h5.flush()
+            time.sleep(0.01)
+""")
+
+
+def test_render_while_another_process_appends(tmp_path):
+    path = tmp_path / "live.h5"
+    write_run(path, frames=5, status="running")
+    repo = Path(__file__).resolve().parents[1]
+    writer = subprocess.Popen([sys.executable, "-c", APPENDER, str(path), "200"], cwd=repo,
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        assert writer.stdout.readline().strip() == "ready"
+        time.sleep(0.2)
+        out = tmp_path / "live.gif"
+        result = _cli("render", path, out, "--no-progress")
+        assert result.exit_code == 0, result.output
+        frames = int(result.output.split("wrote ")[1].split()[0])
+        assert frames >= 5
+        with Image.open(out) as gif:
+            assert gif.n_frames == frames
+        dash = _cli("render", path, tmp_path / "live.png", "--dashboard")
+        assert dash.exit_code == 0, dash.output
+    finally:
+        writer.wait(timeout=60)
+    assert writer.returncode == 0
+
+
+@pytest.mark.parametrize("content", [b"", b"GIF89a not hdf5"])
+def test_bad_file_gets_one_line(tmp_path, content):
+    bad = tmp_path / "bad.h5"
+    bad.write_bytes(content)
+    result = _cli("render", bad, tmp_path / "x.gif")
+    assert result.exit_code == 2
+    assert result.output.strip().splitlines() == [f"granmd: error: {bad}: not an HDF5 file"]
+    assert not (tmp_path / "x.gif").exists()
+    wrong = _cli("render", bad, tmp_path / "x.png")
+    assert wrong.exit_code == 2 and "--dashboard" in wrong.output
