@@ -93,3 +93,21 @@ def write_run(path, *, n=64, frames=20, samples=200, dt=0.01, sigma=1.0, haff_ta
         h5.create_group(layout.COUNTERS).attrs.update({"kicks": 0})
     return {"temperature": temperature, "times": times, "count": count,
             "positions": positions, "velocities": velocities}
+
+
+def real_run(tmp_path, scene: str, *overrides: str, name: str | None = None):
+    """Run ``configs/<scene>.toml`` with ``--set`` overrides (``python -m granmd run``, one process
+    a run, as a user would); returns the output file."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    out = tmp_path / f"{name or scene}.h5"
+    args = [sys.executable, "-m", "granmd", "run", str(repo / "configs" / f"{scene}.toml"),
+            "-o", str(out), "-q"]
+    for item in overrides:
+        args += ["--set", item]
+    done = subprocess.run(args, cwd=repo, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    return out

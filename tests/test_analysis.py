@@ -26,7 +26,7 @@ from granmd.analysis.maxwell import MaxwellBoltzmann2D
 from granmd.analysis.reader import RunFile
 from granmd.analysis.report import analyse_file
 from granmd.errors import InputFileError
-from synthetic import write_run
+from synthetic import real_run, write_run
 
 
 def _cli(*args):
@@ -271,3 +271,39 @@ def test_analyze_table_and_bad_inputs(tmp_path):
     result = _cli("analyze", str(bad))
     assert result.exit_code == 2
     assert result.output.strip().splitlines() == [f"granmd: error: {bad}: not an HDF5 file"]
+
+
+# -- real runs ----------------------------------------------------------------------------------
+def test_real_nearly_elastic_kicked_run_has_sigma2_equal_to_its_temperature(tmp_path):
+    """Kicks (one grain a step redrawn from a Maxwellian) with weak damping γ = 1: a gas close to
+    equilibrium, so vx and vy are Gaussian with σ² = T. The histograms of the 600 frames after
+    t = 10 (the initial T = 10 has relaxed to ≈ 5 by t ≈ 2) hold 4·10⁴ samples per axis, with
+    frames 0.05 τ apart correlated over a collision time ~1 τ: about 3 000 independent ones, a
+    σ² error of √(2/3000) ≈ 2.6 %, so 5 % is a two-standard-error bound.
+
+    (With the seed's γ = 100 collisions are perfectly inelastic and the distribution is not
+    Gaussian: overpopulated tails, kurtosis ≈ 3.4, σ²/T ≈ 0.85; docs/analysis.md.)"""
+    path = real_run(tmp_path, "kicks", "run.steps=40000", "dynamics.damping=1",
+                    "output.steps_per_display=50", "output.observables_every=10")
+    result = analyse_file(path, t_from=10.0).result
+    velocity = result["velocity"]
+    assert velocity["frames"] == 601
+    for axis in ("vx", "vy"):
+        assert velocity[axis]["sigma2_over_T"] == pytest.approx(1.0, abs=0.05)
+        assert abs(velocity[axis]["mean"]) < 0.1 * velocity[axis]["sigma"]
+    assert velocity["speed"]["maxwell_boltzmann"]["total_variation"] < 0.05
+    assert result["temperature"]["haff_tau"] is None
+
+
+def test_real_silo_and_cooling_runs(tmp_path):
+    silo = real_run(tmp_path, "silo", "run.steps=20000", "output.steps_per_display=200",
+                    "output.observables_every=10")
+    flow = analyse_file(silo).result["silo"]
+    assert flow["aperture"] == 5.0
+    # The open silo drains: tens of grains through a 5-diameter aperture in 20 τ.
+    assert flow["drained"] > 20 and flow["flow_rate"] > 0 and flow["r2"] > 0.9
+    cooling = real_run(tmp_path, "default", "run.steps=3000", "output.steps_per_display=100")
+    doc = analyse_file(cooling).result
+    # Inelastic collisions only remove energy: T decays and the budget closes.
+    assert doc["temperature"]["t_50pct"] is not None and doc["temperature"]["haff_tau"] > 0
+    assert abs(doc["summary"]["budget"]["relative_drift"]) < 1e-3

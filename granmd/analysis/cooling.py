@@ -51,11 +51,14 @@ class Cooling:
         the homogeneous-cooling window of the Haff fit (None: detected, see the module).
     end_fraction:
         the detected window ends when T first reaches this fraction of T0.
+    fit_haff:
+        False skips the Haff fit (a driven scene, with kicks or a silo, does not cool freely).
     """
 
     def __init__(self, t_from: float | None = None, t_to: float | None = None,
-                 end_fraction: float = 0.1):
+                 end_fraction: float = 0.1, fit_haff: bool = True):
         self.t_from, self.t_to, self.end_fraction = t_from, t_to, end_fraction
+        self.fit_haff = fit_haff
         self.t0_temperature = self.final_temperature = math.nan
         self.t_50pct = self.t_10pct = None
         self.haff_t0 = self.haff_t0_err = self.haff_tau = self.haff_tau_err = None
@@ -80,7 +83,7 @@ class Cooling:
         keep = (time >= lo) & (time <= hi) & (temperature > 0)
         t, temp = time[keep] - start, temperature[keep]
         self.window = (float(lo), float(hi))
-        if t.size < 3 or temp.min() > MIN_DECAY * temp[0]:
+        if not self.fit_haff or t.size < 3 or temp.min() > MIN_DECAY * temp[0]:
             return self
         t50 = first_crossing(t, temp, 0.5 * temp[0])
         tau0 = (t50 if t50 else float(t[-1])) / (math.sqrt(2.0) - 1.0)

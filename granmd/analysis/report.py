@@ -137,8 +137,12 @@ def analyse_file(path, t_from: float | None = None, t_to: float | None = None) -
         result = {"file": str(path), "status": run.status, "partial": run.partial,
                   "notes": notes, "summary": _summary(run, analysis.budget)}
         result["velocity"] = _velocity(run, analysis, t_from, t_to, notes)
-        analysis.cooling = Cooling(t_from, t_to).compute(temperature.time, temperature.value)
-        if analysis.cooling.haff_tau is None:
+        driven = [name for name in ("kicks", "silo") if run.parameter(f"{name}.enabled", False)]
+        analysis.cooling = Cooling(t_from, t_to, fit_haff=not driven).compute(
+            temperature.time, temperature.value)
+        if driven:
+            notes.append(f"temperature: no Haff fit (the scene is driven: {', '.join(driven)})")
+        elif analysis.cooling.haff_tau is None:
             notes.append("temperature: no Haff fit (T does not decay in the window)")
         result["temperature"] = analysis.cooling.as_dict()
         result["silo"] = None
