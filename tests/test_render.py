@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import textwrap
 import time
 from pathlib import Path
 
@@ -17,7 +16,9 @@ from PIL import Image
 
 from granmd.analysis.film import GifStream
 from granmd.render import DASHBOARD_PIXELS
-from synthetic import write_run
+from granmd.analysis.reader import RunFile
+from granmd.errors import InputFileError
+from synthetic import real_run, write_run
 
 
 def _cli(*args):
@@ -85,49 +86,52 @@ def test_gif_stream_writes_as_it_goes(tmp_path):
         assert back.n_frames == 4 and back.size == (60, 40)
 
 
-APPENDER = textwrap.dedent("""
-    import sys, time
-    import h5py, numpy as np
-    from granmd import layout
-    path, rounds = sys.argv[1], int(sys.argv[2])
-    rng = np.random.default_rng(0)
-    with h5py.File(path, "a") as h5:
-        groups = [h5[layout.POSITION], h5[layout.VELOCITY]]
-        print("ready", flush=True)
-        for _ in range(rounds):
-            for g in groups:
-                n0 = g["step"].shape[0]
-                for name in ("step", "time", "value"):
-                    g[name].resize(n0 + 1, axis=0)
-                g["step"][n0] = g["step"][n0 - 1] + 10
-                g["time"][n0] = g["time"][n0 - 1] + 0.1
-                g["value"][n0] = rng.uniform(1, 19, g["value"].shape[1:])
-            h5.flush()
-            time.sleep(0.01)
-""")
+def test_real_run_renders_to_gif_and_dashboard(tmp_path):
+    path = real_run(tmp_path, "default", "run.steps=2000", "output.steps_per_display=100")
+    gif, png = tmp_path / "default.gif", tmp_path / "default.png"
+    assert _cli("render", path, gif, "--no-progress").exit_code == 0
+    with Image.open(gif) as film:
+        assert film.n_frames == 21
+        film.seek(20)
+        assert _is_drawn(film)
+    assert _cli("render", path, png, "--dashboard").exit_code == 0
+    with Image.open(png) as dash:
+        assert dash.size == DASHBOARD_PIXELS and _is_drawn(dash)
 
 
-def test_render_while_another_process_appends(tmp_path):
-    path = tmp_path / "live.h5"
-    write_run(path, frames=5, status="running")
+def test_render_while_granmd_run_writes_then_is_killed(tmp_path):
+    """A long run flushing every two frames is rendered mid-run, then killed: the partial file
+    still renders and analyses, with the note that it is partial."""
     repo = Path(__file__).resolve().parents[1]
-    writer = subprocess.Popen([sys.executable, "-c", APPENDER, str(path), "200"], cwd=repo,
-                              stdout=subprocess.PIPE, text=True)
+    path = tmp_path / "live.h5"
+    run = subprocess.Popen([sys.executable, "-m", "granmd", "run", str(repo / "configs/kicks.toml"),
+                            "-o", str(path), "-q", "--set", "run.steps=100000000",
+                            "--set", "output.steps_per_display=5000", "--set", "output.flush_every=2",
+                            "--set", "output.observables_every=100"], cwd=repo,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
-        assert writer.stdout.readline().strip() == "ready"
-        time.sleep(0.2)
-        out = tmp_path / "live.gif"
-        result = _cli("render", path, out, "--no-progress")
+        deadline = time.monotonic() + 120
+        frames = 0
+        while frames < 6 and time.monotonic() < deadline and run.poll() is None:
+            time.sleep(0.2)
+            try:
+                with RunFile(path) as live:
+                    frames = live.n_frames
+            except InputFileError:
+                pass
+        assert frames >= 6, run.stderr.read().decode() if run.poll() is not None else "too slow"
+        result = _cli("render", path, tmp_path / "live.gif", "--no-progress")
         assert result.exit_code == 0, result.output
-        frames = int(result.output.split("wrote ")[1].split()[0])
-        assert frames >= 5
-        with Image.open(out) as gif:
-            assert gif.n_frames == frames
         dash = _cli("render", path, tmp_path / "live.png", "--dashboard")
         assert dash.exit_code == 0, dash.output
+        assert run.poll() is None          # the run was still writing throughout
     finally:
-        writer.wait(timeout=60)
-    assert writer.returncode == 0
+        run.kill()
+        run.wait(timeout=60)
+    killed = _cli("analyze", path)
+    assert killed.exit_code == 0, killed.output
+    assert "partial file" in killed.output
+    assert _cli("render", path, tmp_path / "after.gif", "--no-progress").exit_code == 0
 
 
 @pytest.mark.parametrize("content", [b"", b"GIF89a not hdf5"])
