@@ -46,6 +46,16 @@ def draw_temperature(ax, analysis: FileAnalysis, run: RunFile, t_from=None, t_to
     ax.legend(fontsize="small")
 
 
+def _populated(h) -> tuple[float, float]:
+    """The range of the non-empty bins, widened by 10 % (the stored range is much wider)."""
+    filled = np.flatnonzero(h.counts)
+    if filled.size == 0:
+        return float(h.edges[0]), float(h.edges[-1])
+    lo, hi = h.edges[filled[0]], h.edges[filled[-1] + 1]
+    pad = 0.1 * (hi - lo)
+    return float(max(lo - pad, h.edges[0])), float(min(hi + pad, h.edges[-1]))
+
+
 def draw_component(ax, analysis: FileAnalysis, name: str) -> None:
     """Histogram ``name`` (vx or vy) as a density with its Gaussian fit."""
     h = analysis.histograms[name]
@@ -54,9 +64,10 @@ def draw_component(ax, analysis: FileAnalysis, name: str) -> None:
     ax.stairs(dens, h.edges, fill=True, alpha=0.4, label=f"{name} histogram")
     fit = analysis.fits.get(name)
     if fit is not None:
-        v = np.linspace(h.edges[0], h.edges[-1], 400)
+        v = np.linspace(*_populated(h), 400)
         ax.plot(v, fit.curve(v), color="tab:red",
                 label=f"Gauss fit σ = {fit.sigma:.4g}, w = {fit.w:.4g}\nR² = {fit.r2:.4f}")
+    ax.set_xlim(*_populated(h))
     ax.set_xlabel(f"{name} / (ε/m)^½")
     ax.set_ylabel("probability density")
     ax.legend(fontsize="small")
@@ -68,9 +79,10 @@ def draw_speed(ax, analysis: FileAnalysis) -> None:
     dens = h.counts / (total * np.diff(h.edges)) if total > 0 else h.counts
     ax.stairs(dens, h.edges, fill=True, alpha=0.4, color="tab:green", label="speed histogram")
     if analysis.maxwell is not None:
-        s = np.linspace(h.edges[0], h.edges[-1], 400)
+        s = np.linspace(*_populated(h), 400)
         ax.plot(s, speed_density(s, analysis.maxwell.temperature), color="tab:red",
                 label=f"2D Maxwell–Boltzmann, T = {analysis.maxwell.temperature:.4g}")
+    ax.set_xlim(*_populated(h))
     ax.set_xlabel("speed |v| / (ε/m)^½")
     ax.set_ylabel("probability density")
     ax.legend(fontsize="small")
