@@ -233,14 +233,19 @@ def test_analyze_json_has_the_stable_keys(tmp_path):
             "neighbor_builds"} <= set(doc["summary"])
 
 
-def test_analyze_several_silos_fits_beverloo_and_writes_outputs(tmp_path):
+def _silos(tmp_path, apertures):
     files = []
-    for i, d in enumerate([3.0, 4.0, 6.0, 8.0]):
+    for i, d in enumerate(apertures):
         path = tmp_path / f"silo_{d:g}.h5"
         write_run(path, silo=True, aperture=d, flow_rate=1.5 * (d - 1.0) ** 1.5, seed=i, samples=400)
         files.append(str(path))
-    plots, csv = tmp_path / "plots", tmp_path / "csv"
-    result = _cli("analyze", *files, "--json", "--plots", str(plots), "--csv", str(csv))
+    return files
+
+
+def test_analyze_several_silos_fits_beverloo_and_writes_csv(tmp_path):
+    files = _silos(tmp_path, [3.0, 4.0, 6.0, 8.0])
+    csv = tmp_path / "csv"
+    result = _cli("analyze", *files, "--json", "--csv", str(csv))
     assert result.exit_code == 0, result.output
     doc = json.loads(result.stdout)
     assert len(doc["files"]) == 4
@@ -248,12 +253,20 @@ def test_analyze_several_silos_fits_beverloo_and_writes_outputs(tmp_path):
     assert doc["beverloo"]["C"] == pytest.approx(1.5, rel=0.02)
     assert doc["beverloo"]["k"] == pytest.approx(1.0, abs=0.05)
     assert doc["beverloo"]["beta"] == pytest.approx(1.5, abs=0.05)
-    assert (plots / "beverloo.png").stat().st_size > 0
-    assert (plots / "silo_3_silo.png").stat().st_size > 0
-    assert (plots / "silo_3_frame.png").stat().st_size > 0
     table = (csv / "silo_3_observables.csv").read_text().splitlines()
     assert table[0].startswith("step,time") and "silo_count" in table[0]
     assert len(table) == 401
+    assert (csv / "beverloo.csv").read_text().splitlines()[0] == "aperture,flow_rate,flow_rate_err"
+
+
+def test_analyze_writes_every_plot(tmp_path):
+    plots = tmp_path / "plots"
+    result = _cli("analyze", *_silos(tmp_path, [3.0, 6.0]), "--plots", str(plots))
+    assert result.exit_code == 0, result.output
+    names = {p.name for p in plots.iterdir()}
+    kinds = ("temperature", "velocity", "speed", "silo", "budget", "frame")
+    assert names == {f"silo_{d}_{k}.png" for d in (3, 6) for k in kinds} | {"beverloo.png"}
+    assert all((plots / name).stat().st_size > 10_000 for name in names)
 
 
 def test_analyze_table_and_bad_inputs(tmp_path):

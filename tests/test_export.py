@@ -86,3 +86,20 @@ def test_mdanalysis_opens_the_export(run_file, tmp_path):
     u.trajectory[2]
     np.testing.assert_allclose(u.atoms.positions[:, :2], made["positions"][2], atol=1e-5)
     np.testing.assert_allclose(u.dimensions[:2], [20.0, 12.0])
+
+
+def test_freud_reads_the_gsd_box_as_2d(run_file, tmp_path):
+    freud = pytest.importorskip("freud")
+    import gsd.hoomd
+
+    path, made = run_file
+    out = tmp_path / "run.gsd"
+    assert _cli("export", path, out).exit_code == 0
+    with gsd.hoomd.open(str(out)) as traj:
+        frame = traj[-1]
+    box = freud.box.Box.from_box(frame.configuration.box, dimensions=2)
+    assert box.is2D and (box.Lx, box.Ly) == (20.0, 12.0)
+    # Wrapping into freud's box leaves the exported (already centred) positions unchanged, to a
+    # few float32 ulps (1 ulp = 9.5e-7 at |x| = 10).
+    np.testing.assert_allclose(box.wrap(frame.particles.position), frame.particles.position,
+                               atol=1e-5)

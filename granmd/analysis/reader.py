@@ -103,8 +103,9 @@ class RunFile:
             self._h5.close()
             what = f"written by {name!r}" if name else "without an /h5md/creator"
             raise InputFileError(f"{self.path}: not a granmd output file (HDF5 {what})")
-        self.parameters = _attrs(self._h5[layout.PARAMETERS]) if layout.PARAMETERS in self._h5 else {}
-        self.summary = _attrs(self._h5[layout.SUMMARY]) if layout.SUMMARY in self._h5 else {}
+        self.parameters = self.group_attrs(layout.PARAMETERS)
+        self.summary = self.group_attrs(layout.SUMMARY)
+        self.box, self.periodic = self._read("the box", self._read_box)
 
     def _open(self) -> h5py.File:
         # SWMR reading needs a version-3 superblock (a file written with libver="latest").
@@ -160,7 +161,7 @@ class RunFile:
     def n_particles(self) -> int:
         n = self.parameter("system.n_particles")
         if n is None and self.n_frames:
-            n = self._h5[layout.POSITION]["value"].shape[1]
+            n = self._read("the particle count", lambda: self._h5[layout.POSITION]["value"].shape[1])
         return int(n)
 
     @property
@@ -177,38 +178,38 @@ class RunFile:
         """Aperture D in grain diameters (``silo.aperture``)."""
         return float(self.parameter("silo.aperture", math.nan))
 
-    @property
-    def box(self) -> tuple[float, float]:
-        """Box edges (Lx, Ly)."""
+    def _read_box(self) -> tuple[tuple[float, float], bool]:
+        """Box edges (Lx, Ly) and whether both axes are periodic."""
         if layout.BOX in self._h5 and "edges" in self._h5[layout.BOX]:
             lx, ly = np.asarray(self._h5[layout.BOX]["edges"], float)[:2]
         else:
             lx, ly = self.parameter("system.lx"), self.parameter("system.ly")
-        return float(lx), float(ly)
-
-    @property
-    def periodic(self) -> bool:
+        periodic = not self.is_silo
         if layout.BOX in self._h5:
             boundary = _plain(self._h5[layout.BOX].attrs.get("boundary", ["periodic"]))
-            return all(b == "periodic" for b in np.atleast_1d(boundary))
-        return not self.is_silo
+            periodic = all(b == "periodic" for b in np.atleast_1d(boundary))
+        return (float(lx), float(ly)), periodic
+
+    def _contains(self, path: str) -> bool:
+        return self._read(path, lambda: path in self._h5)
 
     def group_attrs(self, path: str) -> dict:
         """Attributes of ``path`` (e.g. :data:`layout.NEIGHBORS`), empty when absent."""
-        return _attrs(self._h5[path]) if path in self._h5 else {}
+        return self._read(path, lambda: _attrs(self._h5[path]) if path in self._h5 else {})
 
     # -- time series ---------------------------------------------------------------------------
     def has_observable(self, name: str) -> bool:
-        return layout.observable(name) in self._h5
+        return self._contains(layout.observable(name))
 
     def observable_names(self) -> list[str]:
         """Names of the observables in the file, sorted."""
-        return sorted(self._h5[layout.OBSERVABLES]) if layout.OBSERVABLES in self._h5 else []
+        return self._read(layout.OBSERVABLES, lambda: sorted(self._h5[layout.OBSERVABLES])
+                          if layout.OBSERVABLES in self._h5 else [])
 
     def observable(self, name: str) -> Series:
         """Observable ``name`` as a :class:`Series` (InputFileError when absent)."""
         path = layout.observable(name)
-        if path not in self._h5:
+        if not self._contains(path):
             raise InputFileError(f"{self.path}: no observable '{name}' in the file")
         return self._series(path)
 
@@ -240,7 +241,7 @@ class RunFile:
     @property
     def n_frames(self) -> int:
         """Number of complete position+velocity frames."""
-        return self._frame_length()
+        return self._read("the frame count", self._frame_length)
 
     @property
     def frame_times(self) -> np.ndarray:
@@ -281,7 +282,7 @@ class RunFile:
 
     # -- stored histograms ---------------------------------------------------------------------
     def has_histogram(self, name: str) -> bool:
-        return f"{layout.HISTOGRAMS}/{name}" in self._h5
+        return self._contains(f"{layout.HISTOGRAMS}/{name}")
 
     def histogram(self, name: str) -> tuple[np.ndarray, np.ndarray, dict]:
         """Stored histogram ``name`` (vx, vy or speed) as ``(counts, edges, attrs)``."""
