@@ -144,12 +144,12 @@ def render_dashboard(path: Path, out: Path, t_from: float | None = None,
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
 @click.argument("out", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--dashboard", is_flag=True, help="Write the six-panel dashboard to OUT.png.")
-@click.option("--every", type=click.IntRange(min=1), default=1, show_default=True,
+@click.option("--every", metavar="K", type=click.IntRange(min=1), default=1, show_default=True,
               help="Use every K-th stored frame.")
-@click.option("--fps", type=click.FloatRange(min=0.1, max=100.0), default=20.0, show_default=True,
+@click.option("--fps", metavar="F", type=click.FloatRange(min=0.1, max=100.0), default=20.0, show_default=True,
               help="Frames per second of the film.")
-@click.option("--from", "t_from", type=float, default=None, help="Start at time T.")
-@click.option("--to", "t_to", type=float, default=None, help="End at time T.")
+@click.option("--from", "t_from", metavar="T", type=float, default=None, help="Start at time T.")
+@click.option("--to", "t_to", metavar="T", type=float, default=None, help="End at time T.")
 @click.option("--force", is_flag=True, help="Overwrite OUT if it exists.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def render(file, out, dashboard, every, fps, t_from, t_to, force, no_progress):

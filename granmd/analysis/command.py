@@ -26,14 +26,15 @@ def beverloo_over(analyses):
 @click.command("analyze")
 @click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON (stable keys).")
-@click.option("--csv", "csv_dir", type=click.Path(file_okay=False, path_type=Path),
+@click.option("--csv", "csv_dir", metavar="DIR", type=click.Path(file_okay=False, path_type=Path),
               help="Write the time series and histograms as CSV files into DIR.")
-@click.option("--plots", "plots_dir", type=click.Path(file_okay=False, path_type=Path),
+@click.option("--plots", "plots_dir", metavar="DIR",
+              type=click.Path(file_okay=False, path_type=Path),
               help="Write PNG figures into DIR.")
-@click.option("--from", "t_from", type=float, default=None,
+@click.option("--from", "t_from", metavar="T", type=float, default=None,
               help="Analyse from time T on (also the start of the flow-rate fit); velocity "
                    "histograms are then recomputed from the stored frames.")
-@click.option("--to", "t_to", type=float, default=None, help="Analyse up to time T.")
+@click.option("--to", "t_to", metavar="T", type=float, default=None, help="Analyse up to time T.")
 def analyze(files, as_json, csv_dir, plots_dir, t_from, t_to):
     """Fit velocity Gaussians, cooling (Haff's law) and silo flow rates of granmd output FILEs.
 
