@@ -2,9 +2,10 @@
 
 numba keys its cache of a closure on the pickled closure cells; a captured jitted function
 pickles with a random per-process UUID, so kernels assembled from closures would miss the cache
-in every new process. Here each dispatcher gets a UUID derived from its module, name and closure
-contents (nested dispatchers by their own derived UUID), so the same structure gives the same
-key in every process and a second run starts from the cache.
+in every new process. Here each dispatcher gets a UUID derived from its module, name, code and
+closure contents (nested dispatchers by their own derived UUID), so the same structure gives the
+same key in every process and a second run starts from the cache, while two different functions
+(say the periodic and the closed-box displacement, same name, other code) never share one.
 """
 
 from __future__ import annotations
@@ -29,7 +30,10 @@ def jit(fn=None, **options):
     def wrap(f):
         dispatcher = njit(cache=True, **options)(f)
         cells = dict(zip(f.__code__.co_freevars, f.__closure__ or ()))
-        parts = [f.__module__, f.__qualname__, repr(sorted(options.items()))]
+        code = f.__code__
+        parts = [f.__module__, f.__qualname__, str(code.co_firstlineno),
+                 hashlib.sha256(code.co_code).hexdigest(), repr(code.co_consts),
+                 repr(code.co_names), repr(sorted(options.items()))]
         for name, cell in cells.items():
             try:
                 parts.append(f"{name}={_describe(cell.cell_contents)}")

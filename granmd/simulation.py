@@ -94,6 +94,7 @@ class Simulation:
         self.nbr = k.init(self.x, self.v, self.f, self.fd, self.xb, self.nbr, self.nnb, self.sc, self.isc,
                           self.prm, self.icnt, self.facc, self.hist, self.obs, self.fstep,
                           self.ftime, self.fx, self.fv)
+        self.advance(self.step)  # compiles (or loads) the step kernel now, not in the first chunk
         self.initial_temperature = float(self.obs[0, 2])
         frac = self.scene.run.stop_temperature_fraction
         if frac > 0.0:

@@ -17,7 +17,7 @@ def _run(sim, steps):
     sim.start()
     rows = [sim.take_observables()]
     while sim.step < steps:
-        sim.advance(steps)
+        assert sim.advance(steps) < 10, "the run faulted"
         rows.append(sim.take_observables())
         sim.take_frames()
     return np.concatenate(rows)
