@@ -105,6 +105,15 @@ class Run(_Section):
     stop_temperature_fraction: float = _key(0.0, "stop when T ≤ this fraction of the initial T "
                                                  "(0: never)", ge=0.0, lt=1.0)
     threads: int = _key(1, "threads of the force and neighbour kernels (0: all cores)", ge=0, le=1024)
+    checkpoint_every: int = _key(0, "also write a resumable checkpoint into the output file every this "
+                                    "many steps (0: only by wall time)", unit="steps", ge=0,
+                                 le=10**13)
+    checkpoint_wall: float = _key(600.0, "write a resumable checkpoint at least this often in "
+                                         "wall-clock time (0: only by steps)", unit="s", ge=0.0,
+                                  le=1e9)
+    max_wall: float = _key(0.0, "pause with a checkpoint before this much wall-clock time has passed "
+                                "since the start (exit 0, status paused; --resume goes on; 0: no "
+                                "limit)", unit="s", ge=0.0, le=1e9)
 
 
 class Guards(_Section):

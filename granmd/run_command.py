@@ -2,11 +2,68 @@
 
 from __future__ import annotations
 
+import datetime
+import re
+import shlex
 import sys
 
 import click
 
 from granmd import config as _config
+from granmd.errors import GranmdError
+
+
+_DURATION = re.compile(r"(\d+(?:\.\d*)?|\.\d+)([dhms])")
+_UNIT_SECONDS = {"d": 86400.0, "h": 3600.0, "m": 60.0, "s": 1.0}
+
+
+def parse_duration(text: str, what: str = "--max-wall") -> float:
+    """Seconds in ``3h``, ``90m``, ``1h30m``, ``2.5h``, ``45s``, ``2d`` or a plain number of
+    seconds."""
+    t = text.strip().lower()
+    try:
+        seconds = float(t)
+    except ValueError:
+        parts = _DURATION.findall(t)
+        if not parts or "".join(a + u for a, u in parts) != t:
+            raise GranmdError(f"{what} {text!r}: expected a wall time such as 3h, 90m, 1h30m, "
+                              f"45s or a number of seconds") from None
+        seconds = sum(float(a) * _UNIT_SECONDS[u] for a, u in parts)
+    if not (seconds >= 0.0 and seconds < float("inf")):
+        raise GranmdError(f"{what} {text!r}: must be a finite wall time ≥ 0")
+    return seconds
+
+
+class _Log:
+    """``--log FILE``: every line the run prints, appended with an ISO timestamp."""
+
+    def __init__(self, path: str | None):
+        self.fh = None
+        if path:
+            try:
+                self.fh = open(path, "a", encoding="utf-8", buffering=1)
+            except OSError as err:
+                raise GranmdError(f"--log {path!r}: {err.strerror}") from None
+
+    def __call__(self, line: str) -> None:
+        if self.fh is not None:
+            stamp = datetime.datetime.now().astimezone().isoformat(timespec="seconds")
+            for part in str(line).splitlines() or [""]:
+                self.fh.write(f"{stamp} {part}\n")
+
+    def close(self) -> None:
+        if self.fh is not None:
+            self.fh.close()
+            self.fh = None
+
+
+def _resume_command(scene_file: str, overrides, output) -> str:
+    words = ["granmd", "run", scene_file]
+    for item in overrides:
+        words += ["--set", item]
+    if output:
+        words += ["-o", output]
+    return shlex.join(words + ["--resume"])
 
 
 @click.command()
@@ -15,27 +72,65 @@ from granmd import config as _config
               help="Override a scene key (repeatable), e.g. --set dynamics.dt=0.0005.")
 @click.option("-o", "--output", default=None, help="Output file (overrides output.path).")
 @click.option("--force", is_flag=True, help="Overwrite an existing output file.")
-@click.option("-q", "--quiet", is_flag=True, help="Print only errors.")
+@click.option("--resume", is_flag=True,
+              help="Continue the output file from its last checkpoint (start it when it does "
+                   "not exist; do nothing when it is complete).")
+@click.option("--max-wall", "max_wall", default=None, metavar="DURATION",
+              help="Pause with a checkpoint before this wall time (e.g. 3h, 90m, 1h30m); exit 0, "
+                   "status paused. Default: run.max_wall.")
+@click.option("--log", "log_file", default=None, metavar="FILE", type=click.Path(dir_okay=False),
+              help="Append every line, status lines included, to FILE (with timestamps).")
+@click.option("-q", "--quiet", is_flag=True, help="Print only errors (--log still gets all).")
 @click.option("-v", "--verbose", is_flag=True, help="Also print the kernel's effects and memory.")
 @click.option("--status-every", default=10.0, show_default=True, metavar="SECONDS",
-              help="Seconds between status lines when not on a terminal.")
-def run(scene_file, overrides, output, force, quiet, verbose, status_every):
-    """Run the scene in SCENE_FILE and write its H5MD output file."""
-    from granmd.runner import Run, format_summary
+              help="Seconds between status lines when not on a terminal (and in --log).")
+def run(scene_file, overrides, output, force, resume, max_wall, log_file, quiet, verbose,
+        status_every):
+    """Run the scene in SCENE_FILE and write its H5MD output file.
 
-    overrides = list(overrides) + ([f"output.path={output!r}"] if output else [])
-    scene = _config.load_scene(scene_file, overrides)
-    runner = Run(scene, force=force, quiet=quiet, tty=sys.stdout.isatty(), echo=click.echo,
-                 status_every=status_every)
-    if verbose:
-        click.echo("effects: " + ", ".join(e.name for e in runner.sim.kernel.effects))
-        click.echo(f"memory: {runner.sim.memory_bytes() / runner.sim.n:.0f} bytes per particle")
-    result = runner.execute()
-    if not quiet:
-        click.echo(format_summary(result, scene.output.path))
-    if result.exit_code:
-        click.echo(f"granmd: error: {result.message}", err=True)
-        sys.exit(result.exit_code)
+    Exit codes: 0 complete, stopped or paused (--max-wall); 2 bad input (scene, file, lock);
+    3 a runtime fault; 130 SIGINT and 143 SIGTERM (checkpointed: --resume continues).
+    """
+    from granmd.runner import Run, format_summary, process_start, status_line
+
+    started = process_start()
+    log = _Log(log_file)
+
+    def say(line=""):
+        click.echo(line)
+        log(line)
+
+    try:
+        limit = parse_duration(max_wall) if max_wall is not None else None
+        items = list(overrides) + ([f"output.path={output!r}"] if output else [])
+        scene = _config.load_scene(scene_file, items)
+        runner = Run(scene, force=force, quiet=quiet, tty=sys.stdout.isatty(), echo=say,
+                     status_every=status_every, resume=resume, max_wall=limit, started=started,
+                     resume_hint=_resume_command(scene_file, overrides, output), log=log)
+        if verbose and runner.sim is not None:
+            say("effects: " + ", ".join(e.name for e in runner.sim.kernel.effects))
+            say(f"memory: {runner.sim.memory_bytes() / runner.sim.n:.0f} bytes per particle")
+        result = runner.execute()
+        path = scene.output.path
+        show = say if not quiet else log
+        if result.extra.get("already_complete"):
+            show(f"granmd: {result.message}")
+        else:
+            show(format_summary(result, path))
+        if result.exit_code:  # a fault, or a pause by a signal: on stderr, even with --quiet
+            line = ("granmd: " if result.status == "paused" else "granmd: error: ") + result.message
+            click.echo(line, err=True)
+            log(line)
+        elif result.status == "paused":
+            show(f"granmd: {result.message}")
+        show(status_line(result, path))  # the last line, for scripts and cron
+        if result.exit_code:
+            sys.exit(result.exit_code)
+    except GranmdError as err:
+        log(f"granmd: error: {err}")
+        raise
+    finally:
+        log.close()
 
 
 @click.command()

@@ -1,25 +1,54 @@
 """Drive a run: scene → simulation → kernel chunks → H5MD file, with progress and a summary.
 
-Order: everything that can be refused (output path, initial state) is checked before the output
-file is created, so bad input never leaves a file behind. Then the step-0 state is written, the
-kernel advances in chunks of about ``CHUNK_SECONDS`` of wall time, and after each chunk the
-buffers are written, the progress is reported and the stop conditions are handled.
+Order of work:
+
+1. Refuse what can be refused before the output file is touched: the output path, the lock
+   (one writer per file), for ``--resume`` the file's scene, status and checkpoint, and the
+   initial state. Bad input never leaves a file behind or damages one.
+2. Compute step 0 (compiling or loading the kernel), then create the file and write the step-0
+   state and a first checkpoint — or, resuming, restore the checkpoint's state and cut every time
+   series of the file back to the rows it counts.
+3. Advance in chunks of about ``CHUNK_SECONDS`` of wall time; after each chunk write the
+   buffers, report progress, handle the stop conditions, checkpoint when due
+   (``run.checkpoint_every`` steps, ``run.checkpoint_wall`` seconds) and stop early, with a
+   checkpoint, on SIGTERM/SIGINT or before the wall-time limit (``status = "paused"``).
+4. Write the final state and (complete or stopped) the final checkpoint, flush, close, unlock.
+
+The trajectory never depends on where chunks end, so a run resumed from a checkpoint writes the
+same file as one that was never interrupted (``granmd.checkpoint``).
 """
 
 from __future__ import annotations
 
+import errno
+import fcntl
+import math
 import os
+import shlex
+import signal
+import socket
+import threading
 import time
 from dataclasses import dataclass, field
 
+import h5py
 import numpy as np
 
-from granmd import engine, layout
-from granmd.errors import GranmdError, RunFault
+from granmd import checkpoint, engine, layout
+from granmd.errors import GranmdError, InputFileError, RunFault
 from granmd.simulation import Simulation, steps_per_second_guess
 from granmd.writer import H5MDWriter
 
 CHUNK_SECONDS = 0.5
+#: The first chunk is this fraction of a chunk at the guessed speed; it measures the real one.
+FIRST_CHUNK_FRACTION = 0.1
+#: Wall time kept free before ``max_wall`` beyond two checkpoint writes: this fraction of the
+#: limit, at least MIN_WALL_MARGIN and at most MAX_WALL_MARGIN seconds (for closing the file
+#: and leaving the interpreter).
+WALL_MARGIN_FRACTION = 0.01
+MIN_WALL_MARGIN, MAX_WALL_MARGIN = 1.0, 60.0
+#: Exit codes of a run stopped by a signal: 128 + the signal number, as a shell reports it.
+SIGNAL_EXIT = {signal.SIGTERM: 128 + signal.SIGTERM, signal.SIGINT: 128 + signal.SIGINT}
 
 FAULT_ADVICE = {
     engine.FAULT_NONFINITE: "lower dynamics.dt or turn on dynamics.adaptive",
@@ -41,22 +70,160 @@ class RunResult:
     extra: dict = field(default_factory=dict)
 
 
-def check_output_path(path: str, force: bool) -> None:
+def check_output_path(path: str, force: bool, resume: bool = False) -> None:
+    if force and resume:
+        raise GranmdError("--force and --resume exclude each other: --force starts the run "
+                          "again, --resume continues it")
     if os.path.isdir(path):
         raise GranmdError(f"output.path {path!r} is a directory")
     parent = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(parent):
         raise GranmdError(f"output.path {path!r}: directory {parent!r} does not exist")
-    if os.path.exists(path) and not force:
+    if os.path.exists(path) and not (force or resume):
         raise GranmdError(f"output.path {path!r} exists; use --force to overwrite it "
                           f"(or --resume to continue it)")
 
 
-class Reporter:
-    """Progress on a terminal (tqdm) or a status line every ``every`` seconds (cron, logs)."""
+def process_start() -> float:
+    """The ``time.monotonic()`` reading at which this process started (Linux ``/proc``), or the
+    present reading where that is not known; ``max_wall`` counts from it."""
+    now = time.monotonic()
+    try:
+        with open("/proc/self/stat") as fh:
+            fields = fh.read().rsplit(")", 1)[1].split()
+        with open("/proc/uptime") as fh:
+            uptime = float(fh.read().split()[0])
+        age = uptime - int(fields[19]) / os.sysconf("SC_CLK_TCK")  # field 22: starttime
+    except (OSError, ValueError, IndexError):
+        return now
+    return now - min(max(age, 0.0), 3600.0 * 24 * 365)
 
-    def __init__(self, total: int, quiet: bool, tty: bool, every: float = 10.0, echo=print):
+
+# --- one writer per file ----------------------------------------------------------------------
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+class OutputLock:
+    """One writer per output file: an exclusive ``flock`` on ``PATH.lock``, which holds the
+    writer's ``PID HOST``.
+
+    The kernel drops a flock when its process ends, even by kill -9, so a lock file left by a
+    dead process is simply taken over (:attr:`previous` then names it). Where the file system
+    has no flock, the PID is checked instead (possible on the same host only)."""
+
+    def __init__(self, output: str):
+        self.output = output
+        self.path = output + ".lock"
+        self.fd: int | None = None
+        self.previous: tuple[int, str] | None = None
+
+    @staticmethod
+    def _holder(fd: int) -> tuple[int, str] | None:
+        try:
+            words = os.pread(fd, 4096, 0).decode("utf-8", "replace").split()
+            return int(words[0]), words[1] if len(words) > 1 else "?"
+        except (OSError, ValueError, IndexError):
+            return None
+
+    def _refuse(self, holder) -> GranmdError:
+        who = f"process {holder[0]} on {holder[1]}" if holder else "another process"
+        return GranmdError(f"output.path {self.output!r} is being written by {who} (lock "
+                           f"{self.path}); wait until it ends, or stop it (it checkpoints on "
+                           f"SIGTERM) and use --resume")
+
+    def acquire(self) -> None:
+        me = (os.getpid(), socket.gethostname())
+        for _ in range(20):
+            try:
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as err:
+                raise GranmdError(f"cannot create the lock file {self.path}: "
+                                  f"{err.strerror}") from None
+            holder = self._holder(fd)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                raise self._refuse(holder) from None
+            except OSError as err:
+                if err.errno not in (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOSYS, errno.EINVAL):
+                    os.close(fd)
+                    raise GranmdError(f"cannot lock {self.path}: {err.strerror}") from None
+                if holder and holder != me and (holder[1] != me[1] or _pid_alive(holder[0])):
+                    os.close(fd)
+                    raise self._refuse(holder) from None
+            try:  # the previous holder may have removed the file between our open and flock
+                same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
+            except FileNotFoundError:
+                same = False
+            if not same:
+                os.close(fd)
+                continue
+            holder = self._holder(fd)
+            self.previous = holder if holder and holder[0] != me[0] else None
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{me[0]} {me[1]}\n".encode(), 0)
+            self.fd = fd
+            return
+        raise GranmdError(f"cannot lock {self.path}: it keeps being replaced by another process")
+
+    def release(self) -> None:
+        if self.fd is None:
+            return
+        try:
+            os.unlink(self.path)
+        except FileNotFoundError:
+            pass
+        os.close(self.fd)
+        self.fd = None
+
+
+# --- signals -----------------------------------------------------------------------------------
+class StopSignals:
+    """SIGTERM and SIGINT while a run steps: the first one asks the loop to stop after the
+    current chunk, with a checkpoint. After a SIGINT the default action is back, so a second
+    SIGINT ends the process at once (the file opens, up to its last flush, as after kill -9).
+    Signals can only be caught in the main thread; elsewhere nothing is installed."""
+
+    def __init__(self):
+        self.received: int | None = None
+        self.saved: dict = {}
+
+    def _handle(self, signum, frame) -> None:
+        if self.received is None:
+            self.received = signum
+        if signum == signal.SIGINT:
+            signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+    def __enter__(self) -> "StopSignals":
+        if threading.current_thread() is threading.main_thread():
+            for sig in SIGNAL_EXIT:
+                self.saved[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sig, handler in self.saved.items():
+            signal.signal(sig, handler)
+        self.saved = {}
+
+
+# --- reporting ---------------------------------------------------------------------------------
+class Reporter:
+    """Progress on a terminal (tqdm) or a status line every ``every`` seconds (cron, logs).
+
+    ``log`` (a callable taking a line) receives the status lines even on a terminal."""
+
+    def __init__(self, total: int, quiet: bool, tty: bool, every: float = 10.0, echo=print,
+                 log=None):
         self.total, self.quiet, self.tty, self.every, self.echo = total, quiet, tty, every, echo
+        self.log = log
         self.bar = None
         self.last = time.monotonic() - every  # the first update prints at once
         if tty and not quiet:
@@ -65,20 +232,20 @@ class Reporter:
             self.bar = tqdm(total=total, unit="step", unit_scale=True, leave=False)
 
     def update(self, sim: Simulation, rate: float) -> None:
-        if self.quiet:
-            return
         if self.bar is not None:
             self.bar.n = sim.step
             e = sim.energies()
             self.bar.set_postfix_str(f"t={sim.time:.4g} T={e['temperature']:.4g}", refresh=False)
             self.bar.refresh()
-            return
+        sinks = [s for s in (None if self.quiet or self.tty else self.echo, self.log) if s]
         now = time.monotonic()
-        if now - self.last >= self.every:
+        if sinks and now - self.last >= self.every:
             self.last = now
             e = sim.energies()
-            self.echo(f"step {sim.step}/{self.total} t={sim.time:.6g} T={e['temperature']:.6g} "
-                      f"E={e['total_energy']:.8g} {rate:.4g} steps/s")
+            line = (f"step {sim.step}/{self.total} t={sim.time:.6g} T={e['temperature']:.6g} "
+                    f"E={e['total_energy']:.8g} {rate:.4g} steps/s")
+            for sink in sinks:
+                sink(line)
 
     def close(self) -> None:
         if self.bar is not None:
@@ -108,26 +275,138 @@ def summary_of(sim: Simulation, status: str) -> dict:
     return out
 
 
+def _text(value) -> str:
+    return value.decode() if isinstance(value, bytes) else str(value)
+
+
+# --- the run -----------------------------------------------------------------------------------
 class Run:
-    """One ``granmd run``: owns the simulation and the writer."""
+    """One ``granmd run``: owns the lock, the simulation, the writer and the checkpoints.
+
+    ``resume``: continue the output file from its last checkpoint (a missing file starts the
+    run, a complete one is left alone). ``max_wall`` (seconds; None: ``run.max_wall``) counts
+    from ``started`` (a ``time.monotonic()`` reading; None: now). ``resume_hint`` is the command
+    that continues the run, for the message after a pause. ``log`` receives every line too."""
 
     def __init__(self, scene, force: bool = False, quiet: bool = False, tty: bool = False,
-                 echo=print, status_every: float = 10.0):
+                 echo=print, status_every: float = 10.0, resume: bool = False,
+                 max_wall: float | None = None, started: float | None = None,
+                 resume_hint: str = "", log=None):
         self.scene = scene
         self.path = scene.output.path
         self.quiet, self.tty, self.echo = quiet, tty, echo
         self.status_every = status_every
-        check_output_path(self.path, force)
-        self.sim = Simulation(scene)  # may refuse the initial state: no file yet
-        self.writer: H5MDWriter | None = None
         self.force = force
+        self.started = time.monotonic() if started is None else started
+        self.max_wall = scene.run.max_wall if max_wall is None else max_wall
+        self.resume_hint = resume_hint or "granmd run SCENE --resume"
+        self.log = log
+        self.writer: H5MDWriter | None = None
+        self.checkpoints: checkpoint.CheckpointWriter | None = None
+        self.resume_from: checkpoint.Checkpoint | None = None
+        self.done: dict | None = None  # the summary of a file that is already complete
+        self.note = ""
+        self.sim: Simulation | None = None
+        check_output_path(self.path, force, resume)
+        self.lock = OutputLock(self.path)
+        self.lock.acquire()
+        try:
+            if self.lock.previous and not quiet:
+                pid, host = self.lock.previous
+                self._say(f"lock: taking over {self.lock.path}, left by process {pid} on {host}, "
+                          f"which has ended")
+            self.resume = resume and os.path.exists(self.path)
+            if resume and not self.resume:
+                self.note = f"{self.path} does not exist yet: starting the run"
+            if self.resume:
+                self._inspect()
+            if self.done is None:
+                self.sim = Simulation(scene)  # may refuse the initial state: no file touched
+                if self.resume:
+                    self._read_checkpoint()
+        except BaseException:
+            self.lock.release()
+            raise
 
+    def _say(self, line: str) -> None:
+        if not self.quiet:
+            self.echo(line)
+        elif self.log:
+            self.log(line)
+
+    # -- resuming ------------------------------------------------------------------------------
+    def _inspect(self) -> None:
+        """Check that the existing output belongs to this scene; find where it stands."""
+        path, scene = self.path, self.scene
+        try:
+            f = h5py.File(path, "r")
+        except OSError as err:
+            reason = str(err).split("(")[0].strip()
+            raise InputFileError(f"output.path {path!r} cannot be opened as HDF5 ({reason}); "
+                                 f"remove it or use --force to start again") from None
+        with f:
+            creator = f.get("/h5md/creator")
+            if creator is None or _text(creator.attrs.get("name", "")) != "granmd" \
+                    or layout.PARAMETERS not in f:
+                raise InputFileError(f"output.path {path!r} is not a granmd output file; "
+                                     f"choose another output.path")
+            diff = checkpoint.differences(dict(f[layout.PARAMETERS].attrs), scene)
+            if diff:
+                more = f"; and {len(diff) - 5} more" if len(diff) > 5 else ""
+                raise GranmdError(f"output.path {path!r} was written by another scene: "
+                                  f"{'; '.join(diff[:5])}{more}; resume it with its own scene, "
+                                  f"or use --force to start again")
+            summary = {k: v for k, v in f[layout.SUMMARY].attrs.items()} \
+                if layout.SUMMARY in f else {}
+            self.stored_parameters = dict(f[layout.PARAMETERS].attrs)
+        status = _text(summary.get("status", "running"))
+        steps = int(summary.get("steps", 0))
+        total = scene.run.steps
+        if status == "fault":
+            raise RunFault(f"{path}: the run ended with a fault at step {steps}; resuming would "
+                           f"repeat it: {_text(summary.get('fault', 'see its summary'))}")
+        if status == "stopped" or (status == "complete" and steps == total):
+            self.done = {k: (_text(v) if isinstance(v, bytes) else v.item()
+                             if isinstance(v, np.generic) else v) for k, v in summary.items()}
+        elif status == "complete" and steps > total:
+            raise GranmdError(f"output.path {path!r} is complete with {steps} steps; run.steps = "
+                              f"{total} is fewer (run.steps may only grow on --resume)")
+
+    def _read_checkpoint(self) -> None:
+        path = self.path
+        try:
+            with h5py.File(path, "r") as f:
+                ck = checkpoint.read(f, self.sim.kernel)
+        except OSError as err:
+            raise InputFileError(f"output.path {path!r}: cannot read its checkpoint "
+                                 f"({str(err).split('(')[0].strip()})") from None
+        if ck is None:
+            self.note = (f"{path} has no checkpoint yet (stopped before its first one): "
+                         f"starting the run again")
+            self.resume = False
+            self.force = True
+            return
+        if ck.step > self.scene.run.steps:
+            raise GranmdError(f"output.path {path!r} has a checkpoint at step {ck.step}, beyond "
+                              f"run.steps = {self.scene.run.steps}")
+        self.sim.restore(ck.state)
+        self.resume_from = ck
+
+    # -- the file ------------------------------------------------------------------------------
     def _open_writer(self) -> None:
-        if os.path.exists(self.path):
-            os.remove(self.path)  # --force was given (checked in __init__)
         sim = self.sim
-        self.writer = H5MDWriter(self.path, self.scene, sim.observable_names(),
-                                 self.scene.silo.enabled, sim.n, sim.hist_edges, sim.speed_edges)
+        if self.resume:
+            self.writer = H5MDWriter.reopen(self.path, sim.observable_names())
+            self.writer.truncate(self.resume_from.sizes)
+            if checkpoint.run_control_changed(self.stored_parameters, self.scene):
+                self.writer.write_parameters(self.scene)
+        else:
+            if os.path.exists(self.path):
+                os.remove(self.path)  # --force was given (checked in __init__), or no checkpoint
+            self.writer = H5MDWriter(self.path, self.scene, sim.observable_names(),
+                                     self.scene.silo.enabled, sim.n, sim.hist_edges,
+                                     sim.speed_edges)
+        self.checkpoints = checkpoint.CheckpointWriter(self.writer.file, sim.kernel)
 
     def _drain(self, final: bool = False) -> None:
         sim, w = self.sim, self.writer
@@ -142,69 +421,150 @@ class Run:
         if len(ev):
             w.append_events(ev)
         if final or w.frames_since_flush >= self.scene.output.flush_every:
-            self._write_state("running" if not final else None)
+            self._write_state("running")
             w.flush()
 
-    def _write_state(self, status: str | None) -> None:
+    def _write_state(self, status: str) -> None:
         sim = self.sim
-        summary = summary_of(sim, status or "running")
+        summary = summary_of(sim, status)
         self.writer.write_histograms(sim.hist)
         self.writer.write_state(summary, sim.neighbor_builds(), sim.counters())
 
+    def _checkpoint(self, status: str = "running", final: bool = False) -> None:
+        """Write the state (summary with ``status``), flush, and save a checkpoint."""
+        t0 = time.monotonic()
+        self._write_state(status)
+        self.writer.flush()
+        self.checkpoints.write(self.sim.state(), self.writer.sizes(), final=final)
+        now = time.monotonic()
+        self.ckpt_seconds = max(now - t0, 0.5 * self.ckpt_seconds)
+        self.ckpt_step, self.ckpt_wall = self.sim.step, now
+
+    # -- running -------------------------------------------------------------------------------
     def execute(self) -> RunResult:
+        try:
+            if self.done is not None:
+                return self._already_complete()
+            with StopSignals() as signals:
+                self.signals = signals
+                return self._execute()
+        finally:
+            if self.writer is not None:
+                self.writer.close()
+            self.lock.release()
+
+    def _already_complete(self) -> RunResult:
+        s = self.done
+        return RunResult(_text(s.get("status", "complete")), s,
+                         message=f"{self.path} is already complete ({s.get('steps')} steps, "
+                                 f"t = {s.get('time', 0):.6g}); nothing to do",
+                         extra={"already_complete": True})
+
+    def _execute(self) -> RunResult:
         sim = self.sim
         t_wall = time.monotonic()
         if not self.quiet:
             from granmd.restitution import describe
 
             self.echo(describe(self.scene))
-            if sim.initial.note:
+            if sim.initial.note and not self.resume:
                 self.echo(f"initial state: {sim.initial.note}")
+        if self.note:
+            self._say(self.note)
+        if self.resume:
+            ck = self.resume_from
+            self._say(f"resuming {self.path} from its checkpoint at step {ck.step} "
+                      f"(t = {sim.time:.6g}); rows written after it are discarded")
+        else:
+            sim.start()  # compiles (or loads) the kernel before the file exists
         self._open_writer()
+        self.first_step = sim.step
+        self.ckpt_seconds = 1.0
+        self.ckpt_step, self.ckpt_wall = sim.step, time.monotonic()
         total = self.scene.run.steps
-        reporter = Reporter(total, self.quiet, self.tty, self.status_every, self.echo)
+        reporter = Reporter(total, self.quiet, self.tty, self.status_every, self.echo, self.log)
         try:
-            sim.start()
-            self._drain()
-            status, stepping = self._loop(total, reporter)
+            if self.resume:
+                self._write_state("running")
+                self.writer.flush()
+            else:
+                self._drain()
+                self._checkpoint()  # step 0: from here on the file can be resumed
+            status, stepping, stop = self._loop(total, reporter)
         finally:
             reporter.close()
-        return self._finish(status, stepping, time.monotonic() - t_wall)
+        return self._finish(status, stop, stepping, time.monotonic() - t_wall)
+
+    def _wall_left(self) -> float:
+        """Seconds the kernel may still step before the wall-time limit (inf without one)."""
+        if not self.max_wall:
+            return math.inf
+        margin = min(MAX_WALL_MARGIN, max(MIN_WALL_MARGIN, WALL_MARGIN_FRACTION * self.max_wall))
+        used = time.monotonic() - self.started
+        return self.max_wall - used - margin - 2.0 * self.ckpt_seconds
+
+    def _checkpoint_due(self) -> bool:
+        r = self.scene.run
+        sim = self.sim
+        if sim.step == self.ckpt_step:
+            return False
+        by_steps = r.checkpoint_every > 0 and sim.step % r.checkpoint_every == 0
+        by_wall = r.checkpoint_wall > 0 and time.monotonic() - self.ckpt_wall >= r.checkpoint_wall
+        return by_steps or by_wall
 
     def _loop(self, total: int, reporter: Reporter):
+        """Advance to ``total``; returns (kernel status, stepping seconds, early stop or None)."""
         sim = self.sim
+        every = self.scene.run.checkpoint_every
         rate = steps_per_second_guess(sim.n)
+        measured = False
         stepping = 0.0
         status = engine.END
+        stop = None
         while sim.step < total:
-            target = min(total, sim.step + max(1, int(rate * CHUNK_SECONDS)))
+            if self.signals.received is not None:
+                stop = self.signals.received
+                break
+            left = self._wall_left()
+            if left <= 0.0:
+                stop = "max_wall"
+                break
+            seconds = min(CHUNK_SECONDS * (1.0 if measured else FIRST_CHUNK_FRACTION), left)
+            target = min(total, sim.step + max(1, int(rate * seconds)))
+            if every > 0:
+                target = min(target, (sim.step // every + 1) * every)
             t0 = time.perf_counter()
             start = sim.step
             status = sim.advance(target)
             dt = time.perf_counter() - t0
             stepping += dt
             if sim.step > start and dt > 0:
-                rate = 0.5 * rate + 0.5 * (sim.step - start) / dt
+                now_rate = (sim.step - start) / dt
+                rate = 0.5 * rate + 0.5 * now_rate if measured else now_rate
+                measured = True
             self._drain()
             reporter.update(sim, rate)
             if status == engine.STOP_TEMPERATURE or status >= engine.FAULT_NONFINITE:
                 break
-        return status, stepping
+            if self._checkpoint_due():
+                self._checkpoint()
+        return status, stepping, stop
 
-    def _finish(self, status: int, stepping: float, wall: float) -> RunResult:
+    def _finish(self, status: int, stop, stepping: float, wall: float) -> RunResult:
         sim = self.sim
         if status >= engine.FAULT_NONFINITE:
             name = "fault"
         elif status == engine.STOP_TEMPERATURE:
             name = "stopped"
+        elif stop is not None:
+            name = "paused"
         else:
             name = "complete"
-        self._drain(final=True)
-        self._write_state(name)
-        summary = summary_of(sim, name)
+        self._drain()
         message = ""
         code = 0
         if name == "fault":
+            self._write_state(name)
             i = sim.counter("fault_particle")
             who = f", grain {i}" if i >= 0 else ""
             message = (f"run stopped at step {sim.step}, t = {sim.time:.6g}{who}: "
@@ -212,10 +572,42 @@ class Run:
                        f"{FAULT_ADVICE[status]}")
             self.writer.file[layout.SUMMARY].attrs["fault"] = message
             code = RunFault.exit_code
+        elif name == "paused":
+            self._checkpoint(name)
+            if stop == "max_wall":
+                why = f"before the wall-time limit of {format_duration(self.max_wall)}"
+            else:
+                why = f"by {signal.Signals(stop).name}"
+                code = SIGNAL_EXIT[stop]
+            message = (f"paused at step {sim.step} of {self.scene.run.steps} (t = {sim.time:.6g}) "
+                       f"{why}, checkpoint written; continue with: {self.resume_hint}")
+        else:
+            self._checkpoint(name, final=True)
         self.writer.close()
-        return RunResult(name, summary, code, message, wall, stepping,
+        return RunResult(name, summary_of(sim, name), code, message, wall, stepping,
                          {"counters": sim.counters(), "builds": sim.neighbor_builds(),
-                          "memory_bytes": sim.memory_bytes()})
+                          "memory_bytes": sim.memory_bytes(),
+                          "steps_run": sim.step - self.first_step})
+
+
+def format_duration(seconds: float) -> str:
+    """``3h``, ``1h30m``, ``90s``, ``2.5s``: the shortest exact spelling of a wall time."""
+    if seconds != int(seconds) or seconds < 60:
+        return f"{seconds:g}s"
+    out, rest = "", int(seconds)
+    for unit, size in (("d", 86400), ("h", 3600), ("m", 60), ("s", 1)):
+        if rest >= size:
+            out += f"{rest // size}{unit}"
+            rest %= size
+    return out
+
+
+def status_line(result: RunResult, path: str) -> str:
+    """The last line of a run, for scripts: ``granmd: status=complete steps=68000 time=68
+    file=out.h5`` (the file name quoted as a shell would need it)."""
+    s = result.summary
+    return (f"granmd: status={result.status} steps={s.get('steps', 0)} "
+            f"time={float(s.get('time', 0.0)):.6g} file={shlex.quote(path)}")
 
 
 def format_summary(result: RunResult, path: str) -> str:
@@ -237,12 +629,14 @@ def format_summary(result: RunResult, path: str) -> str:
     counters = {k: v for k, v in result.extra.get("counters", {}).items()}
     if counters:
         lines.append("counters    " + ", ".join(f"{k} = {v}" for k, v in counters.items()))
-    if result.stepping_seconds > 0 and s["steps"] > 0:
-        ns = 1e9 * result.stepping_seconds / (s["steps"] * s["n_particles"])
-        lines.append(f"speed       {s['steps'] / result.stepping_seconds:.4g} steps/s, "
+    steps = result.extra.get("steps_run", s["steps"])
+    if result.stepping_seconds > 0 and steps > 0:
+        ns = 1e9 * result.stepping_seconds / (steps * s["n_particles"])
+        lines.append(f"speed       {steps / result.stepping_seconds:.4g} steps/s, "
                      f"{ns:.3g} ns/particle-step; stepping {result.stepping_seconds:.3g} s of "
                      f"{result.wall_seconds:.3g} s wall")
     return "\n".join(lines)
 
 
-__all__ = ["Run", "RunResult", "format_summary", "check_output_path"]
+__all__ = ["Run", "RunResult", "OutputLock", "StopSignals", "format_summary", "status_line",
+           "check_output_path", "process_start", "format_duration"]

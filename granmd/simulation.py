@@ -141,6 +141,57 @@ class Simulation:
         self.icnt[c] = 0
         return rows
 
+    # --- checkpoints ------------------------------------------------------------------------
+    #: Arrays saved whole in a checkpoint (``nbr`` is saved compactly, see :meth:`state`).
+    STATE_ARRAYS = ("x", "v", "f", "fd", "xb", "nnb", "sc", "isc", "prm", "icnt", "facc", "rng",
+                    "hist")
+    #: Counters of the buffers that must be empty when a checkpoint is taken.
+    PENDING = ("obs_pending", "frames_pending", "events_pending")
+
+    def state(self) -> dict:
+        """Everything the next step depends on, as arrays (views, not copies).
+
+        The buffers must have been drained (take_*). The neighbour list is saved as its valid
+        entries, row after row (``nbr_flat``), plus the capacity; entries past ``nnb[i]`` are
+        never read by the kernel. The scratch arrays are saved too: the per-grain pair energy in
+        ``sc[0]`` is what :meth:`energies` reports until the next step."""
+        from granmd.errors import GranmdError
+
+        for name in self.PENDING:
+            c = self.kernel.slots.counter.get(name)
+            if c is not None and self.icnt[c] != 0:
+                raise GranmdError(f"internal: checkpoint with {self.icnt[c]} {name} rows not written")
+        out = {name: getattr(self, name) for name in self.STATE_ARRAYS}
+        out["nbr_flat"] = self.nbr[self._nbr_mask(self.nbr.shape[1])]
+        out["nbr_capacity"] = np.int64(self.nbr.shape[1])
+        out["step"] = np.int64(self.step)
+        out["initial_temperature"] = np.float64(self.initial_temperature)
+        return out
+
+    def _nbr_mask(self, capacity: int) -> np.ndarray:
+        """True at the valid entries of the neighbour list (row-major: row after row)."""
+        return np.arange(capacity)[None, :] < self.nnb[:, None]
+
+    def restore(self, state: dict) -> None:
+        """Put a :meth:`state` back; the next :meth:`advance` continues bit for bit."""
+        from granmd.errors import InputFileError
+
+        for name in self.STATE_ARRAYS:
+            have = getattr(self, name)
+            new = np.asarray(state[name])
+            if new.shape != have.shape or new.dtype != have.dtype:
+                raise InputFileError(f"checkpoint array {name} is {new.dtype}{list(new.shape)}, "
+                                     f"this scene needs {have.dtype}{list(have.shape)}")
+            setattr(self, name, np.ascontiguousarray(new).copy())
+        cap = int(state["nbr_capacity"])
+        flat = np.asarray(state["nbr_flat"], dtype=np.int32)
+        if int(self.nnb.sum()) != len(flat) or (self.n and int(self.nnb.max()) > cap):
+            raise InputFileError("checkpoint neighbour list does not match its row lengths")
+        self.nbr = np.zeros((self.n, cap), np.int32)
+        self.nbr[self._nbr_mask(cap)] = flat
+        self.initial_temperature = float(state["initial_temperature"])
+        self.advance(self.step)  # compiles (or loads) the step kernel; advances no step
+
     # --- what is reported -------------------------------------------------------------------
     def observable_names(self) -> list[str]:
         from granmd import layout

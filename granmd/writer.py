@@ -46,6 +46,21 @@ class _Clocked:
                 chunks=(rows,) + tuple(shape))
         self.step, self.time = step, time
 
+    @classmethod
+    def existing(cls, file: h5py.File, paths: dict[str, str]) -> "_Clocked":
+        """The series already in ``file`` (``paths``: name → group path), to append to."""
+        self = cls.__new__(cls)
+        self.values = {name: file[path]["value"] for name, path in paths.items()}
+        first = file[next(iter(paths.values()))]
+        self.step, self.time = first["step"], first["time"]
+        return self
+
+    def truncate(self, rows: int) -> None:
+        """Drop every row from ``rows`` on (rows written after a checkpoint)."""
+        for ds in [self.step, self.time] + list(self.values.values()):
+            if ds.shape[0] > rows:
+                ds.resize(rows, axis=0)
+
     def append(self, step: np.ndarray, time: np.ndarray, values: dict) -> None:
         k = len(step)
         if k == 0:
@@ -108,6 +123,44 @@ class H5MDWriter:
         for name, dt in (("step", np.int64), ("particle", np.int64), ("ke_before", np.float64)):
             events.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dt, chunks=(1024,))
         self.frames_since_flush = 0
+
+    @classmethod
+    def reopen(cls, path: str, observables: list[str]) -> "H5MDWriter":
+        """Open an existing output file to continue it (``granmd run --resume``)."""
+        self = cls.__new__(cls)
+        self.path = path
+        self.file = h5py.File(path, "r+", libver="earliest")
+        f = self.file
+        self.frames = _Clocked.existing(f, {"position": layout.POSITION,
+                                            "velocity": layout.VELOCITY})
+        self.observables = _Clocked.existing(f, {name: layout.observable(name)
+                                                 for name in observables})
+        self.frames_since_flush = 0
+        return self
+
+    def sizes(self) -> dict[str, int]:
+        """Rows of the frame series, the observable series and the event log."""
+        return {"frames": len(self.frames), "observables": len(self.observables),
+                "events": self.file[layout.EVENTS + "/temperature_reduction/step"].shape[0]}
+
+    def truncate(self, sizes: dict[str, int]) -> None:
+        """Cut every time series back to ``sizes`` (see :meth:`sizes`)."""
+        self.frames.truncate(sizes["frames"])
+        self.observables.truncate(sizes["observables"])
+        g = self.file[layout.EVENTS + "/temperature_reduction"]
+        for name in g:
+            if g[name].shape[0] > sizes["events"]:
+                g[name].resize(sizes["events"], axis=0)
+
+    def write_parameters(self, scene) -> None:
+        """Rewrite ``/parameters`` for ``scene`` (a resumed run that changed a run-control key),
+        every attribute in the order a new file has them."""
+        params = self.file[layout.PARAMETERS]
+        flat = scene.flat()
+        for key in [k for k in params.attrs if k not in flat]:
+            del params.attrs[key]
+        _set_attrs(params, flat)
+        params["scene_toml"][()] = scene.to_toml()
 
     def append_frames(self, step, time, x, v) -> None:
         self.frames.append(step, time, {"position": x, "velocity": v})
