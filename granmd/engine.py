@@ -245,7 +245,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
     relocate = relocators[0] if relocators else _no_relocate
 
     displacement, wrap = make_space(periodic)
-    build_list = make_builder(displacement, periodic, parallel)
+    build_list = make_builder(displacement, periodic)
 
     P_LX, P_LY, P_DT, P_RC2, P_RL = P["lx"], P["ly"], P["dt"], P["rc2"], P["r_list"]
     P_HS2, P_INT, P_OBS, P_FRAME = P["half_skin2"], P["interval"], P["obs_every"], P["frame_every"]
@@ -267,10 +267,9 @@ def _build(scene, parallel: bool, key) -> Kernel:
     A_SAFE = A.get("safeguard_energy", -1)
     A_REFEED = A.get("refeed_energy", -1)
 
-    @jit(parallel=parallel)
-    def compute_forces(x, v, f, fd, pe, dtl, ncl, nbr, nnb, prm):
-        """F(n+1) from x(n+1), v(n+½) into f (its dissipative part also into fd); per grain
-        ½ΣU_ij, the pair dt limit and the number of filtered pairs."""
+    @jit(parallel=True)
+    def forces_full_rows(x, v, f, fd, pe, dtl, ncl, nbr, nnb, prm):
+        """Each grain sums its own row (threads write only their own grains)."""
         n = x.shape[0]
         lx = prm[P_LX]
         ly = prm[P_LY]
@@ -324,6 +323,86 @@ def _build(scene, parallel: bool, key) -> Kernel:
                 dtl[i] = lim
             if HAS_FILTER:
                 ncl[i] = nc
+
+    @jit
+    def forces_half_rows(x, v, f, fd, pe, dtl, ncl, nbr, nnb, prm):
+        """Serial: each pair once (the j > i part of each row), Newton's third law. Every grain
+        receives the same terms in the same order as in forces_full_rows (see neighbors)."""
+        n = x.shape[0]
+        lx = prm[P_LX]
+        ly = prm[P_LY]
+        rc2 = prm[P_RC2]
+        for i in range(n):
+            f[i, 0] = 0.0
+            f[i, 1] = 0.0
+            pe[i] = 0.0
+            if HAS_DISSIPATION:
+                fd[i, 0] = 0.0
+                fd[i, 1] = 0.0
+            if HAS_PAIR_DT:
+                dtl[i] = np.inf
+            if HAS_FILTER:
+                ncl[i] = 0
+        for i in range(n):
+            xi = x[i, 0]
+            yi = x[i, 1]
+            vxi = v[i, 0]
+            vyi = v[i, 1]
+            fx = f[i, 0]
+            fy = f[i, 1]
+            gx = fd[i, 0] if HAS_DISSIPATION else 0.0
+            gy = fd[i, 1] if HAS_DISSIPATION else 0.0
+            u = pe[i]
+            lim = dtl[i] if HAS_PAIR_DT else np.inf
+            row = nnb[i]
+            start = 0
+            while start < row and nbr[i, start] < i:
+                start += 1
+            for k in range(start, row):
+                j = nbr[i, k]
+                dx, dy = displacement(xi, yi, x[j, 0], x[j, 1], lx, ly)
+                r2 = dx * dx + dy * dy
+                if r2 < rc2:
+                    dvx = vxi - v[j, 0]
+                    dvy = vyi - v[j, 1]
+                    if HAS_PAIR_DT:
+                        lp = pair_dt_limit(dx, dy, r2, dvx, dvy, prm)
+                        lim = min(lim, lp)
+                        dtl[j] = min(dtl[j], lp)
+                    if HAS_FILTER:
+                        if pair_filter(dx, dy, prm):
+                            ncl[i] += 1
+                            ncl[j] += 1
+                            continue
+                    ax, ay, au, adx, ady = pair(dx, dy, r2, dvx, dvy, prm)
+                    fx += ax
+                    fy += ay
+                    u += au
+                    f[j, 0] += -ax
+                    f[j, 1] += -ay
+                    pe[j] += au
+                    if HAS_DISSIPATION:
+                        gx += adx
+                        gy += ady
+                        fd[j, 0] += -adx
+                        fd[j, 1] += -ady
+            if HAS_EXTERNAL:
+                ex, ey, eu = external(xi, yi, prm)
+                fx += ex
+                fy += ey
+            if HAS_DISSIPATION:
+                f[i, 0] = fx + gx
+                f[i, 1] = fy + gy
+                fd[i, 0] = gx
+                fd[i, 1] = gy
+            else:
+                f[i, 0] = fx
+                f[i, 1] = fy
+            pe[i] = 0.5 * u
+            if HAS_PAIR_DT:
+                dtl[i] = lim
+
+    compute_forces = forces_full_rows if parallel else forces_half_rows
 
     @jit
     def reduce_forces(dtl, ncl, prm, icnt):

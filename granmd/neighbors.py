@@ -1,10 +1,18 @@
-"""Verlet neighbour list built in O(N) from a cell list.
+"""Verlet neighbour list built in O(N) from a cell list, ordered so that its sums do not
+depend on the number of threads.
 
-Every grain lists every other grain within r_list = radius_factor·r_c (a *full* list: each grain
-sums its own force, so the force loop has no write conflicts and its sums do not depend on the
-number of threads). The list is rebuilt every ``interval`` steps and whenever the largest
-displacement since the last build exceeds half the skin r_list − r_c: two grains can then have
-closed the skin between them, so no interacting pair is ever missed (Allen & Tildesley §5.3).
+Every grain lists every other grain within r_list = radius_factor·r_c. The list is rebuilt every
+``interval`` steps and whenever the largest displacement since the last build exceeds half the
+skin r_list − r_c: two grains can then have closed the skin between them, so no interacting
+pair is ever missed (Allen & Tildesley §5.3).
+
+Order: the row of grain i holds first its neighbours k < i in ascending order, then its
+neighbours j > i (in cell order). The serial force loop walks only the j > i part and applies
+Newton's third law (half the pair work); the parallel loop walks whole rows, each grain summing
+its own force. Both add the same pair terms to each grain in the same order — the serial loop's
+outer index ascends, which is the order of the k < i part — so serial and parallel runs agree
+bit for bit. The builder visits each candidate pair once (i > j) and appends j to row i and i to
+row j; with the outer loop ascending, each row's k < i part comes out ascending.
 
 Cells have side ≥ r_list; a periodic dimension with fewer than three cells is one cell, so no
 cell is visited twice. The list is a 2-D array ``nbr[i, :nnb[i]]``; when a grain has more
@@ -12,30 +20,32 @@ neighbours than the array holds, the builder allocates a wider one and returns i
 """
 
 import numpy as np
-from numba import prange
-
 from granmd.jit import jit
 
 
-def make_builder(displacement, periodic: bool, parallel: bool):
+def make_builder(displacement, periodic: bool):
     """Return ``build(x, lx, ly, r_list, nbr, nnb) -> nbr`` for one boundary kind."""
 
-    @jit(parallel=parallel)
+    @jit
     def fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, ncx, ncy, wx, wy):
         n = x.shape[0]
         cap = nbr.shape[1]
-        for i in prange(n):
-            xi, yi = x[i, 0], x[i, 1]
-            cx = min(max(int(xi / wx), 0), ncx - 1)
-            cy = min(max(int(yi / wy), 0), ncy - 1)
-            count = 0
+        for i in range(n):
+            nnb[i] = 0
+        for j in range(n):
+            xj, yj = x[j, 0], x[j, 1]
+            cx = min(max(int(xj / wx), 0), ncx - 1)
+            cy = min(max(int(yj / wy), 0), ncy - 1)
             for oy in range(-1, 2):
                 ky = cy + oy
                 if ncy == 1:
                     if oy != 0:
                         continue
                 elif periodic:
-                    ky = (ky + ncy) % ncy
+                    if ky < 0:
+                        ky += ncy
+                    elif ky >= ncy:
+                        ky -= ncy
                 elif ky < 0 or ky >= ncy:
                     continue
                 for ox in range(-1, 2):
@@ -44,20 +54,27 @@ def make_builder(displacement, periodic: bool, parallel: bool):
                         if ox != 0:
                             continue
                     elif periodic:
-                        kx = (kx + ncx) % ncx
+                        if kx < 0:
+                            kx += ncx
+                        elif kx >= ncx:
+                            kx -= ncx
                     elif kx < 0 or kx >= ncx:
                         continue
                     c = ky * ncx + kx
                     for p in range(cell_start[c], cell_start[c + 1]):
-                        j = order[p]
-                        if j == i:
+                        i = order[p]
+                        if i <= j:
                             continue
-                        dx, dy = displacement(xi, yi, x[j, 0], x[j, 1], lx, ly)
+                        dx, dy = displacement(x[i, 0], x[i, 1], xj, yj, lx, ly)
                         if dx * dx + dy * dy < r_list2:
-                            if count < cap:
-                                nbr[i, count] = j
-                            count += 1
-            nnb[i] = count
+                            a = nnb[j]
+                            if a < cap:
+                                nbr[j, a] = i
+                            nnb[j] = a + 1
+                            b = nnb[i]
+                            if b < cap:
+                                nbr[i, b] = j
+                            nnb[i] = b + 1
 
     @jit
     def build(x, lx, ly, r_list, nbr, nnb):

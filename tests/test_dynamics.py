@@ -146,3 +146,19 @@ def test_same_seed_gives_bit_identical_files(tmp_path, run):
     run(scene("run.steps=500", "kicks.enabled=true", "run.seed=2", f"output.path='{other}'"))
     with h5py.File(other, "r") as f, h5py.File(paths[0], "r") as g:
         assert not np.array_equal(f[layout.POSITION + "/value"][-1], g[layout.POSITION + "/value"][-1])
+
+
+@pytest.mark.parametrize("extra", [(), ("silo.enabled=true", "safeguards.close_cutoff=true")])
+def test_results_do_not_depend_on_the_thread_count(extra):
+    """The serial kernel (half rows, Newton's third law) and the parallel one (full rows, each
+    grain its own sum) add the same terms in the same order: bit-identical trajectories."""
+    common = ("system.n_particles=300", "system.lx=30", "system.ly=30", "dynamics.damping=20",
+              "output.steps_per_display=100000") + extra
+    runs = []
+    for threads in (1, 2):
+        sim = Simulation(scene(*common), threads=threads)
+        obs = _run(sim, 1500)
+        runs.append((sim.x.copy(), sim.v.copy(), obs))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+    np.testing.assert_array_equal(runs[0][2], runs[1][2])

@@ -78,7 +78,8 @@ def test_neighbour_list_forces_equal_brute_force(cf, gamma, silo):
     rng = np.random.default_rng(3)
     sim.x[:] = _dense_random(n, 24, 20, 0.9, 3, periodic=not silo)
     sim.v[:] = rng.normal(0, 2, sim.v.shape)
-    f, u, power = sim.evaluate_forces()
+    f, u, fd = sim.evaluate_forces()
+    power = -float((fd * sim.v).sum())  # Σ_i F_d,i·v_i = −Σ_pairs γ((v_i − v_j)·r̂)²
     fb, ub, pb = _brute(sim.x, sim.v, 24, 20, sc.cutoff, gamma, periodic=not silo)
     if silo:
         fb[:, 1] -= sc.silo.gravity

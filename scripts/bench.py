@@ -1,0 +1,253 @@
+"""granmd's speed: ns per particle-step over N, density and damping; the default scene's wall
+time; the cost of each effect; the assembled kernel against a hand-written one.
+
+Timings exclude compilation (each kernel is compiled or loaded, then warmed up) and output
+(the stepping alone, via Simulation.advance); each number is the median of --repeats runs.
+
+    python scripts/bench.py                 # the full table (a few minutes)
+    python scripts/bench.py --quick         # N ≤ 65 536, fewer repeats
+    python scripts/bench.py --threads 2     # the parallel kernel
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import platform
+import statistics
+import time
+
+import numba
+import numpy as np
+
+from granmd import config
+from granmd.simulation import Simulation
+
+
+def scene_for(n: int, density: float, gamma: float, extra=()):
+    side = math.sqrt(n / density)
+    return config.load_scene(None, [
+        f"system.n_particles={n}", f"system.lx={side}", f"system.ly={side}",
+        f"dynamics.damping={gamma}", "output.steps_per_display=1000000000",
+        "output.observables_every=1000000000", "run.steps=1000000000", *extra])
+
+
+def time_stepping(sc, steps: int, repeats: int, threads: int, warmup: int = 200) -> list[float]:
+    """Seconds for ``steps`` steps, ``repeats`` times, from one started state (after warm-up)."""
+    sim = Simulation(sc, threads=threads)
+    sim.start()
+    sim.advance(warmup)
+    out = []
+    for _ in range(repeats):
+        end = sim.step + steps
+        t0 = time.perf_counter()
+        while sim.step < end:
+            status = sim.advance(end)
+            if status >= 10:
+                raise RuntimeError(f"fault {status} in benchmark scene")
+            sim.take_observables()
+            sim.take_frames()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def ns_per_particle_step(sc, steps, repeats, threads) -> float:
+    t = statistics.median(time_stepping(sc, steps, repeats, threads))
+    return 1e9 * t / (steps * sc.system.n_particles)
+
+
+def steps_for(n: int, quick: bool) -> int:
+    budget = 2e8 if not quick else 6e7  # particle-steps per timing
+    return int(min(20000, max(20, budget / n)))
+
+
+def table_scaling(args):
+    sizes = [64, 4096, 65536] + ([] if args.quick else [262144])
+    rows = []
+    for density in (0.16, 0.7):
+        for n in sizes:
+            cells = []
+            for gamma in (0.0, 100.0):
+                sc = scene_for(n, density, gamma)
+                cells.append(ns_per_particle_step(sc, steps_for(n, args.quick), args.repeats,
+                                                  args.threads))
+            rows.append((n, density, cells[0], cells[1], cells[1] / cells[0]))
+            print(f"| {n} | {density} | {cells[0]:.1f} | {cells[1]:.1f} | {cells[1] / cells[0]:.2f} |",
+                  flush=True)
+    return rows
+
+
+def default_scene(args):
+    """The default scene's 68 000 steps: stepping alone, and the whole `granmd run` wall time."""
+    import os
+    import tempfile
+
+    from granmd.runner import Run
+
+    sc = config.load_scene(None)
+    res = {}
+    for gamma in (0.0, 100.0):
+        s = config.load_scene(None, [f"dynamics.damping={gamma}", "output.steps_per_display=1000000",
+                                     "output.observables_every=1000000"])
+        res[gamma] = statistics.median(time_stepping(s, 68000, args.repeats, args.threads, 0))
+    with tempfile.TemporaryDirectory() as d:
+        out = os.path.join(d, "out.h5")
+        full = []
+        for _ in range(args.repeats):
+            s = sc.model_copy(update={"output": sc.output.model_copy(update={"path": out})})
+            r = Run(s, force=True, quiet=True).execute()
+            full.append((r.stepping_seconds, r.wall_seconds))
+    step_full = statistics.median(f[0] for f in full)
+    wall_full = statistics.median(f[1] for f in full)
+    print(f"| default scene, γ = 0, stepping only | {res[0.0]:.3f} s |")
+    print(f"| default scene, γ = 100, stepping only | {res[100.0]:.3f} s |")
+    print(f"| `granmd run configs/default.toml` (γ = 100, every step written): stepping | "
+          f"{step_full:.3f} s |")
+    print(f"| same, whole run incl. output and start-up (kernel cached) | {wall_full:.3f} s |")
+
+
+EFFECTS = {
+    "repulsion only (γ = 0)": ("dynamics.damping=0",),
+    "repulsion + damping (default)": (),
+    "+ kicks": ("kicks.enabled=true",),
+    "+ close cutoff": ("safeguards.close_cutoff=true",),
+    "+ temperature reduction": ("safeguards.temperature_reduction=true",),
+    "+ slow time down": ("safeguards.slow_time_down=true",),
+    "+ adaptive step": ("dynamics.adaptive=true",),
+    "silo (walls, gravity, re-feed)": ("silo.enabled=true",),
+    "default scene, every effect off explicitly": (
+        "kicks.enabled=false", "silo.enabled=false", "safeguards.close_cutoff=false",
+        "safeguards.temperature_reduction=false", "safeguards.slow_time_down=false",
+        "dynamics.adaptive=false"),
+}
+
+
+def table_effects(args):
+    n, density = 4096, 0.7
+    steps = steps_for(n, args.quick)
+    base = None
+    for name, extra in EFFECTS.items():
+        sc = scene_for(n, density, 100.0, extra)
+        ns = ns_per_particle_step(sc, steps, args.repeats, args.threads)
+        if name.startswith("repulsion + damping"):
+            base = ns
+        ratio = f"{ns / base:.2f}" if base else ""
+        print(f"| {name} | {ns:.1f} | {ratio} |", flush=True)
+    ns_hand = hand_written(n, density, steps, args.repeats)
+    print(f"| hand-written LJ + damping kernel (same list, same scheme) | {ns_hand:.1f} | "
+          f"{ns_hand / base:.2f} |")
+
+
+def hand_written(n, density, steps, repeats) -> float:
+    """A plain velocity-Verlet loop with WCA + damping on granmd's neighbour list, no hooks:
+    what the assembled kernel is measured against."""
+    from numba import njit
+
+    sc = scene_for(n, density, 100.0)
+    sim = Simulation(sc, threads=1)
+    sim.start()
+    sim.advance(200)
+    build = sim.kernel.build_list
+    lx = ly = sc.system.lx
+    rc2 = sc.cutoff**2
+    r_list = sc.neighbors.radius_factor * sc.cutoff
+    half_skin2 = (0.5 * (r_list - sc.cutoff)) ** 2
+
+    @njit(cache=True)
+    def forces(x, v, f, nbr, nnb, gamma, rc2, lx, ly):
+        for i in range(x.shape[0]):
+            fx = 0.0
+            fy = 0.0
+            for k in range(nnb[i]):
+                j = nbr[i, k]
+                dx = x[i, 0] - x[j, 0]
+                dy = x[i, 1] - x[j, 1]
+                if dx > 0.5 * lx:
+                    dx -= lx
+                elif dx < -0.5 * lx:
+                    dx += lx
+                if dy > 0.5 * ly:
+                    dy -= ly
+                elif dy < -0.5 * ly:
+                    dy += ly
+                r2 = dx * dx + dy * dy
+                if r2 < rc2:
+                    ir2 = 1.0 / r2
+                    ir6 = ir2 * ir2 * ir2
+                    vr = (v[i, 0] - v[j, 0]) * dx + (v[i, 1] - v[j, 1]) * dy
+                    c = 24.0 * ir6 * (2.0 * ir6 - 1.0) * ir2 - gamma * vr * ir2
+                    fx += c * dx
+                    fy += c * dy
+            f[i, 0] = fx
+            f[i, 1] = fy
+
+    @njit(cache=True)
+    def run(x, v, f, xb, nbr, nnb, steps, dt, gamma, rc2, lx, ly, r_list, half_skin2):
+        since = 0
+        for _ in range(steps):
+            most = 0.0
+            for i in range(x.shape[0]):
+                v[i, 0] += 0.5 * dt * f[i, 0]
+                v[i, 1] += 0.5 * dt * f[i, 1]
+                x[i, 0] += dt * v[i, 0]
+                x[i, 1] += dt * v[i, 1]
+                if x[i, 0] >= lx:
+                    x[i, 0] -= lx
+                elif x[i, 0] < 0.0:
+                    x[i, 0] += lx
+                if x[i, 1] >= ly:
+                    x[i, 1] -= ly
+                elif x[i, 1] < 0.0:
+                    x[i, 1] += ly
+                dx = x[i, 0] - xb[i, 0]
+                dy = x[i, 1] - xb[i, 1]
+                dx -= lx * np.rint(dx / lx)
+                dy -= ly * np.rint(dy / ly)
+                most = max(most, dx * dx + dy * dy)
+            since += 1
+            if since >= 10 or most > half_skin2:
+                nbr = build(x, lx, ly, r_list, nbr, nnb)
+                xb[:] = x
+                since = 0
+            forces(x, v, f, nbr, nnb, gamma, rc2, lx, ly)
+            for i in range(x.shape[0]):
+                v[i, 0] += 0.5 * dt * f[i, 0]
+                v[i, 1] += 0.5 * dt * f[i, 1]
+        return nbr
+
+    args = (sim.x, sim.v, sim.f, sim.xb, sim.nbr, sim.nnb)
+    run(*args, 10, 0.001, 100.0, rc2, lx, ly, r_list, half_skin2)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        run(*args, steps, 0.001, 100.0, rc2, lx, ly, r_list, half_skin2)
+        times.append(time.perf_counter() - t0)
+    return 1e9 * statistics.median(times) / (steps * n)
+
+
+def main():
+    ap = argparse.ArgumentParser(description="granmd benchmarks")
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--only", choices=["scaling", "default", "effects"], default=None)
+    args = ap.parse_args()
+    if args.quick:
+        args.repeats = min(args.repeats, 3)
+    print(f"machine: {platform.processor() or platform.machine()}, {numba.config.NUMBA_NUM_THREADS} "
+          f"cores; numba {numba.__version__}; threads {args.threads}; medians of {args.repeats}\n")
+    if args.only in (None, "default"):
+        print("| default scene (N = 64, 68 000 steps) | time |\n|---|---|")
+        default_scene(args)
+        print()
+    if args.only in (None, "scaling"):
+        print("| N | density | γ = 0 ns/particle-step | γ = 100 | ratio |\n|---|---|---|---|---|")
+        table_scaling(args)
+        print()
+    if args.only in (None, "effects"):
+        print("| N = 4096, density 0.7, γ = 100 | ns/particle-step | vs default |\n|---|---|---|")
+        table_effects(args)
+
+
+if __name__ == "__main__":
+    main()
