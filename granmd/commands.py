@@ -13,3 +13,4 @@ def register_all(group):
     group.add_command(analyze)
     group.add_command(export.export)
     group.add_command(render.render)
+    from granmd.sweep import sweep; group.add_command(sweep)

@@ -1,0 +1,204 @@
+"""Run the points of a sweep on ``dask.distributed`` and collect the table and the fits.
+
+Order of work: every point's scene is validated here first (a point that does not validate is
+reported at once and not submitted); the valid points are submitted, one task each
+(:func:`granmd.sweep_point.run_point`), to a ``LocalCluster`` of process workers with one thread
+each — as many as cores, or ``workers`` — or to the scheduler at ``scheduler``. A line is printed
+as each point finishes. Then the table is printed and written to ``DIR/sweep.csv``, and for an
+aperture sweep the Beverloo fit is printed and written to ``DIR/beverloo.csv`` and
+``DIR/beverloo.json``.
+
+The point files are named by absolute path, so workers started elsewhere (``dask worker``)
+need ``DIR`` at the same path (a shared file system). Workers in one machine share numba's
+on-disk kernel cache (``granmd/__pycache__``): only the first worker to meet a kernel compiles it.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from granmd.errors import ConfigError, GranmdError, InputFileError, RunFault
+from granmd.sweep_point import PointOutcome, PointTask, run_point
+
+#: Seconds to wait for a ``--scheduler`` to answer.
+CONNECT_TIMEOUT = "10s"
+
+
+def cores() -> int:
+    """Cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+@dataclass
+class SweepReport:
+    """Everything a sweep produced: one outcome per point (sweep order), the tables and fits."""
+
+    outcomes: list[PointOutcome]
+    table: pd.DataFrame
+    fits: list = field(default_factory=list)  # granmd.sweep_table.BeverlooGroup
+    written: list[Path] = field(default_factory=list)
+
+    @property
+    def failed(self) -> list[PointOutcome]:
+        return [o for o in self.outcomes if not o.ok]
+
+    @property
+    def exit_code(self) -> int:
+        return max((o.exit_code for o in self.outcomes), default=0)
+
+    def failure_line(self) -> str:
+        names = ", ".join(o.name for o in self.failed[:5]) + (", ..." if len(self.failed) > 5 else "")
+        return (f"{len(self.failed)} of {len(self.outcomes)} points failed ({names}); "
+                f"their errors are above and in the table")
+
+
+def _tasks(spec, out_dir: Path, echo) -> tuple[list[PointTask | None], dict[int, PointOutcome]]:
+    """A task per valid point; an ``invalid`` outcome (by index) for each other one."""
+    from granmd.config import load_scene
+
+    tasks, invalid = [], {}
+    for i, point in enumerate(spec.points):
+        path = str((out_dir / point.file_name).resolve())
+        try:
+            scene = load_scene(spec.base, list(point.overrides) + [f"output.path={path!r}"])
+        except ConfigError as err:
+            invalid[i] = PointOutcome(point.name, path, "invalid", error=str(err),
+                                      exit_code=err.exit_code)
+            echo(f"{point.name}: invalid point: {err}")
+            tasks.append(None)
+            continue
+        tasks.append(PointTask(point.name, path, scene))
+    return tasks, invalid
+
+
+class _Cluster:
+    """A ``distributed.Client`` on a new LocalCluster or on an existing scheduler."""
+
+    def __init__(self, scheduler: str | None, workers: int):
+        from distributed import Client, LocalCluster
+
+        self.cluster = None
+        if scheduler is None:
+            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                        dashboard_address=None, silence_logs=logging.ERROR)
+            self.client = Client(self.cluster)
+            self.where = f"a local cluster of {workers} worker process(es), one thread each"
+        else:
+            try:
+                self.client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+            except (OSError, TimeoutError, ValueError) as err:
+                raise GranmdError(f"--scheduler {scheduler}: cannot connect "
+                                  f"({str(err).splitlines()[0] if str(err) else type(err).__name__})"
+                                  ) from None
+            n = len(self.client.scheduler_info().get("workers", {}))
+            self.where = f"the scheduler at {scheduler} ({n} worker(s) attached now)"
+
+    def close(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def _progress_line(done: int, total: int, outcome: PointOutcome, elapsed: float) -> str:
+    what = outcome.action + (f" ({outcome.status})" if outcome.status else "")
+    detail = ""
+    if outcome.error:
+        detail = f": {outcome.error}"
+    elif outcome.result is not None:
+        silo = outcome.result.get("silo")
+        if silo is not None and silo.get("flow_rate") is not None:
+            err = silo.get("flow_rate_err")
+            detail = f"  W = {silo['flow_rate']:.5g}" + (f" ± {err:.2g}" if err is not None else "")
+        else:
+            t = outcome.result["summary"].get("final_temperature")
+            detail = f"  final T = {t:.5g}" if t is not None else ""
+    width = len(str(total))
+    return (f"[{done:>{width}}/{total}] {outcome.name}  {what}  {outcome.seconds:.1f} s{detail}"
+            f"  ({elapsed:.0f} s elapsed)")
+
+
+def _submit_all(cluster: _Cluster, tasks: list[PointTask], echo, done: int, total: int, t0: float):
+    """Run ``tasks``; their outcomes by name, echoing one line per finished point."""
+    from distributed import as_completed
+
+    token = uuid.uuid4().hex[:8]
+    futures = {cluster.client.submit(run_point, task, key=f"granmd-point-{task.name}-{token}",
+                                     pure=False): task for task in tasks}
+    outcomes = {}
+    for future in as_completed(futures):
+        task = futures[future]
+        try:
+            outcome = future.result()
+        except Exception as err:  # a worker died, or a bug: the point fails, the others go on
+            text = str(err).splitlines()[0] if str(err) else ""
+            outcome = PointOutcome(task.name, task.path, "failed",
+                                   error=f"{type(err).__name__}: {text}",
+                                   exit_code=RunFault.exit_code)
+        outcomes[task.name] = outcome
+        done += 1
+        echo(_progress_line(done, total, outcome, time.monotonic() - t0))
+    return outcomes
+
+
+def _write_tables(out_dir: Path, table: pd.DataFrame, fits) -> list[Path]:
+    written = [out_dir / "sweep.csv"]
+    table.to_csv(written[0], index=False)
+    if fits:
+        rows = [{**g.group, **row} for g in fits for row in g.table.to_dict(orient="records")]
+        written.append(out_dir / "beverloo.csv")
+        pd.DataFrame(rows).to_csv(written[-1], index=False)
+        written.append(out_dir / "beverloo.json")
+        written[-1].write_text(json.dumps([g.as_dict() for g in fits], indent=2,
+                                          ensure_ascii=False, default=float) + "\n",
+                               encoding="utf-8")
+    return written
+
+
+def run_sweep(spec, out_dir: Path, scheduler: str | None = None, workers: int | None = None,
+              echo=print) -> SweepReport:
+    """Run every point of ``spec`` (a :class:`granmd.sweep.SweepFile`) into ``out_dir``."""
+    from granmd.sweep_table import beverloo_fits, beverloo_text, points_frame, printed
+
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputFileError(f"--out {out_dir}: exists and is not a directory")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    tasks, invalid = _tasks(spec, out_dir, echo)
+    valid = [t for t in tasks if t is not None]
+    total = len(spec.points)
+    outcomes_by_name: dict[str, PointOutcome] = {}
+    if valid:
+        n = min(workers or cores(), len(valid))
+        cluster = _Cluster(scheduler, n)
+        try:
+            echo(f"sweep {spec.path}: {total} point(s), {len(valid)} to run or check, into "
+                 f"{out_dir}/ on {cluster.where}")
+            outcomes_by_name = _submit_all(cluster, valid, echo, len(invalid), total, t0)
+        finally:
+            cluster.close()
+    outcomes = [invalid[i] if i in invalid else outcomes_by_name[t.name]
+                for i, t in enumerate(tasks)]
+    table = points_frame(spec.keys, spec.points, outcomes)
+    fits = beverloo_fits(table, spec.keys)
+    echo("")
+    echo(printed(table, spec.keys))
+    for group in fits:
+        echo("")
+        echo(beverloo_text(group))
+    written = _write_tables(out_dir, table, fits)
+    echo("")
+    for path in written:
+        echo(f"wrote {path}")
+    return SweepReport(outcomes, table, fits, written)

@@ -1,0 +1,127 @@
+"""The results of a sweep as pandas tables, and the Beverloo fit across its apertures.
+
+``points_frame``: one row per point — its grid values, what was done (``action``, ``status``,
+``seconds``, ``error``) and every number of ``granmd analyze --json`` of its file, flattened with
+dotted column names (``silo.flow_rate``, ``summary.final_temperature``, ``velocity.vx.sigma``...).
+
+``beverloo_fits``: for a sweep over ``silo.aperture``, the finished points are grouped by every
+other grid key except ``run.seed``; in each group the flow rates of the seeds of one aperture are
+averaged, with the standard error of the mean from their spread (std/√n, ddof = 1) as the error
+(a single seed keeps its own fit error, a lower bound: the samples are correlated in time), and
+:class:`~granmd.analysis.beverloo.BeverlooFit` fits W(D) across the apertures of the group.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+APERTURE, SEED = "silo.aperture", "run.seed"
+FLOW, FLOW_ERR = "silo.flow_rate", "silo.flow_rate_err"
+OUTCOME_COLUMNS = ("file", "action", "status", "seconds", "error")
+
+
+def _flat(value, prefix: str, out: dict) -> dict:
+    if isinstance(value, dict):
+        for key, v in value.items():
+            _flat(v, f"{prefix}.{key}" if prefix else key, out)
+    elif isinstance(value, (list, tuple)):
+        out[prefix] = "; ".join(str(v) for v in value)
+    else:
+        out[prefix] = value
+    return out
+
+
+def points_frame(keys: list[str], points, outcomes) -> pd.DataFrame:
+    """The table of every point (``points`` and ``outcomes`` in the same order)."""
+    rows = []
+    for point, outcome in zip(points, outcomes):
+        row = {key: point.values.get(key) for key in keys}
+        row.update(file=point.file_name, action=outcome.action, status=outcome.status,
+                   seconds=round(outcome.seconds, 2), error=outcome.error)
+        if outcome.result is not None:
+            result = {k: v for k, v in outcome.result.items() if k not in ("file", "status")}
+            row.update(_flat(result, "", {}))
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+#: Columns of the printed table after the grid values, when present.
+SHOWN = ("action", "status", "seconds", "summary.steps", "summary.final_temperature",
+         FLOW, FLOW_ERR, "silo.r2", "silo.drained")
+
+
+def printed(frame: pd.DataFrame, keys: list[str]) -> str:
+    """The compact table printed at the end of a sweep (every column is in the CSV)."""
+    columns = list(keys) + [c for c in SHOWN if c in frame.columns]
+    shown = frame[columns].copy()
+    shown.columns = [c.split(".", 1)[1] if c not in keys and c.startswith(("silo.", "summary."))
+                     else c for c in columns]
+    return shown.to_string(index=False, na_rep="—", float_format=lambda v: f"{v:.5g}")
+
+
+@dataclass
+class BeverlooGroup:
+    """The Beverloo fit of one group of points (``group``: the other grid keys' values)."""
+
+    group: dict
+    table: pd.DataFrame  # aperture, seeds, flow_rate, flow_rate_std, flow_rate_err
+    fit: dict  # BeverlooFit.as_dict(), NaN as None
+
+    def as_dict(self) -> dict:
+        return {"group": self.group, "beverloo": self.fit,
+                "table": self.table.to_dict(orient="records")}
+
+
+def _averaged(rows: pd.DataFrame) -> pd.DataFrame:
+    out = []
+    for aperture, part in rows.groupby(APERTURE, sort=True):
+        w = part[FLOW].to_numpy(float)
+        n = len(w)
+        std = float(np.std(w, ddof=1)) if n > 1 else math.nan
+        err = std / math.sqrt(n) if n > 1 else float(part[FLOW_ERR].iloc[0])
+        out.append({"aperture": float(aperture), "seeds": n, "flow_rate": float(w.mean()),
+                    "flow_rate_std": std, "flow_rate_err": err})
+    return pd.DataFrame(out, columns=["aperture", "seeds", "flow_rate", "flow_rate_std",
+                                      "flow_rate_err"])
+
+
+def beverloo_fits(frame: pd.DataFrame, keys: list[str]) -> list[BeverlooGroup]:
+    """The Beverloo fit of each group of finished silo points over ``silo.aperture``."""
+    from granmd.analysis.beverloo import BeverlooFit
+    from granmd.analysis.report import finite_or_none
+
+    if APERTURE not in keys or FLOW not in frame.columns:
+        return []
+    done = frame[(frame["action"] != "failed") & (frame["action"] != "invalid")
+                 & frame[FLOW].notna()]
+    others = [k for k in keys if k not in (APERTURE, SEED)]
+    groups = done.groupby(others, sort=False, dropna=False) if others else [((), done)]
+    fits = []
+    for values, rows in groups:
+        values = values if isinstance(values, tuple) else (values,)
+        table = _averaged(rows)
+        fit = BeverlooFit().compute(table["aperture"], table["flow_rate"], table["flow_rate_err"])
+        fits.append(BeverlooGroup(dict(zip(others, values)), table, finite_or_none(fit.as_dict())))
+    return fits
+
+
+def beverloo_text(group: BeverlooGroup) -> str:
+    """The fit as ``granmd analyze`` prints it, with how the flow rates were averaged."""
+    from granmd.analysis.table import beverloo_block
+
+    head = ", ".join(f"{k} = {v}" for k, v in group.group.items())
+    seeds = sorted(set(group.table["seeds"]))
+    how = (f"mean of {'/'.join(map(str, seeds))} seed(s) per aperture; error: standard error "
+           f"of the mean from the spread" if max(seeds, default=1) > 1 else
+           "one seed per aperture; error: the flow-rate fit's (a lower bound)")
+    lines = [beverloo_block(group.fit), f"  ({how})"]
+    if head:
+        lines.insert(0, f"-- {head}")
+    if len(group.table) < 3:
+        lines.append(f"  (the fits need at least 3 apertures, 4 for the free exponent; "
+                     f"{len(group.table)} finished)")
+    return "\n".join(lines)
