@@ -15,10 +15,32 @@ import lammps_reference as ref  # noqa: E402
 
 needs_lammps = pytest.mark.skipif(not ref.lammps_available(), reason="lammps not importable")
 
-#: The granmd side of the cross-check: a callable with the signature described in
-#: ``lammps_reference.crosscheck``. The engine developer sets this (e.g. a thin wrapper around
-#: the engine's run function); until then the cross-check test skips.
-GRANMD_RUNNER = None
+def granmd_runner(positions, velocities, box, periodic, cutoff_factor, gamma, dt, steps, skin,
+                  neigh_every, seed, **_):
+    """The granmd side of the cross-check: the same state, scene and neighbour settings."""
+    from granmd import config
+    from granmd.scene import InitialState
+    from granmd.simulation import Simulation
+
+    rc = cutoff_factor * 2 ** (1 / 6)
+    sc = config.load_scene(None, [
+        f"system.n_particles={len(positions)}", f"system.lx={box[0]}", f"system.ly={box[1]}",
+        f"system.cutoff_factor={cutoff_factor}", f"dynamics.damping={gamma}", f"dynamics.dt={dt}",
+        f"neighbors.interval={neigh_every}", f"neighbors.radius_factor={(rc + skin) / rc}",
+        f"silo.enabled={'false' if periodic else 'true'}", "silo.gravity=0",
+        "output.steps_per_display=1000000", "output.observables_every=1000000"])
+    x = np.mod(np.asarray(positions, dtype=float), box)
+    sim = Simulation(sc, threads=1, initial=InitialState(x, np.array(velocities, float), "file"))
+    sim.start()
+    while sim.step < steps:
+        assert sim.advance(steps) < 10
+        sim.take_observables()
+        sim.take_frames()
+    return {"positions": sim.x.copy(), "velocities": sim.v.copy()}
+
+
+#: The granmd side of the cross-check (signature of ``lammps_reference.crosscheck``).
+GRANMD_RUNNER = granmd_runner
 
 
 # ---------------------------------------------------------------------------------------- scenes
@@ -129,7 +151,9 @@ def test_crosscheck_machinery_against_lammps_itself():
 
 
 @needs_lammps
-@pytest.mark.skipif(GRANMD_RUNNER is None, reason="granmd runner not wired yet")
+@needs_lammps
 def test_granmd_agrees_with_lammps():
+    """Same start, 1000 steps, γ = 0 and 100, N = 64 and 1024: |Δx| ≤ 1e-8, |Δv| ≤ 1e-6 (round-off
+    of two summation orders, amplified by collisions; LAMMPS against itself: ≲ 2e-11)."""
     for case in ref.crosscheck(GRANMD_RUNNER):
         assert case["ok"], case
