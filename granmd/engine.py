@@ -267,6 +267,23 @@ def _build(scene, parallel: bool, key) -> Kernel:
     A_SAFE = A.get("safeguard_energy", -1)
     A_REFEED = A.get("refeed_energy", -1)
 
+    @jit(inline="always")
+    def store_grain(i, xi, yi, fx, fy, gx, gy, u, f, fd, pe, prm):
+        """Add the one-body force and store grain i's force, its dissipative part and ½ΣU."""
+        if HAS_EXTERNAL:
+            ex, ey, eu = external(xi, yi, prm)
+            fx += ex
+            fy += ey
+        if HAS_DISSIPATION:
+            f[i, 0] = fx + gx
+            f[i, 1] = fy + gy
+            fd[i, 0] = gx
+            fd[i, 1] = gy
+        else:
+            f[i, 0] = fx
+            f[i, 1] = fy
+        pe[i] = 0.5 * u
+
     @jit(parallel=True)
     def forces_full_rows(x, v, f, fd, pe, dtl, ncl, nbr, nnb, prm):
         """Each grain sums its own row (threads write only their own grains)."""
@@ -306,19 +323,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
                     if HAS_DISSIPATION:
                         gx += adx
                         gy += ady
-            if HAS_EXTERNAL:
-                ex, ey, eu = external(xi, yi, prm)
-                fx += ex
-                fy += ey
-            if HAS_DISSIPATION:
-                f[i, 0] = fx + gx
-                f[i, 1] = fy + gy
-                fd[i, 0] = gx
-                fd[i, 1] = gy
-            else:
-                f[i, 0] = fx
-                f[i, 1] = fy
-            pe[i] = 0.5 * u
+            store_grain(i, xi, yi, fx, fy, gx, gy, u, f, fd, pe, prm)
             if HAS_PAIR_DT:
                 dtl[i] = lim
             if HAS_FILTER:
@@ -386,19 +391,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
                         gy += ady
                         fd[j, 0] += -adx
                         fd[j, 1] += -ady
-            if HAS_EXTERNAL:
-                ex, ey, eu = external(xi, yi, prm)
-                fx += ex
-                fy += ey
-            if HAS_DISSIPATION:
-                f[i, 0] = fx + gx
-                f[i, 1] = fy + gy
-                fd[i, 0] = gx
-                fd[i, 1] = gy
-            else:
-                f[i, 0] = fx
-                f[i, 1] = fy
-            pe[i] = 0.5 * u
+            store_grain(i, xi, yi, fx, fy, gx, gy, u, f, fd, pe, prm)
             if HAS_PAIR_DT:
                 dtl[i] = lim
 
