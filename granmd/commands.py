@@ -13,4 +13,5 @@ def register_all(group):
     group.add_command(analyze)
     group.add_command(export.export)
     group.add_command(render.render)
+    from granmd.accuracy import accuracy; group.add_command(accuracy)
     from granmd.sweep import sweep; group.add_command(sweep)
