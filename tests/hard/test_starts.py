@@ -1,0 +1,89 @@
+"""Hard starts: a random start beyond random insertion (area fraction 0.8) and an initial.file
+with overlapping grains."""
+
+import math
+
+import numpy as np
+import pytest
+
+from granmd.effects.lj import shifted_force_energy
+
+from . import cases
+
+
+@pytest.fixture(scope="module")
+def dense():
+    return cases.dense_start(steps=10_000)
+
+
+def test_area_fraction_0_8_starts_on_the_lattice(dense):
+    d = dense.data
+    assert d["area_fraction"] >= 0.8
+    assert d["placement"] == "lattice"
+    assert "beyond random insertion" in d["note"]
+    assert d["start_min"] >= d["cutoff"]  # no pair inside r_c at step 0
+
+
+def test_area_fraction_0_8_runs_10_4_steps_stably(dense):
+    """10⁴ steps, default γ = 100 (overdamped contacts): no fault, nothing non-finite; the
+    budget E + W_damping constant to 1e-3 of E (measured 2e-5) and E never above its start by
+    more than that (damping only removes energy; what rises is Verlet's excursion in collisions,
+    ≈ ½(ω·dt)² ≈ 1 % of a colliding pair's ≈ 20 ε, 6e-5 of E per pair); no pair ever closer than
+    0.8σ: reaching it takes U_sf = 44 ε in one pair, 4.4 times the mean kinetic energy per grain,
+    against overdamped contacts."""
+    d = dense.data
+    assert d["status"] == 0 and d["steps"] == 10_000 and d["finite"]
+    assert d["e_max"] <= d["e0"] * (1 + 1e-3)
+    assert dense.energy_error < 1e-3
+    assert shifted_force_energy(0.8, d["cutoff"]) > 4 * 10.0
+    assert d["closest"] > 0.8
+    assert d["missed"] == 0
+
+
+def test_overlapping_initial_file_is_refused_by_the_cli(workdir):
+    """Grains 0 and 1 at 0.5σ (U_sf ≈ 16 000 ε): one line naming the file, the grains, their
+    distance and the limit; exit 2; no output file."""
+    out = cases.overlapping_file(workdir, 0.5)
+    d = out.data
+    assert d["exit_code"] == 2
+    assert len(d["stderr_lines"]) == 1
+    line = d["stderr_lines"][0]
+    assert line.startswith("granmd: error: initial.file")
+    assert "grains 0 and 1 are 0.5σ apart" in line and "0.8σ" in line
+    assert "Traceback" not in line
+    assert not d["output_exists"]
+
+
+def test_start_just_outside_the_limit_runs_accurately(workdir):
+    """Grains 0 and 1 at 0.85σ (U_sf = 18.5 ε, at rest, γ = 0) are accepted and fly apart: file
+    complete and finite; energy excursion below 5e-3 of E: at 0.85σ ω·dt = 0.10 and Verlet's
+    excursion is ≈ ½(ω·dt)² of the pair's energy, which here is all of E (measured 8e-4)."""
+    out = cases.overlapping_file(workdir, 0.85)
+    d = out.data
+    assert d["exit_code"] == 0 and d["status"] == "complete"
+    assert d["non_finite"] == [] and d["checked"] > 10
+    assert out.energy_error < 5e-3
+    assert d["vmax"] > 1.0  # the pair did fly apart: ½v² per grain ≈ 9 ε → |v| ≈ 4.3
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "bug (scene.py): initial_state checks the closest pair only for N ≤ 20 000; two coincident "
+    "grains (1e-25σ apart) at N = 20 001 pass, F is infinite, the engine's init half-kick with "
+    "dt = 0 makes v = 0·∞ = NaN, and the file holds NaN velocities (frame 0), NaN kinetic and "
+    "total energy, a NaN summary and checkpoint; exit 3"))
+def test_large_initial_file_with_coincident_grains_is_refused_or_finite(workdir):
+    n = 20_001
+    g = np.arange(142) * 1.4 + 0.5
+    x = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)[:n].copy()
+    x[0] = [1e-25, 0.5]
+    x[1] = [2e-25, 0.5]
+    start = f"{workdir}/big.h5"
+    cases.write_start(start, x, np.zeros_like(x), box=(200.0, 200.0))
+    out = f"{workdir}/big_out.h5"
+    p = cases.cli(["run", cases.empty_scene(workdir), "-q", "-o", out, "--set", f"system.n_particles={n}",
+                   "--set", "system.lx=200", "--set", "system.ly=200",
+                   "--set", f"initial.file='{start}'", "--set", "run.steps=10",
+                   "--set", "dynamics.damping=0"], workdir)
+    if p.returncode == 2:
+        return  # refused
+    assert cases.file_report(out)["non_finite"] == []
