@@ -129,6 +129,11 @@ def run(scene_file, overrides, output, force, resume, max_wall, log_file, quiet,
     except GranmdError as err:
         log(f"granmd: error: {err}")
         raise
+    except KeyboardInterrupt:  # Ctrl-C before the run's own handlers are in place
+        line = "granmd: interrupted before the run started; the output file was not touched"
+        click.echo(line, err=True)
+        log(line)
+        sys.exit(130)
     finally:
         log.close()
 

@@ -400,13 +400,18 @@ class Run:
             self.writer.truncate(self.resume_from.sizes)
             if checkpoint.run_control_changed(self.stored_parameters, self.scene):
                 self.writer.write_parameters(self.scene)
-        else:
-            if os.path.exists(self.path):
-                os.remove(self.path)  # --force was given (checked in __init__), or no checkpoint
-            self.writer = H5MDWriter(self.path, self.scene, sim.observable_names(),
-                                     self.scene.silo.enabled, sim.n, sim.hist_edges,
-                                     sim.speed_edges)
+            self.checkpoints = checkpoint.CheckpointWriter(self.writer.file, sim.kernel)
+            return
+        # A new file is written as PATH.new up to its step-0 checkpoint, then renamed: PATH
+        # is always either absent (or the file --force replaces) or a file that can be resumed.
+        new = self.path + ".new"
+        self.writer = H5MDWriter(new, self.scene, sim.observable_names(), self.scene.silo.enabled,
+                                 sim.n, sim.hist_edges, sim.speed_edges, mode="w")
         self.checkpoints = checkpoint.CheckpointWriter(self.writer.file, sim.kernel)
+        self._drain()
+        self._checkpoint()  # step 0: from here on the file can be resumed
+        os.replace(new, self.path)
+        self.writer.path = self.path
 
     def _drain(self, final: bool = False) -> None:
         sim, w = self.sim, self.writer
@@ -477,19 +482,16 @@ class Run:
                       f"(t = {sim.time:.6g}); rows written after it are discarded")
         else:
             sim.start()  # compiles (or loads) the kernel before the file exists
-        self._open_writer()
-        self.first_step = sim.step
         self.ckpt_seconds = 1.0
         self.ckpt_step, self.ckpt_wall = sim.step, time.monotonic()
+        self.first_step = sim.step
+        self._open_writer()
         total = self.scene.run.steps
         reporter = Reporter(total, self.quiet, self.tty, self.status_every, self.echo, self.log)
         try:
             if self.resume:
                 self._write_state("running")
                 self.writer.flush()
-            else:
-                self._drain()
-                self._checkpoint()  # step 0: from here on the file can be resumed
             status, stepping, stop = self._loop(total, reporter)
         finally:
             reporter.close()
