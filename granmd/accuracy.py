@@ -555,16 +555,31 @@ class AccuracyStudy:
                 and row["observable_error"] <= max(tol, self.observable_floor)
                 and row.get("missed_fraction", 0.0) <= tol and math.isfinite(row["cost"]))
 
+    def _adds_no_error(self, row) -> bool:
+        """A neighbour setting at the scene's dt whose errors are within tol (or 10 %) of the
+        scene's own neighbour setting at that dt, missing no pair: it can go with any dt."""
+        nb = self.scene.neighbors
+        own = next(r for r in self.rows if r["group"] == "dt" and r["dt_factor"] == 1.0)
+        if row["status"] != "ok" or row["status_gamma0"] != "ok" or row["not_allowed"] \
+                or row.get("missed_pairs", 0) or not math.isfinite(row["cost"]):
+            return False
+        if row["radius_factor"] == nb.radius_factor and row["interval"] == nb.interval:
+            return True
+        return all(row[k] <= max(self.tol, 1.1 * own[k])
+                   for k in ("energy_drift", "energy_fluctuation", "position_error",
+                             "observable_error"))
+
     def _recommend(self) -> None:
-        """Largest passing dt with the cheapest passing neighbour setting, verified by a run
-        when that combination was not measured; else the cheapest passing row."""
+        """The largest passing dt with the cheapest neighbour setting that adds no error at the
+        scene's dt, verified by a run when that combination was not measured; the cheapest
+        passing row when it is cheaper or the combination fails."""
         passing = [r for r in self.rows if r["meets_tol"]]
         if not passing:
             self.recommendation = None
             return
         dt_rows = [r for r in passing if r["group"] == "dt"]
-        nb_rows = [r for r in passing if r["group"] == "neighbours"] or \
-            [r for r in passing if r["dt_factor"] == 1.0]
+        nb_rows = [r for r in self.rows if r["group"] in ("dt", "neighbours")
+                   and r["dt_factor"] == 1.0 and self._adds_no_error(r)]
         best = min(passing, key=lambda r: r["cost"])
         if dt_rows and nb_rows:
             f = max(r["dt_factor"] for r in dt_rows)
