@@ -562,7 +562,7 @@ class Run:
             name = "paused"
         else:
             name = "complete"
-        self._drain()
+        self._drain(final=True)  # every row on disk before the file says how the run ended
         message = ""
         code = 0
         if name == "fault":

@@ -5,6 +5,8 @@ velocity; all observables). Datasets are chunked and resizable along time and th
 frames and at the end; with HDF5's default file format a file killed between flushes opens with
 every flushed frame readable (SWMR is not used: its files do not open in plain readers after a
 crash). Nothing wall-clock-dependent is written, so a scene and seed give identical contents.
+A resumed run reopens the file (:meth:`H5MDWriter.reopen`), cuts every series back to the rows a
+checkpoint counts (:meth:`H5MDWriter.truncate`) and appends from there (``granmd.checkpoint``).
 """
 
 from __future__ import annotations
