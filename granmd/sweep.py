@@ -197,8 +197,8 @@ def _named(value_sets: list[dict], fixed: dict, where: str) -> list[Point]:
 @click.command("sweep")
 @click.argument("sweep_file", type=click.Path(dir_okay=False))
 @click.option("--scheduler", metavar="ADDRESS", default=None,
-              help="Run on the Dask scheduler at ADDRESS (e.g. tcp://host:8786) instead of a "
-                   "local cluster.")
+              help="Run on the Dask scheduler at ADDRESS (e.g. tcp://host:8786, or the file "
+                   "of dask scheduler --scheduler-file) instead of a local cluster.")
 @click.option("--workers", metavar="N", type=click.IntRange(min=1), default=None,
               help="Worker processes of the local cluster (default: one per core).")
 @click.option("--out", "out_dir", metavar="DIR", type=click.Path(file_okay=False, path_type=Path),

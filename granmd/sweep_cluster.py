@@ -3,7 +3,8 @@
 Order of work: every point's scene is validated here first (a point that does not validate is
 reported at once and not submitted); the valid points are submitted, one task each
 (:func:`granmd.sweep_point.run_point`), to a ``LocalCluster`` of process workers with one thread
-each — as many as cores, or ``workers`` — or to the scheduler at ``scheduler``. A line is printed
+each — as many as cores, or ``workers`` — or to the scheduler at ``scheduler`` (an address, or
+the file ``dask scheduler --scheduler-file`` wrote). A line is printed
 as each point finishes. Then the table is printed and written to ``DIR/sweep.csv``, and for an
 aperture sweep the Beverloo fit is printed and written to ``DIR/beverloo.csv`` and
 ``DIR/beverloo.json``.
@@ -95,9 +96,11 @@ class _Cluster:
             self.client = Client(self.cluster)
             self.where = f"a local cluster of {workers} worker process(es), one thread each"
         else:
+            by_file = os.path.isfile(scheduler)  # written by dask scheduler --scheduler-file
             try:
-                self.client = Client(scheduler, timeout=CONNECT_TIMEOUT)
-            except (OSError, TimeoutError, ValueError) as err:
+                self.client = (Client(scheduler_file=scheduler, timeout=CONNECT_TIMEOUT) if by_file
+                               else Client(scheduler, timeout=CONNECT_TIMEOUT))
+            except (OSError, TimeoutError, ValueError, KeyError) as err:
                 raise GranmdError(f"--scheduler {scheduler}: cannot connect "
                                   f"({str(err).splitlines()[0] if str(err) else type(err).__name__})"
                                   ) from None

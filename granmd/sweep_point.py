@@ -48,6 +48,7 @@ class PointOutcome:
     error: str = ""
     exit_code: int = 0
     seconds: float = 0.0
+    worker: str = ""  # host:pid of the process that handled the point
     result: dict | None = field(default=None, repr=False)  # granmd analyze --json of the file
 
     @property
@@ -95,9 +96,10 @@ def _run(task: PointTask, force: bool) -> tuple[str, str, int]:
 def run_point(task: PointTask) -> PointOutcome:
     """The Dask task of one point (see the module docstring); never raises a GranmdError."""
     import os
+    import socket
 
     t0 = time.monotonic()
-    out = PointOutcome(task.name, task.path, "failed")
+    out = PointOutcome(task.name, task.path, "failed", worker=f"{socket.gethostname()}:{os.getpid()}")
     try:
         if os.path.exists(task.path):
             out.status, out.error = _existing(task)

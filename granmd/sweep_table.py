@@ -21,7 +21,6 @@ import pandas as pd
 
 APERTURE, SEED = "silo.aperture", "run.seed"
 FLOW, FLOW_ERR = "silo.flow_rate", "silo.flow_rate_err"
-OUTCOME_COLUMNS = ("file", "action", "status", "seconds", "error")
 
 
 def _flat(value, prefix: str, out: dict) -> dict:
@@ -41,7 +40,7 @@ def points_frame(keys: list[str], points, outcomes) -> pd.DataFrame:
     for point, outcome in zip(points, outcomes):
         row = {key: point.values.get(key) for key in keys}
         row.update(file=point.file_name, action=outcome.action, status=outcome.status,
-                   seconds=round(outcome.seconds, 2), error=outcome.error)
+                   seconds=round(outcome.seconds, 2), worker=outcome.worker, error=outcome.error)
         if outcome.result is not None:
             result = {k: v for k, v in outcome.result.items() if k not in ("file", "status")}
             row.update(_flat(result, "", {}))
