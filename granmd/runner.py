@@ -583,8 +583,9 @@ class Run:
                 code = SIGNAL_EXIT[stop]
             message = (f"paused at step {sim.step} of {self.scene.run.steps} (t = {sim.time:.6g}) "
                        f"{why}, checkpoint written; continue with: {self.resume_hint}")
-        else:
-            self._checkpoint(name, final=True)
+        else:  # the final checkpoint first: a file that says complete has it whole
+            self._checkpoint("running", final=True)
+            self._write_state(name)
         self.writer.close()
         return RunResult(name, summary_of(sim, name), code, message, wall, stepping,
                          {"counters": sim.counters(), "builds": sim.neighbor_builds(),

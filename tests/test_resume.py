@@ -45,12 +45,10 @@ path = "out.h5"
 steps_per_display = 500
 observables_every = 10
 """
-#: 64 grains, many cheap steps: long enough that --max-wall stops it.
+#: 64 grains, many cheap steps (run.steps is set by the test).
 LONG_SCENE = """\
 [kicks]
 enabled = true
-[run]
-steps = 600000
 [output]
 path = "out.h5"
 steps_per_display = 10000
@@ -267,27 +265,29 @@ def test_sigint_exits_130_and_a_second_sigint_stops_at_once(reference, work):
 
 
 def test_max_wall_pauses_before_the_limit_and_resume_goes_on(tmp_path):
-    reference = _reference(tmp_path / "ref", LONG_SCENE)
+    """Paused at whatever step this machine reaches before the limit (the run is far too long
+    to end first), then resumed to 20 000 steps further; the reference has that length."""
     d = tmp_path / "run"
     d.mkdir()
     (d / "scene.toml").write_text(LONG_SCENE)
-    limit = 12.0
+    limit = 8.0
     t0 = time.monotonic()
-    r = granmd(d, "--max-wall", f"{limit:g}s")
+    r = granmd(d, "--max-wall", f"{limit:g}s", "--set", "run.steps=1000000000")
     elapsed = time.monotonic() - t0
     assert r.returncode == 0, r.stderr
     last = r.stdout.strip().splitlines()[-1]
     assert last.startswith("granmd: status=paused steps="), r.stdout
-    assert "before the wall-time limit of 12s, checkpoint written; continue with: granmd run " \
-           "scene.toml --resume" in r.stdout
+    assert "before the wall-time limit of 8s, checkpoint written; continue with: granmd run " \
+           "scene.toml --set run.steps=1000000000 --resume" in r.stdout
     assert elapsed < limit
     with h5py.File(d / "out.h5", "r") as f:
         assert f[layout.SUMMARY].attrs["status"] == "paused"
-        assert f[layout.SUMMARY].attrs["steps"] < 600000
-    r = cli(d, "--resume")
+        paused = int(f[layout.SUMMARY].attrs["steps"])
+    total = paused + 20000
+    r = cli(d, "--resume", "--set", f"run.steps={total}")
     assert r.returncode == 0, r.stderr
-    assert r.stdout.strip().splitlines()[-1].startswith("granmd: status=complete steps=600000 ")
-    assert_identical(d / "out.h5", reference)
+    assert r.stdout.strip().splitlines()[-1].startswith(f"granmd: status=complete steps={total} ")
+    assert_identical(d / "out.h5", _reference(tmp_path / "ref", LONG_SCENE, f"run.steps={total}"))
 
 
 def test_resume_extends_a_complete_run_when_run_steps_grows(reference, work):
