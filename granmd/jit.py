@@ -5,7 +5,9 @@ pickles with a random per-process UUID, so kernels assembled from closures would
 in every new process. Here each dispatcher gets a UUID derived from its module, name, code and
 closure contents (nested dispatchers by their own derived UUID), so the same structure gives the
 same key in every process and a second run starts from the cache, while two different functions
-(say the periodic and the closed-box displacement, same name, other code) never share one.
+(say the periodic and the closed-box displacement, same name, other code) never share one. The
+function's qualified name gets the same digest, so compiled code of different kernels never
+shares a name (and a cache file) either.
 """
 
 from __future__ import annotations
@@ -28,7 +30,6 @@ def jit(fn=None, **options):
     """``njit(cache=True, **options)`` with a deterministic identity (see module docstring)."""
 
     def wrap(f):
-        dispatcher = njit(cache=True, **options)(f)
         cells = dict(zip(f.__code__.co_freevars, f.__closure__ or ()))
         code = f.__code__
         parts = [f.__module__, f.__qualname__, str(code.co_firstlineno),
@@ -45,6 +46,12 @@ def jit(fn=None, **options):
         existing = Dispatcher._memo.get(digest)
         if existing is not None:
             return existing
+        # A name unique to this function's identity: numba names compiled code (and the
+        # environment it reads its constants from) after the qualified name and a per-process
+        # counter, so two kernels compiled in different processes could otherwise load from the
+        # cache under one name and overwrite each other's environment.
+        f.__qualname__ = f"{f.__qualname__}_{uid[:12]}"
+        dispatcher = njit(cache=True, **options)(f)
         dispatcher._set_uuid(digest)
         return dispatcher
 

@@ -40,8 +40,8 @@ class Simulation:
         self.n = n
         self.rng = rng.new_state(scene.run.seed)
         self.initial = initial if initial is not None else initial_state(scene, self.rng)
-        self.x = np.ascontiguousarray(self.initial.x, dtype=np.float64)
-        self.v = np.ascontiguousarray(self.initial.v, dtype=np.float64)
+        self.x = np.array(self.initial.x, dtype=np.float64, order="C")  # copies: the initial
+        self.v = np.array(self.initial.v, dtype=np.float64, order="C")  # state stays as it was
         self.f = np.zeros((n, 2))
         self.fd = np.zeros((n, 2))
         self.xb = self.x.copy()
