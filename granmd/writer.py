@@ -49,7 +49,7 @@ class _Clocked:
         self.step, self.time = step, time
 
     @classmethod
-    def existing(cls, file: h5py.File, paths: dict[str, str]) -> "_Clocked":
+    def existing(cls, file: h5py.File, paths: dict[str, str]) -> _Clocked:
         """The series already in ``file`` (``paths``: name → group path), to append to."""
         self = cls.__new__(cls)
         self.values = {name: file[path]["value"] for name, path in paths.items()}
@@ -127,7 +127,7 @@ class H5MDWriter:
         self.frames_since_flush = 0
 
     @classmethod
-    def reopen(cls, path: str, observables: list[str]) -> "H5MDWriter":
+    def reopen(cls, path: str, observables: list[str]) -> H5MDWriter:
         """Open an existing output file to continue it (``granmd run --resume``)."""
         self = cls.__new__(cls)
         self.path = path

@@ -256,7 +256,7 @@ def test_sigint_exits_130_and_a_second_sigint_stops_at_once(reference, work):
     live.p.send_signal(signal.SIGINT)
     time.sleep(0.3)  # the first one is being handled (at the end of a chunk)
     live.p.send_signal(signal.SIGINT)
-    rc, out, err = live.finish()
+    rc, _, _ = live.finish()
     assert rc in (130, -signal.SIGINT, 0)  # at once (killed by SIGINT) or already checkpointed
     with h5py.File(work / "out.h5", "r") as f:
         f[layout.POSITION + "/value"][()]
