@@ -95,6 +95,7 @@ def run(scene_file, overrides, output, force, resume, max_wall, log_file, quiet,
 
     started = process_start()
     log = _Log(log_file)
+    result = None
 
     def say(line=""):
         click.echo(line)
@@ -129,8 +130,9 @@ def run(scene_file, overrides, output, force, resume, max_wall, log_file, quiet,
     except GranmdError as err:
         log(f"granmd: error: {err}")
         raise
-    except KeyboardInterrupt:  # Ctrl-C before the run's own handlers are in place
-        line = "granmd: interrupted before the run started; the output file was not touched"
+    except KeyboardInterrupt:  # Ctrl-C outside Run.execute, which handles its own
+        line = ("granmd: interrupted after the run had ended; its file is closed" if result
+                else "granmd: interrupted before the run started; the output file was not touched")
         click.echo(line, err=True)
         log(line)
         sys.exit(130)
