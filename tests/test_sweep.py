@@ -200,17 +200,21 @@ def test_rerunning_a_finished_sweep_does_no_work(local_sweep):
     assert again.table[flow].tolist() == report.table[flow].tolist()
 
 
-def test_a_partial_file_is_run_again_and_the_others_are_skipped(local_sweep, tmp_path):
+def test_a_paused_file_is_resumed_and_the_others_are_skipped(local_sweep, tmp_path):
     root, spec, _, _, reference = local_sweep
     out = tmp_path / "out"
     out.mkdir()
-    for name in NAMES:
+    for name in NAMES[:3]:
         (out / f"{name}.h5").write_bytes((root / "out" / f"{name}.h5").read_bytes())
-    with h5py.File(out / "aperture-4_seed-2.h5", "r+") as f:
-        f[layout.SUMMARY].attrs["status"] = "running"  # as a killed run leaves it
+    # The last point stopped by a wall-time limit, as a preempted job leaves it.
+    path = out / f"{NAMES[3]}.h5"
+    scene = load_scene(root / "tiny.toml", ["system.initial_ke=2.0", "silo.aperture=4",
+                                            "run.seed=2", f"output.path={str(path)!r}"])
+    paused = Run(scene, quiet=True, max_wall=1e-9).execute()
+    assert paused.status == "paused" and paused.summary["steps"] < 300
     before = _stamps(out)
     again = run_sweep(spec, out, workers=1, echo=lambda line: None)
-    assert [o.action for o in again.outcomes] == ["skipped"] * 3 + ["re-ran"]
+    assert [o.action for o in again.outcomes] == ["skipped"] * 3 + ["resumed"]
     assert again.outcomes[3].status == "complete"
     after = _stamps(out)
     assert {k for k in before if before[k] != after[k]} == {"aperture-4_seed-2.h5"}
@@ -335,7 +339,7 @@ def test_failing_points_are_reported_and_the_others_finish(tmp_path, local_sweep
     before = _stamps(out)
     again = CliRunner().invoke(main, ["sweep", str(path), "--workers", "1", "--out", str(out)])
     assert again.exit_code == 3
-    assert "the run faulted earlier: run stopped at step 1" in again.output
+    assert "resuming would repeat it: run stopped at step 1" in again.output
     assert _stamps(out) == before
 
 
@@ -353,8 +357,7 @@ def test_a_file_of_another_scene_is_reported_and_left_alone(local_sweep, tmp_pat
     before = path.stat().st_mtime_ns
     out = run_point(PointTask("aperture-3_seed-1", str(path), scene))
     assert out.action == "failed" and out.exit_code == 2
-    assert "written by another scene (dynamics.dt = 0.001 in the file, 0.0005 in the sweep)" \
-        in out.error
+    assert "was written by another scene: dynamics.dt = 0.001 in the file, 0.0005 here" in out.error
     assert path.stat().st_mtime_ns == before
 
 
@@ -363,7 +366,7 @@ def test_a_foreign_file_at_a_point_path_is_reported_and_left_alone(local_sweep, 
     path.write_text("not a granmd file")
     scene = load_scene(local_sweep[0] / "tiny.toml", [f"output.path={str(path)!r}"])
     out = run_point(PointTask("aperture-3_seed-1", str(path), scene))
-    assert out.action == "failed" and "not an HDF5 file" in out.error
+    assert out.action == "failed" and "cannot be opened as HDF5" in out.error
     assert path.read_text() == "not a granmd file"
 
 
