@@ -525,6 +525,29 @@ def overlapping_file(workdir: str, distance: float = 0.5) -> Outcome:
                    wall=time.perf_counter() - t0, data=out_data)
 
 
+def coincident_large(workdir: str, n: int = 20_001) -> Outcome:
+    """An initial.file of N = 20 001 grains (a lattice in 200 × 200) whose grains 0 and 1 are
+    1e-25σ apart, run by the CLI for 10 steps."""
+    t0 = time.perf_counter()
+    g = np.arange(142) * 1.4 + 0.5
+    x = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)[:n].copy()
+    x[0] = [1e-25, 0.5]
+    x[1] = [2e-25, 0.5]
+    start = os.path.join(workdir, "big_start.h5")
+    write_start(start, x, np.zeros_like(x), box=(200.0, 200.0))
+    out = os.path.join(workdir, "big_out.h5")
+    p = cli(["run", empty_scene(workdir), "-q", "--force", "-o", out, "--set",
+             f"system.n_particles={n}", "--set", "system.lx=200", "--set", "system.ly=200",
+             "--set", f"initial.file='{start}'", "--set", "run.steps=10",
+             "--set", "dynamics.damping=0"], workdir)
+    data = {"exit_code": p.returncode,
+            "stderr_lines": [ln for ln in p.stderr.splitlines() if ln.strip()]}
+    if os.path.exists(out):
+        data.update(file_report(out))
+    return Outcome(f"initial.file, N = {n}, two grains 1e-25σ apart", wall=time.perf_counter() - t0,
+                   data=data)
+
+
 # --- 8. 10^6 steps of the default scene ------------------------------------------------------------
 def default_long(steps: int = 1_000_000, every: int = 997, overrides=()) -> Outcome:
     """The default scene (observables every step, as by default); every ``every`` steps (997: prime,

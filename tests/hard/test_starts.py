@@ -1,9 +1,6 @@
 """Hard starts: a random start beyond random insertion (area fraction 0.8) and an initial.file
 with overlapping grains."""
 
-import math
-
-import numpy as np
 import pytest
 
 from granmd.effects.lj import shifted_force_energy
@@ -72,18 +69,7 @@ def test_start_just_outside_the_limit_runs_accurately(workdir):
     "dt = 0 makes v = 0·∞ = NaN, and the file holds NaN velocities (frame 0), NaN kinetic and "
     "total energy, a NaN summary and checkpoint; exit 3"))
 def test_large_initial_file_with_coincident_grains_is_refused_or_finite(workdir):
-    n = 20_001
-    g = np.arange(142) * 1.4 + 0.5
-    x = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)[:n].copy()
-    x[0] = [1e-25, 0.5]
-    x[1] = [2e-25, 0.5]
-    start = f"{workdir}/big.h5"
-    cases.write_start(start, x, np.zeros_like(x), box=(200.0, 200.0))
-    out = f"{workdir}/big_out.h5"
-    p = cases.cli(["run", cases.empty_scene(workdir), "-q", "-o", out, "--set", f"system.n_particles={n}",
-                   "--set", "system.lx=200", "--set", "system.ly=200",
-                   "--set", f"initial.file='{start}'", "--set", "run.steps=10",
-                   "--set", "dynamics.damping=0"], workdir)
-    if p.returncode == 2:
+    d = cases.coincident_large(workdir).data
+    if d["exit_code"] == 2:
         return  # refused
-    assert cases.file_report(out)["non_finite"] == []
+    assert d["non_finite"] == []
