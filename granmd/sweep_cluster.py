@@ -59,7 +59,8 @@ class SweepReport:
         return max((o.exit_code for o in self.outcomes), default=0)
 
     def failure_line(self) -> str:
-        names = ", ".join(o.name for o in self.failed[:5]) + (", ..." if len(self.failed) > 5 else "")
+        names = ", ".join(o.name for o in self.failed[:5])
+        names += ", ..." if len(self.failed) > 5 else ""
         return (f"{len(self.failed)} of {len(self.outcomes)} points failed ({names}); "
                 f"their errors are above and in the table")
 
@@ -101,9 +102,8 @@ class _Cluster:
                 self.client = (Client(scheduler_file=scheduler, timeout=CONNECT_TIMEOUT) if by_file
                                else Client(scheduler, timeout=CONNECT_TIMEOUT))
             except (OSError, TimeoutError, ValueError, KeyError) as err:
-                raise GranmdError(f"--scheduler {scheduler}: cannot connect "
-                                  f"({str(err).splitlines()[0] if str(err) else type(err).__name__})"
-                                  ) from None
+                why = str(err).splitlines()[0] if str(err) else type(err).__name__
+                raise GranmdError(f"--scheduler {scheduler}: cannot connect ({why})") from None
             n = len(self.client.scheduler_info().get("workers", {}))
             self.where = f"the scheduler at {scheduler} ({n} worker(s) attached now)"
 

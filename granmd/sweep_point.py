@@ -63,7 +63,8 @@ def run_point(task: PointTask) -> PointOutcome:
     from granmd.runner import Run
 
     t0 = time.monotonic()
-    out = PointOutcome(task.name, task.path, "failed", worker=f"{socket.gethostname()}:{os.getpid()}")
+    worker = f"{socket.gethostname()}:{os.getpid()}"
+    out = PointOutcome(task.name, task.path, "failed", worker=worker)
     existed = os.path.exists(task.path)
     try:
         result = Run(task.scene, quiet=True, resume=True).execute()

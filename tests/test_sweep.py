@@ -112,7 +112,8 @@ def test_grid_is_the_product_of_its_lists_first_key_slowest(tmp_path):
 
 def test_explicit_points_and_toml_dotted_keys(tmp_path):
     text = ('base = "tiny.toml"\n[set]\nsystem.initial_ke = 2.0\n'
-            '[[points]]\nsilo.aperture = 3.5\n[[points]]\n"silo.aperture" = 4\n"kicks.enabled" = true\n')
+            '[[points]]\nsilo.aperture = 3.5\n'
+            '[[points]]\n"silo.aperture" = 4\n"kicks.enabled" = true\n')
     spec = SweepFile.load(_sweep_file(tmp_path, text))
     assert [p.name for p in spec.points] == ["aperture-3.5", "aperture-4_enabled-true"]
     assert spec.points[1].overrides == ("system.initial_ke=2.0", "silo.aperture=4",
