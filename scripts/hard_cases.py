@@ -32,7 +32,7 @@ def _status(code) -> str:
     return engine.STATUS_NAMES.get(code, str(code)) if isinstance(code, (int, np.integer)) else code
 
 
-def _quote(message: str, limit: int = 110) -> str:
+def _quote(message: str, limit: int = 240) -> str:
     text = message.replace("|", "\\|")
     return "“" + (text if len(text) <= limit else text[:limit - 1] + "…") + "”"
 
@@ -71,8 +71,9 @@ def run_cases(quick: bool, workdir: str) -> list[tuple[cases.Outcome, str, bool]
     steps = 2_000 if quick else 100_000
     o = cases.big_dense(steps, every=max(steps // 10, 1))
     d = o.data
-    add(o, f"{d['placement']} start; {d['steps']} steps, {_status(d['status'])}; neighbour list "
-           f"complete at {d['checks']} checks ({d['missed']} missed)",
+    add(o, f"{d['placement']} start; {d['steps']} steps, {_status(d['status'])}; E ≤ E(0)·(1 + "
+           f"{_sci(max(d['e_max'] / d['e0'] - 1, 0.0))}); neighbour list complete at {d['checks']} "
+           f"checks ({d['missed']} missed)",
         d["status"] == 0 and d["missed"] == 0 and o.energy_error < 1e-3)
 
     o = cases.large_damping(steps=5_000)
