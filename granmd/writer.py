@@ -16,13 +16,14 @@ import h5py
 
 from granmd import __version__, layout
 
-#: Bytes aimed at per chunk of a time series (HDF5 recommends chunks of 10 KiB–1 MiB).
-CHUNK_BYTES = 1 << 20
+#: Bytes aimed at per chunk of a time series (HDF5 recommends chunks of 10 KiB–1 MiB); at most
+#: 4096 rows a chunk, so a short run's scalar series do not each reserve a large chunk.
+CHUNK_BYTES = 1 << 18
 
 
 def _chunk_rows(shape: tuple, dtype) -> int:
     row = int(np.prod(shape)) * np.dtype(dtype).itemsize
-    return max(1, min(CHUNK_BYTES // max(row, 1), 65536))
+    return max(1, min(CHUNK_BYTES // max(row, 1), 4096))
 
 
 class _Clocked:
