@@ -140,7 +140,7 @@ def run_cases(quick: bool, workdir: str) -> list[tuple[cases.Outcome, str, bool]
                   ("guards.ke_jump_factor=0", "output.observables_every=100")):
         o = cases.explode(workdir, extra)
         d = o.data
-        add(o, f"exit {d['exit_code']}, status {d['status']}: {_quote(d['fault'], 80)}; "
+        add(o, f"exit {d['exit_code']}, status {d['status']}: {_quote(d['fault'])}; "
                f"{len(d['non_finite'])} non-finite of {d['checked']} float arrays; frames kept: "
                f"steps {d['frame_steps'].tolist()}",
             d["exit_code"] == 3 and d["non_finite"] == [] and d["status"] == "fault")
