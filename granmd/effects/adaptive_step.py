@@ -31,11 +31,14 @@ asymmetry does not cancel and accumulates collision after collision (η = 0.05: 
 collision at KE 1000, −2·10⁻³ after 13). Evaluating ω at the predicted r′ removes most of the
 asymmetry (6·10⁻⁶ per collision). The previous rule (η = 0.05 at r) missed the 10⁻³ target.
 
-Cost: a touching pair costs one more curvature (no square root beyond the one for r) when it
-closes; a collision at KE e per grain takes ≈ 1/η steps more than at the scene's dt where the
-pair's ω·dt exceeds η. Outside collisions the limits exceed the scene's dt, which returns. The
-output's ``time`` is the sum of the steps taken; the engine counts the steps shorter than the
-scene's dt (``slowed_steps``). docs/hard_cases.md has the cost on the default scene.
+Cost: one more curvature per closing pair in contact (no square root beyond the one for r),
+3–13 % per step on N = 64; and shorter steps while contacts are stiff. dt is global, so one stiff
+pair shortens every grain's step: an elastic gas of 64 grains at KE 10 (some pair always
+colliding) runs 99.9 % of its steps shortened, 3.6× the wall time per τ of the fixed step for a
+9× smaller energy error; the default scene (γ = 100: contacts stop before they get stiff) never
+shortens one. Steps spent in a collision scale as 1/η. Outside collisions the limits exceed the
+scene's dt, which returns. The output's ``time`` is the sum of the steps taken; the engine counts
+the steps shorter than the scene's dt (``slowed_steps``). Measurements: docs/hard_cases.md.
 """
 
 import numpy as np
