@@ -245,6 +245,12 @@ def _validation_message(err: ValidationError, data: dict, where: str) -> str:
     return f"{where}: {key} = {value!r}: {first['msg']}{allowed}"
 
 
+def _round_down(x: float, digits: int = 3) -> str:
+    """x rounded down to ``digits`` significant digits, so the value named passes the check."""
+    scale = 10.0 ** (math.floor(math.log10(x)) - digits + 1)
+    return f"{math.floor(x / scale) * scale:.{digits}g}"
+
+
 def cross_check(scene: Scene, where: str) -> None:
     """Checks that involve several keys; each failure names the keys and a value that would do."""
     s, d, n = scene.system, scene.dynamics, scene.neighbors
@@ -264,7 +270,7 @@ def cross_check(scene: Scene, where: str) -> None:
     if gdt > MAX_GAMMA_DT:
         raise ConfigError(
             f"{where}: dynamics.damping·dynamics.dt = {gdt:g} exceeds the explicit damping's stability "
-            f"limit {MAX_GAMMA_DT:.4g}; use dynamics.dt ≤ {MAX_GAMMA_DT / d.damping:.3g}")
+            f"limit {MAX_GAMMA_DT:.4g}; use dynamics.dt ≤ {_round_down(MAX_GAMMA_DT / d.damping)}")
     r_list = n.radius_factor * scene.cutoff
     if not scene.silo.enabled and r_list > min(s.lx, s.ly) / 2.0:
         raise ConfigError(

@@ -258,22 +258,14 @@ def read_initial_file(scene) -> tuple[np.ndarray, np.ndarray]:
 
 
 def closest_pair(x: np.ndarray, lx: float, ly: float, periodic: bool) -> tuple[float, int, int]:
-    """(distance, i, j) of the closest pair (cell-free O(N²) in blocks; for start checks)."""
-    best = (math.inf, -1, -1)
-    n = len(x)
-    for i0 in range(0, n, 512):
-        d = x[i0:i0 + 512, None, :] - x[None, :, :]
-        if periodic:
-            d[..., 0] -= lx * np.rint(d[..., 0] / lx)
-            d[..., 1] -= ly * np.rint(d[..., 1] / ly)
-        r2 = np.einsum("ijk,ijk->ij", d, d)
-        for k in range(r2.shape[0]):
-            r2[k, i0 + k] = np.inf
-        k = int(np.argmin(r2))
-        a, b = divmod(k, n)
-        if r2[a, b] < best[0] ** 2:
-            best = (math.sqrt(r2[a, b]), i0 + a, b)
-    return best
+    """(distance, i, j) of the closest pair, by a k-d tree (periodic: minimum image)."""
+    from scipy.spatial import cKDTree
+
+    pts = np.mod(x, [lx, ly]) if periodic else x
+    tree = cKDTree(pts, boxsize=[lx, ly] if periodic else None)
+    d, k = tree.query(pts, k=2)
+    i = int(np.argmin(d[:, 1]))
+    return float(d[i, 1]), i, int(k[i, 1])
 
 
 def initial_state(scene, state) -> InitialState:
@@ -281,12 +273,12 @@ def initial_state(scene, state) -> InitialState:
     s = scene.system
     if scene.initial.file:
         x, v = read_initial_file(scene)
-        if s.n_particles <= 20000:
-            d, i, j = closest_pair(x, s.lx, s.ly, not scene.silo.enabled)
-            if d < MIN_START_DISTANCE:
-                raise InputFileError(
-                    f"initial.file {scene.initial.file!r}: grains {i} and {j} are {d:.3g}σ apart, "
-                    f"closer than {MIN_START_DISTANCE}σ (U_sf > 43ε); separate them first")
+        d, i, j = closest_pair(x, s.lx, s.ly, not scene.silo.enabled)
+        if d < MIN_START_DISTANCE:
+            i, j = min(i, j), max(i, j)
+            raise InputFileError(
+                f"initial.file {scene.initial.file!r}: grains {i} and {j} are {d:.3g}σ apart, "
+                f"closer than {MIN_START_DISTANCE}σ (U_sf > 43ε); separate them first")
         return InitialState(x, v, "file")
     x, placement, note = initial_positions(scene, state)
     v = random_velocities(s.n_particles, s.initial_ke, state)

@@ -20,10 +20,6 @@ def test_gamma_1000_at_default_dt_is_refused_naming_keys_and_a_dt(gamma_1000):
     assert gamma_1000.data["named_dt"] == pytest.approx(config.MAX_GAMMA_DT / 1000, rel=1e-2)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "bug (config.py cross_check): the advice rounds 1/(6γ) to 3 significant digits upwards — "
-    "'use dynamics.dt ≤ 0.000167' for γ = 1000 — and that dt is itself refused (γ·dt = 0.167 > "
-    "1/6); the named dt should be rounded down (0.000166)"))
 def test_the_dt_the_refusal_names_is_accepted(gamma_1000):
     assert gamma_1000.data["named_accepted"] is True
 

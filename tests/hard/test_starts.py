@@ -63,13 +63,8 @@ def test_start_just_outside_the_limit_runs_accurately(workdir):
     assert d["vmax"] > 1.0  # the pair did fly apart: ½v² per grain ≈ 9 ε → |v| ≈ 4.3
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "bug (scene.py): initial_state checks the closest pair only for N ≤ 20 000; two coincident "
-    "grains (1e-25σ apart) at N = 20 001 pass, F is infinite, the engine's init half-kick with "
-    "dt = 0 makes v = 0·∞ = NaN, and the file holds NaN velocities (frame 0), NaN kinetic and "
-    "total energy, a NaN summary and checkpoint; exit 3"))
-def test_large_initial_file_with_coincident_grains_is_refused_or_finite(workdir):
+def test_large_initial_file_with_coincident_grains_is_refused(workdir):
+    """The closest-pair check (a k-d tree) covers every N: refused, exit 2, nothing written."""
     d = cases.coincident_large(workdir).data
-    if d["exit_code"] == 2:
-        return  # refused
+    assert d["exit_code"] == 2
     assert d["non_finite"] == []
