@@ -67,4 +67,5 @@ def test_large_initial_file_with_coincident_grains_is_refused(workdir):
     """The closest-pair check (a k-d tree) covers every N: refused, exit 2, nothing written."""
     d = cases.coincident_large(workdir).data
     assert d["exit_code"] == 2
-    assert d["non_finite"] == []
+    assert len(d["stderr_lines"]) == 1 and "apart, closer than" in d["stderr_lines"][0]
+    assert "non_finite" not in d  # no output file was written
