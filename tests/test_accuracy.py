@@ -15,7 +15,7 @@ from click.testing import CliRunner
 
 from granmd.accuracy import AccuracyStudy, Setting, fitted_order, pareto_front
 from granmd.cli import main
-from tests.conftest import scene
+from conftest import scene
 
 
 @pytest.fixture(scope="module")
