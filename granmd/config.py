@@ -295,18 +295,21 @@ def validate(data: dict, where: str) -> Scene:
     return scene
 
 
+def read_toml(path: str | Path, kind: str, error: type[Exception]) -> dict:
+    """The TOML document at ``path``; a missing file or bad TOML raises ``error`` in one line."""
+    p = Path(path)
+    if not p.is_file():
+        raise error(f"{path}: no such {kind}")
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise error(f"{path}: not valid TOML: {err}") from None
+
+
 def load_scene(path: str | Path | None, overrides: list[str] = ()) -> Scene:
     """Read a TOML scene file (or the defaults when ``path`` is None) and apply overrides."""
     where = "defaults" if path is None else str(path)
-    data: dict = {}
-    if path is not None:
-        p = Path(path)
-        if not p.is_file():
-            raise ConfigError(f"{where}: no such scene file")
-        try:
-            data = tomllib.loads(p.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-            raise ConfigError(f"{where}: not valid TOML: {err}") from None
+    data = {} if path is None else read_toml(path, "scene file", ConfigError)
     apply_overrides(data, list(overrides))
     return validate(data, where)
 

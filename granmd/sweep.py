@@ -28,12 +28,12 @@ import difflib
 import itertools
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import click
 
+from granmd.config import read_toml
 from granmd.errors import InputFileError
 
 SWEEP_KEYS = ("base", "set", "grid", "points")
@@ -119,12 +119,7 @@ class SweepFile:
     def load(cls, path) -> "SweepFile":
         path = Path(path)
         where = str(path)
-        if not path.is_file():
-            raise InputFileError(f"{where}: no such sweep file")
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-            raise InputFileError(f"{where}: not valid TOML: {err}") from None
+        data = read_toml(path, "sweep file", InputFileError)
         unknown = [k for k in data if k not in SWEEP_KEYS]
         if unknown:
             raise InputFileError(f"{where}: unknown entry '{unknown[0]}'; a sweep file has "

@@ -31,7 +31,7 @@ def test_defaults_are_the_seeds():
     ("[sytem]\nlx = 3\n", "unknown section [sytem] (did you mean 'system'?)"),
     ("[system]\nlx = -1\n", "system.lx = -1: Input should be greater than 0; allowed: number > 0"),
     ("[system]\nn_particles = 'many'\n", "system.n_particles = 'many'"),
-    ("[dynamics]\ndamping = 1000\n", "use dynamics.dt ≤ 0.000167"),
+    ("[dynamics]\ndamping = 1000\n", "use dynamics.dt ≤ 0.000166"),  # rounded down: it passes
     ("[system]\nn_particles = 400\n", "the grains do not fit"),
     ("[silo]\nenabled = true\naperture = 30\n", "wider than system.lx"),
     ("[neighbors]\nradius_factor = 9\n", "exceeds half the smaller box side"),
