@@ -205,8 +205,11 @@ class AccuracyStudy:
     def _prepare(self, scene) -> None:
         from granmd.simulation import Simulation
 
+        # the coarse steps of the ladder are measurements of what a step costs in accuracy: the
+        # resolution check (granmd.resolution), which refuses such a step for a run, is off
         self.scene = scene.model_copy(update={
-            "run": _with(scene.run, stop_temperature_fraction=0.0, threads=1)})
+            "run": _with(scene.run, stop_temperature_fraction=0.0, threads=1),
+            "guards": _with(scene.guards, collision_resolution=0.0)})
         self.dt0 = scene.dynamics.dt
         self.coarsest = max(self.dt_factors)
         self.unit = self.coarsest * self.dt0  # one step of the coarsest run

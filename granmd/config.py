@@ -118,8 +118,13 @@ class Run(_Section):
 
 class Guards(_Section):
     ke_jump_factor: float = _key(100.0, "stop the run (exit 3) when the kinetic energy grows by more "
-                                        "than this factor between two observations (0: off)",
+                                        "than this factor between two recorded steps (observations or frames; checked "
+                                        "before the step is recorded; 0: off)",
                                  ge=0.0, le=1e300)
+    collision_resolution: float = _key(
+        0.7, "refuse a fixed dt whose ω·dt exceeds this at the closest approach of the hardest "
+             "collision the scene can expect (checked at the start unless dynamics.adaptive; "
+             "0: off; see granmd/resolution.py)", ge=0.0, le=2.0)
 
 
 class Initial(_Section):

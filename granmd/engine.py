@@ -17,8 +17,9 @@ One step, n → n+1 (velocity Verlet; the order of LAMMPS ``fix nve``):
 6. half kick  v(n+1) = v(n+½) + ½dt·F(n+1);
 7. end-of-step effects: kicks, temperature reduction;
 8. step and time advance; the next dt is the scene's dt or the smallest limit from 5–6;
-9. every ``observables_every`` steps: energies, temperature, histograms, stop condition and
-   KE-jump guard; every ``steps_per_display`` steps: a frame into the frame buffer.
+9. at every step that records something, first the KE-jump guard (so no exploded row or frame
+   is ever recorded); every ``observables_every`` steps: energies, temperature, histograms,
+   stop condition; every ``steps_per_display`` steps: a frame into the frame buffer.
 
 The chunk returns to Python with a status when the requested step is reached, a buffer is full,
 a stop condition is met, or a guard fires (non-finite state, grain outside the box, KE jump,
@@ -413,6 +414,13 @@ def _build(scene, parallel: bool, key) -> Kernel:
         return lim
 
     @jit
+    def kinetic_energy(v):
+        ke = 0.0
+        for i in range(v.shape[0]):
+            ke += 0.5 * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
+        return ke
+
+    @jit
     def observe(x, v, pe, prm, icnt, facc, hist, obs):
         """Append one row of observables; fill the histograms. Returns KE."""
         n = x.shape[0]
@@ -620,19 +628,24 @@ def _build(scene, parallel: bool, key) -> Kernel:
                     facc[A_TREF] = facc[A_TREF] + (step - icnt[C_TREF]) * dt
                     icnt[C_TREF] = step
                     facc[A_DT] = new_dt
-            # 9. observables and frames
+            # 9. KE-jump guard before anything of this step is recorded, then observables
+            #    and frames
             status = -1
-            if step % obs_every == 0:
-                ke = observe(x, v, pe, prm, icnt, facc, hist, obs)
-                if prm[P_JUMP] > 0.0 and ke > prm[P_JUMP] * max(facc[A_LASTKE], prm[P_FLOOR]):
+            do_obs = step % obs_every == 0
+            do_frame = step % frame_every == 0
+            if prm[P_JUMP] > 0.0 and (do_obs or do_frame):
+                ke = kinetic_energy(v)
+                if ke > prm[P_JUMP] * max(facc[A_LASTKE], prm[P_FLOOR]):
                     icnt[C_FAULT] = -1
                     return FAULT_KE_JUMP, nbr
                 facc[A_LASTKE] = ke
+            if do_obs:
+                ke = observe(x, v, pe, prm, icnt, facc, hist, obs)
                 if ke / n <= prm[P_STOP]:
                     status = STOP_TEMPERATURE
                 elif icnt[C_OBS] == obs.shape[0]:
                     status = OBS_FULL
-            if step % frame_every == 0:
+            if do_frame:
                 store_frame(x, v, icnt, facc, fstep, ftime, fx, fv)
                 if status < 0 and icnt[C_FRAMES] == fx.shape[0]:
                     status = FRAMES_FULL

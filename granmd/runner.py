@@ -275,6 +275,19 @@ def summary_of(sim: Simulation, status: str) -> dict:
     return out
 
 
+def last_recorded(file) -> dict:
+    """The final_* of a summary as of the file's last observation row (after a fault: the last
+    state that passed the guards), with its step and time."""
+    obs = file[layout.OBSERVABLES]
+    out = {"final_step": int(obs["total_energy/step"][-1]),
+           "final_time": float(obs["total_energy/time"][-1])}
+    for name in ("temperature", "kinetic_energy", "potential_energy", "total_energy",
+                 "gravitational_energy"):
+        if name in obs:
+            out["final_" + name] = float(obs[name + "/value"][-1])
+    return out
+
+
 def _text(value) -> str:
     return value.decode() if isinstance(value, bytes) else str(value)
 
@@ -565,12 +578,17 @@ class Run:
         self._drain(final=True)  # every row on disk before the file says how the run ended
         message = ""
         code = 0
+        summary = None
         if name == "fault":
-            self._write_state(name)
+            # the state in memory is the faulty one: the summary describes the last recorded one
+            summary = {**summary_of(sim, name), **last_recorded(self.writer.file)}
+            self.writer.write_histograms(sim.hist)
+            self.writer.write_state(summary, sim.neighbor_builds(), sim.counters())
             i = sim.counter("fault_particle")
             who = f", grain {i}" if i >= 0 else ""
             message = (f"run stopped at step {sim.step}, t = {sim.time:.6g}{who}: "
-                       f"{engine.STATUS_NAMES[status]}; the file keeps every state before it; "
+                       f"{engine.STATUS_NAMES[status]}; the file keeps every state before it "
+                       f"(last observation at step {summary['final_step']}); "
                        f"{FAULT_ADVICE[status]}")
             self.writer.file[layout.SUMMARY].attrs["fault"] = message
             code = RunFault.exit_code
@@ -587,7 +605,7 @@ class Run:
             self._checkpoint("running", final=True)
             self._write_state(name)
         self.writer.close()
-        return RunResult(name, summary_of(sim, name), code, message, wall, stepping,
+        return RunResult(name, summary or summary_of(sim, name), code, message, wall, stepping,
                          {"counters": sim.counters(), "builds": sim.neighbor_builds(),
                           "memory_bytes": sim.memory_bytes(),
                           "steps_run": sim.step - self.first_step})

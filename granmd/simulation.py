@@ -13,7 +13,7 @@ import math
 import numba
 import numpy as np
 
-from granmd import engine, rng
+from granmd import engine, resolution, rng
 from granmd.neighbors import initial_capacity
 from granmd.scene import engine_numbers, histogram_bins, initial_state
 
@@ -89,7 +89,9 @@ class Simulation:
 
     # --- running ----------------------------------------------------------------------------
     def start(self) -> None:
-        """Build the list, compute F(0), record the step-0 observation and frame."""
+        """Check the step resolves the scene's collisions (granmd.resolution), build the list,
+        compute F(0), record the step-0 observation and frame."""
+        resolution.check_resolution(self.scene, self.v)
         k = self.kernel
         self.nbr = k.init(self.x, self.v, self.f, self.fd, self.xb, self.nbr, self.nnb, self.sc, self.isc,
                           self.prm, self.icnt, self.facc, self.hist, self.obs, self.fstep,

@@ -55,10 +55,22 @@ def run_cases(quick: bool, workdir: str) -> list[tuple[cases.Outcome, str, bool]
     add(o, f"completes; {d['slowed']} of {d['steps']} steps shortened, shortest "
            f"{d['dts'].min():.1e}; velocities exchanged; {_sci(d['after_error'])} left after the "
            f"collision", d["status"] == 0 and o.energy_error < 1e-3)
-    o = cases.head_on(adaptive=False)
-    add(o, f"**completes without a warning** ({_status(o.data['status'])}); "
-           f"{_sci(o.data['after_error'])} of E lost in one collision (gap: no refusal or guard)",
-        True)
+    t0 = time.perf_counter()
+    try:
+        cases.head_on(adaptive=False)
+        refusal = None
+    except cases.GranmdError as err:
+        refusal = str(err)
+    o = cases.Outcome("head-on pair, KE 1000 each, γ = 0, fixed dt = 0.001",
+                      wall=time.perf_counter() - t0)
+    if refusal:
+        named = float(refusal.rsplit("dynamics.dt ≤ ", 1)[1])
+        at = cases.head_on(adaptive=False, dt=named)
+        add(o, f"refused before the run: {_quote(refusal)}; at the named dt it runs with "
+               f"{_sci(at.data['after_error'])} left after the collision",
+            at.data["status"] == 0 and at.data["after_error"] < 1e-4)
+    else:
+        add(o, "**completes without a refusal** (bug)", False)
     o = cases.head_on(adaptive=False, dt=1e-4)
     add(o, "completes; a fixed step resolving the core (ω·dt ≈ 0.13) is accurate", o.energy_error < 1e-3)
 
@@ -96,9 +108,14 @@ def run_cases(quick: bool, workdir: str) -> list[tuple[cases.Outcome, str, bool]
 
     o = cases.kicks(workdir, adaptive=False, steps=20_000)
     d = o.data
-    what = (f"guard stop, exit {d['exit_code']}: {_quote(d['message'])}" if d["status"] == "fault"
-            else f"completes ({d['steps']} steps)")
-    add(o, what + "; file finite", d["non_finite"] == [] and d["status"] in ("fault", "complete"))
+    if d["status"] == "refused":
+        add(o, f"refused before the run, exit {d['exit_code']}, no file: {_quote(d['message'])}",
+            d["exit_code"] == 2 and not d["file_left"])
+    else:
+        what = (f"guard stop, exit {d['exit_code']}: {_quote(d['message'])}"
+                if d["status"] == "fault" else f"completes ({d['steps']} steps)")
+        add(o, what + "; file finite",
+            d["non_finite"] == [] and d["status"] in ("fault", "complete"))
     o = cases.kicks(workdir, adaptive=True, steps=20_000)
     d = o.data
     add(o, f"completes; {d['counters'].get('slowed_steps', 0)} of {d['steps']} steps shortened "
@@ -131,18 +148,26 @@ def run_cases(quick: bool, workdir: str) -> list[tuple[cases.Outcome, str, bool]
         d["status"] == 0 and d["missed"] == 0 and d["finite"] and o.energy_error < 1e-3)
     o = cases.default_long(3_000, every=1, overrides=(
         "kicks.enabled=true", "kicks.desired_ke=100", "dynamics.damping=0",
-        "neighbors.radius_factor=1.05", "neighbors.interval=1000000"))
+        "neighbors.radius_factor=1.05", "neighbors.interval=1000000",
+        "guards.collision_resolution=0"))
     o.case = "stale list: skin 0.05 r_c, no scheduled rebuild, kicks at 100, 3e3 steps"
     d = o.data
     add(o, f"{d['missed']} missed pairs in {d['checks']} checks (every step)", d["missed"] == 0)
 
+    o = cases.explode(workdir, refuse=True)
+    d = o.data
+    add(o, f"refused before the run, exit {d['exit_code']}, no file: "
+           f"{_quote(d['stderr_lines'][0].removeprefix('granmd: error: '))}",
+        d["exit_code"] == 2 and not os.path.exists(d["out"]))
     for extra in ((), ("output.observables_every=100",),
                   ("guards.ke_jump_factor=0", "output.observables_every=100")):
         o = cases.explode(workdir, extra)
+        o.case += " (resolution check off)"
         d = o.data
         add(o, f"exit {d['exit_code']}, status {d['status']}: {_quote(d['fault'])}; "
                f"{len(d['non_finite'])} non-finite of {d['checked']} float arrays; frames kept: "
-               f"steps {d['frame_steps'].tolist()}",
+               f"steps {d['frame_steps'].tolist()}; summary's final T = "
+               f"{d['summary']['final_temperature']:.4g} (step {d['summary'].get('final_step')})",
             d["exit_code"] == 3 and d["non_finite"] == [] and d["status"] == "fault")
     return rows
 

@@ -311,16 +311,17 @@ def test_failing_points_are_reported_and_the_others_finish(tmp_path, local_sweep
     from granmd.cli import main
 
     # One good point, one that does not validate, one that faults at run time: grains with
-    # KE 10⁴ (speed ≈ 141) and dt = 0.01 cross the 20σ box in one step.
+    # KE 10⁴ (speed ≈ 141) and dt = 0.01 cross the 20σ box in one step (the resolution check,
+    # which would refuse that dt before the run, is off for it).
     text = ('base = "tiny.toml"\n'
             '[[points]]\n"silo.aperture" = 3\n"system.initial_ke" = 2.0\n'
             '[[points]]\n"silo.aperture" = 100\n"system.initial_ke" = 2.0\n'
             '[[points]]\n"silo.aperture" = 4\n"system.initial_ke" = 1e4\n'
-            '"dynamics.dt" = 0.01\n"dynamics.damping" = 1.0\n')
+            '"dynamics.dt" = 0.01\n"dynamics.damping" = 1.0\n"guards.collision_resolution" = 0.0\n')
     path = _sweep_file(tmp_path, text)
     out = tmp_path / "out"
     good, invalid, fault = ("aperture-3_initial_ke-2", "aperture-100_initial_ke-2",
-                            "aperture-4_initial_ke-10000_dt-0.01_damping-1")
+                            "aperture-4_initial_ke-10000_dt-0.01_damping-1_collision_resolution-0")
     result = CliRunner().invoke(main, ["sweep", str(path), "--workers", "2", "--out", str(out)])
     assert result.exit_code == 3, result.output  # the worst of the points: a runtime fault
     lines = result.output.splitlines()

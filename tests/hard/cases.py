@@ -230,8 +230,9 @@ def file_report(path: str) -> dict:
         frames = f[layout.POSITION + "/value"].shape[0]
         frame_steps = f[layout.POSITION + "/step"][()]
         vmax = float(np.abs(f[layout.VELOCITY + "/value"][()]).max())
+        summary = {k: v for k, v in f[layout.SUMMARY].attrs.items()}
     return {"non_finite": bad, "checked": checked, "status": status, "fault": fault,
-            "frames": frames, "frame_steps": frame_steps, "vmax": vmax}
+            "frames": frames, "frame_steps": frame_steps, "vmax": vmax, "summary": summary}
 
 
 def empty_scene(workdir: str) -> str:
@@ -476,12 +477,17 @@ def kicks(workdir: str, adaptive: bool, steps: int = 20_000, desired_ke: float =
     sc = scene("kicks.enabled=true", f"kicks.desired_ke={desired_ke}", f"run.steps={steps}",
                f"dynamics.adaptive={str(adaptive).lower()}", "output.steps_per_display=1000",
                f"output.path='{out}'")
-    result = Run(sc, quiet=True, force=True).execute()
+    label = (f"kicks, desired_ke = {desired_ke:.0e}".replace("e+0", "e")
+             + (", adaptive" if adaptive else ""))
+    try:
+        result = Run(sc, quiet=True, force=True).execute()
+    except GranmdError as err:
+        return Outcome(label, wall=time.perf_counter() - t0,
+                       data={"status": "refused", "exit_code": err.exit_code, "message": str(err),
+                             "file_left": os.path.exists(out)})
     err, rows = read_budget(out)
     s = result.summary
-    return Outcome(f"kicks, desired_ke = {desired_ke:.0e}".replace("e+0", "e")
-                   + (", adaptive" if adaptive else ""),
-                   energy_error=err, wall=time.perf_counter() - t0,
+    return Outcome(label, energy_error=err, wall=time.perf_counter() - t0,
                    data={"status": result.status, "exit_code": result.exit_code,
                          "message": result.message, "steps": s["steps"], "time": s["time"],
                          "temperature": s["final_temperature"], "rows": rows,
@@ -577,15 +583,17 @@ def default_long(steps: int = 1_000_000, every: int = 997, overrides=()) -> Outc
 
 
 # --- 9. an exploding scene through the CLI ----------------------------------------------------------
-def explode(workdir: str, extra=()) -> Outcome:
-    """dt = 0.05 at KE 1000, γ = 0 (grains jump 2.2σ a step): the guard must stop it, exit 3, and
-    leave a file with only finite values."""
+def explode(workdir: str, extra=(), refuse: bool = False) -> Outcome:
+    """dt = 0.05 at KE 1000, γ = 0 (grains jump 2.2σ a step): the resolution check refuses it
+    (``refuse``); with the check off the runtime guards must stop it, exit 3, and leave a file
+    with only finite values."""
     t0 = time.perf_counter()
     toml = os.path.join(workdir, "explode.toml")
     out = os.path.join(workdir, "explode.h5")
     with open(toml, "w") as fh:
         fh.write("[system]\ninitial_ke = 1000.0\n[dynamics]\ndamping = 0.0\ndt = 0.05\n"
-                 "[run]\nsteps = 2000\n")
+                 "[run]\nsteps = 2000\n"
+                 + ("" if refuse else "[guards]\ncollision_resolution = 0.0\n"))
     args = ["run", toml, "-q", "--force", "-o", out]
     for item in extra:
         args += ["--set", item]

@@ -48,16 +48,18 @@ def test_adaptive_time_is_the_sum_of_the_steps(adaptive):
     assert dts.min() == pytest.approx(0.02 / omega_min, rel=0.2)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "gap (config.py/engine): at the default dt the collision has ω·dt ≈ 1.3 at r_min; granmd "
-    "neither refuses the scene nor stops it: the run completes with a 3.7 % energy excursion and "
-    "2.4 % left after one collision; the KE-jump guard (factor 100) cannot see a few per cent"))
-def test_default_step_is_refused_guarded_or_accurate():
-    try:
-        out = cases.head_on(adaptive=False)
-    except cases.GranmdError:
-        return  # refused: acceptable
-    assert out.data["status"] >= 10 or out.energy_error < 1e-3
+def test_default_step_is_refused_with_the_step_that_would_resolve_it():
+    """At the default dt the collision has ω·dt ≈ 1.35 at r_min (2.4 % of E would be lost in one
+    collision): the run is refused before it starts, naming ω·dt, the closest approach, and a dt
+    that passes; that dt is accepted and conserves the energy left after the collision."""
+    with pytest.raises(cases.GranmdError) as err:
+        cases.head_on(adaptive=False)
+    text = str(err.value)
+    assert "ω·dt = 1.35" in text and "r = 0.594σ" in text and "dynamics.adaptive" in text
+    dt = float(text.rsplit("dynamics.dt ≤ ", 1)[1])
+    assert 0.5e-3 < dt <= 0.7 / (1.353 / 1e-3)
+    out = cases.head_on(adaptive=False, dt=dt)
+    assert out.data["status"] == 0 and out.data["after_error"] < 1e-4
 
 
 def test_fixed_step_error_shrinks_as_dt_squared():
@@ -67,3 +69,25 @@ def test_fixed_step_error_shrinks_as_dt_squared():
     b = cases.head_on(adaptive=False, dt=1e-5)
     assert a.energy_error < 1e-3
     assert a.energy_error / b.energy_error > 50
+
+
+def test_the_check_counts_the_safeguards_and_the_gas_energy():
+    """The turning point solves U_sf(r) = E; slow time down active there divides the step
+    (accepted), and a two-grain gas cannot put more than its whole kinetic energy in a pair."""
+    from granmd import resolution
+    from granmd.effects.lj import shifted_force_energy
+
+    rc = 2 ** (1 / 6)
+    r = resolution.closest_approach(2000.0, rc)
+    assert float(shifted_force_energy(r, rc)) == pytest.approx(2000.0, rel=1e-12)
+    slow = cases.scene("system.n_particles=2", "system.lx=30", "system.ly=30",
+                       "dynamics.damping=0", "system.initial_ke=1000",
+                       "safeguards.slow_time_down=true", "safeguards.close_distance=0.7")
+    v = np.array([[44.72, 0.0], [-44.72, 0.0]])
+    resolution.check_resolution(slow, v)  # ω·dt/100 ≈ 0.014: accepted
+    energy, why = resolution.hardest_collision(slow, v)
+    assert energy == pytest.approx(2000.0, rel=1e-3) and "two fastest" in why
+    plain = cases.scene("system.n_particles=2", "system.lx=30", "system.ly=30",
+                        "dynamics.damping=0", "system.initial_ke=1000")
+    with pytest.raises(cases.GranmdError):
+        resolution.check_resolution(plain, v)

@@ -18,19 +18,15 @@ def adaptive(tmp_path_factory):
     return cases.kicks(str(tmp_path_factory.mktemp("kicks")), adaptive=True, steps=20_000)
 
 
-def test_fixed_step_either_runs_or_stops_with_a_clear_message(fixed):
-    """Issue: no fault, or a guard stop with a clear message. What happens at dt = 0.001: the
-    KE-jump guard stops the run (exit 3) within a few hundred steps, naming the step, the cause
-    and the settings that avoid it; the file is marked "fault" and holds only finite values."""
+def test_fixed_step_is_refused_with_a_clear_message(fixed):
+    """Issue: no fault, or a guard stop with a clear message. At dt = 0.001 the hardest collision
+    of a gas kicked to T = 10⁴ (≈ 20·T, granmd.resolution) has ω·dt ≈ 4, beyond Verlet's
+    stability (2): the run is refused before it starts (exit 2), naming the cause and a dt that
+    would pass; no file is left."""
     d = fixed.data
-    assert d["non_finite"] == []
-    if d["status"] == "complete":
-        assert fixed.energy_error < 1e-2
-        return
-    assert d["status"] == "fault" and d["exit_code"] == 3
-    assert d["message"].startswith("run stopped at step ")
-    assert "kinetic-energy jump" in d["message"] and "dynamics.adaptive" in d["message"]
-    assert d["fault"] == d["message"]
+    assert d["status"] == "refused" and d["exit_code"] == 2 and not d["file_left"]
+    assert d["message"].startswith("dynamics.dt = 0.001 does not resolve the hardest collision")
+    assert "kicks.desired_ke 10000" in d["message"] and "dynamics.adaptive" in d["message"]
 
 
 def test_adaptive_step_runs_without_fault_and_keeps_the_budget(adaptive):

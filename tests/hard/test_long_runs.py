@@ -42,7 +42,8 @@ def test_stale_list_under_hot_kicks_never_misses_a_pair():
     the list-free comparison."""
     out = cases.default_long(3_000, every=1, overrides=(
         "kicks.enabled=true", "kicks.desired_ke=100", "dynamics.damping=0", "neighbors.radius_factor=1.05",
-        "neighbors.interval=1000000"))
+        "neighbors.interval=1000000",
+        "guards.collision_resolution=0"))
     d = out.data
     assert d["status"] == engine.END and d["checks"] == 3_001
     assert d["missed"] == 0

@@ -1,0 +1,120 @@
+"""Refuse a fixed step that cannot resolve the hardest collision a scene can expect.
+
+A head-on pair with energy E in its centre-of-mass frame (reduced mass ½) turns at r_min, where
+U_sf(r_min) = E; there the contact is stiffest, ω² = 2U″(r_min) with U″(r) = 4(156 r⁻¹⁴ − 42 r⁻⁸)
+(the shifted-force terms are linear in r). Velocity Verlet at a fixed dt is symplectic: while
+ω·dt is small its shadow energy equals the energy away from contacts, so what a collision leaves
+behind is tiny. Once ω·dt approaches 1 the shadow series breaks down. Measured on one head-on
+pair at dt = 0.001, γ = 0 (``tests/hard``, relative energy error left after the collision /
+largest excursion during it):
+
+=======  =======  ==================
+ω·dt     left     excursion
+=======  =======  ==================
+0.11     5e-6     5e-4
+0.37     5e-6     5e-3
+0.68     7e-6     1.6e-2
+0.91     3.8e-4   2.6e-2
+1.35     2.4e-2   3.7e-2
+=======  =======  ==================
+
+The excursion (≈ 0.04·(ω·dt)² of the pair's energy, gone after the collision) is the price of
+any fixed step; the loss that stays is not. ``guards.collision_resolution`` (default 0.7, the
+last row where nothing stays) is the largest ω·dt allowed.
+
+The hardest collision expected, E*, is the largest of
+
+* the two fastest grains of the initial state head on: E = (|v₁| + |v₂|)²/4;
+* a gas at temperature T, T the larger of the initial temperature and ``kicks.desired_ke``:
+  collisions weighted by their rate have P(E_n > E) = exp(−E/T) for the normal part of the
+  relative motion (2-D Maxwell gas), so among 10⁹ collisions the largest is ≈ T·ln 10⁹ ≈ 20·T
+  (at most N·T, all of the gas's kinetic energy);
+* with gravity, a grain that fell the height of the box onto one at rest: E = g·L_y/2.
+
+The seed's safeguards count where they act: with ``safeguards.slow_time_down`` a pair closer
+than ``close_distance`` (on both axes, as a head-on pair is) is stepped with dt/``slow_factor``; with ``safeguards.close_cutoff`` it
+feels no force, so its stiffest point is ``close_distance``. With ``dynamics.adaptive`` the step
+follows ω and nothing is refused. Energy that concentrates
+beyond E* later in a run is not re-checked; the runtime guards (non-finite state, grain outside
+the box, kinetic-energy jump) still stop an explosion.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+
+from granmd.effects.lj import shifted_force_energy
+from granmd.errors import ConfigError
+
+#: Collisions expected in a long run, for the thermal bound E = T·ln(COLLISIONS).
+COLLISIONS = 1e9
+
+
+def curvature(r: float) -> float:
+    """U″(r) of the LJ core (the shifted-force terms add none)."""
+    return 4.0 * (156.0 * r**-14 - 42.0 * r**-8)
+
+
+def closest_approach(energy: float, rc: float) -> float:
+    """r_min of a head-on pair with ``energy`` in its centre-of-mass frame: U_sf(r_min) = energy."""
+    if energy <= 0.0:
+        return rc
+    return brentq(lambda r: float(shifted_force_energy(r, rc)) - energy, 1e-3, rc * (1 - 1e-12),
+                  xtol=1e-14, rtol=1e-14)
+
+
+def collision_omega(energy: float, rc: float) -> tuple[float, float]:
+    """(ω at the turning point, r_min) of a head-on collision at ``energy``."""
+    r = closest_approach(energy, rc)
+    return math.sqrt(max(2.0 * curvature(r), 0.0)), r
+
+
+def hardest_collision(scene, v: np.ndarray) -> tuple[float, str]:
+    """E* (see the module text) and what sets it."""
+    n = len(v)
+    candidates = []
+    if n >= 2:
+        speed = np.sort(np.hypot(v[:, 0], v[:, 1]))
+        candidates.append(((speed[-1] + speed[-2]) ** 2 / 4.0,
+                           "the two fastest initial grains head on"))
+        temperature = 0.5 * float(np.sum(v * v)) / n
+        source = "the initial temperature"
+        if scene.kicks.enabled and scene.kicks.desired_ke > temperature:
+            temperature, source = scene.kicks.desired_ke, "kicks.desired_ke"
+        candidates.append((min(temperature * math.log(COLLISIONS), n * temperature),
+                           f"the hardest of 10⁹ collisions at {source} {temperature:.6g}"))
+        if scene.silo.enabled:
+            candidates.append((0.5 * scene.silo.gravity * scene.system.ly,
+                               "a grain falling the height of the box"))
+    if not candidates:
+        return 0.0, "no pair"
+    return max(candidates)
+
+
+def check_resolution(scene, v: np.ndarray) -> None:
+    """Raise ConfigError when dynamics.dt cannot resolve the hardest expected collision."""
+    limit = scene.guards.collision_resolution
+    if limit <= 0.0 or scene.dynamics.adaptive:
+        return
+    energy, why = hardest_collision(scene, v)
+    if energy <= 0.0:
+        return
+    omega, r = collision_omega(energy, scene.cutoff)
+    sg = scene.safeguards
+    dt = scene.dynamics.dt
+    if r < sg.close_distance and sg.close_cutoff:
+        omega = math.sqrt(max(2.0 * curvature(sg.close_distance), 0.0))  # no force closer
+    scale = 1.0 / sg.slow_factor if (sg.slow_time_down and r < sg.close_distance) else 1.0
+    if omega * dt * scale <= limit:
+        return
+    largest = limit / (omega * scale)
+    digits = 10 ** math.floor(math.log10(largest) - 1)
+    advice = math.floor(largest / digits) * digits
+    raise ConfigError(
+        f"dynamics.dt = {dt:g} does not resolve the hardest collision this scene can expect "
+        f"({why}: {energy:.4g} ε): ω·dt = {omega * dt:.3g} at its closest approach r = {r:.3g}σ, "
+        f"above guards.collision_resolution = {limit:g}; turn on dynamics.adaptive or set "
+        f"dynamics.dt ≤ {advice:.3g}")
