@@ -167,7 +167,7 @@ def _no_external(x, y, prm):
 
 
 @jit(inline="always")
-def _no_wall(x, y, vx, vy, prm, lx, ly):
+def _no_wall(x, y, vx, vy, prm, lx, ly, dt, fy):
     return x, y, vx, vy, False
 
 
@@ -497,7 +497,8 @@ def _build(scene, parallel: bool, key) -> Kernel:
             px, py = wrap(px, py, lx, ly)
             out = 0
             if HAS_WALLS:
-                px, py, vx, vy, gone = wall(px, py, vx, vy, prm, lx, ly)
+                fc = f[i, 1] - fd[i, 1] if HAS_DISSIPATION else f[i, 1]
+                px, py, vx, vy, gone = wall(px, py, vx, vy, prm, lx, ly, dt, fc)
                 if gone:
                     out = 1
             if out == 0 and not (0.0 <= px <= lx and 0.0 <= py <= ly):

@@ -36,6 +36,26 @@ def test_free_fall_is_the_parabola():
     np.testing.assert_allclose(x[:, 1, 1], 30 - t**2, rtol=0, atol=1e-10)
 
 
+@pytest.mark.parametrize("dt", [1e-3, 5e-4])
+def test_bouncing_on_the_floor_keeps_the_energy(dt):
+    """A grain dropped from 0.5σ bounces every 2τ. Each bounce of a plain mirror changes the
+    energy by g(2|y| − |v_h|·dt), up to ±2e-3 ε here (cancelling only for a uniform bounce
+    phase); the floor's correction removes it: KE + g·y is kept to rounding (1e-11 of E, 20
+    bounces; measured 2e-13)."""
+    steps = round(40.0 / dt)
+    sc = scene("silo.enabled=true", "silo.gravity=1", "system.n_particles=2", "system.lx=20",
+               "system.ly=20", "dynamics.damping=0", f"dynamics.dt={dt}",
+               "output.steps_per_display=100000", "output.observables_every=10")
+    sim = Simulation(sc, threads=1)
+    sim.x[:] = [[2.0, 0.5], [18.0, 10.0]]
+    sim.v[:] = [[0.0, 0.0], [0.0, 0.0]]
+    obs, _ = _run(sim, steps)
+    e = obs[:, 3] + obs[:, 6]  # kinetic + g·y (the grains never touch: U = 0)
+    assert (obs[:, 4] == 0).all()
+    assert sim.counter("exited") == 0 and obs[:, 3].max() > 0.4  # it fell and bounced
+    assert np.abs(e - e[0]).max() / e[0] < 1e-11
+
+
 @pytest.mark.parametrize("start,vel", [((0.3, 10.0), (-3.0, 0.5)),   # left wall
                                        ((19.7, 10.0), (3.0, -0.5)),  # right wall
                                        ((4.0, 19.7), (0.5, 3.0)),    # ceiling

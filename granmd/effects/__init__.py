@@ -16,7 +16,8 @@ Hooks (each a factory taking a :class:`Slots` and returning a jitted function):
 ``pair_dt_limit(s)`` → f(dx, dy, r2, dvx, dvy, prm) -> largest dt this pair allows.
 ``particle_dt_limit(s)`` → f(vx, vy, prm) -> largest dt this grain allows.
 ``external(s)``      → f(x, y, prm) -> (fx, fy, u): a one-body force and its potential.
-``wall(s)``          → f(x, y, vx, vy, prm, lx, ly) -> (x, y, vx, vy, exited)
+``wall(s)``          → f(x, y, vx, vy, prm, lx, ly, dt, fy) -> (x, y, vx, vy, exited), after
+                       the drift, with the half-step velocity and the conservative F_y(n)
 ``relocate(s, pair_energy)`` → f(i, x, prm, rng, lx, ly) -> (ok, energy change)
 ``end_of_step(s)``   → f(step, x, v, prm, rng, facc, icnt, events) after the final half-kick.
 """
