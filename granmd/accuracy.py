@@ -326,6 +326,7 @@ class AccuracyStudy:
         rows = [sim.take_observables()]
         fresh = np.zeros_like(sim.nbr)
         nfresh = np.zeros(sim.n, np.int32)
+        nlow_fresh = np.zeros(sim.n, np.int64)
         p = sim.kernel.slots.prm
         lx, ly, rc = sim.prm[p["lx"]], sim.prm[p["ly"]], math.sqrt(sim.prm[p["rc2"]])
         kick = 0
@@ -352,7 +353,7 @@ class AccuracyStudy:
                         tr.kick_energy[kick] = 0.5 * float(sim.v[i] @ sim.v[i]) - old
                         kick += 1
                 elif what == "missed":
-                    fresh = sim.kernel.build_list(sim.x, lx, ly, rc, fresh, nfresh)
+                    fresh = sim.kernel.build_list(sim.x, lx, ly, rc, fresh, nfresh, nlow_fresh)
                     m, t = _missed_counter()(fresh, nfresh, sim.nbr, sim.nnb)
                     tr.missed += m // 2
                     tr.pairs += t // 2

@@ -9,7 +9,7 @@ Layout (``layout.CHECKPOINT``)::
             valid               int8: 1 once the slot is completely written and flushed
             step                int64: the step of the saved state
             sizes               int64[3]: rows of frames, observables and events at that step
-            x v f fd xb nnb sc isc prm icnt facc rng hist   the Simulation's arrays
+            x v ids f fd xb nnb sc isc prm icnt facc rng hist   the Simulation's arrays
             nbr_flat            int32: the valid neighbour-list entries, row after row
             nbr_capacity        int64: columns of the neighbour list
             initial_temperature float64
@@ -177,7 +177,7 @@ def _read_slot(g, name: str) -> Checkpoint | None:
         raise ValueError("slot not whole")
     keys = list(Simulation.STATE_ARRAYS) + ["step", "nbr_flat", "nbr_capacity",
                                             "initial_temperature"]
-    state = {k: g[k][()] for k in keys}
+    state = {k: g[k][()] for k in keys if k in g}
     sizes = dict(zip(SIZE_NAMES, (int(s) for s in g["sizes"][()])))
     return Checkpoint(slot=name, step=int(g["step"][()]), sizes=sizes, state=state)
 

@@ -65,6 +65,9 @@ class Neighbors(_Section):
                              "(and whenever a grain moved more than half the skin)",
                          seed="Find Neighbor Time (steps)", unit="steps", ge=1, le=1_000_000)
     radius_factor: float = _key(3.0, "neighbour-list radius in units of r_c", ge=1.0, le=10.0)
+    sort_from: int = _key(16384, "from this N on, the grains are reordered in memory by cell at "
+                                 "every list build, for locality (the output keeps the original "
+                                 "order); 0: never", ge=0, le=10_000_000)
 
 
 class Silo(_Section):

@@ -12,6 +12,7 @@ One step, n → n+1 (velocity Verlet; the order of LAMMPS ``fix nve``):
 2. boundary: periodic wrap, or silo walls (reflection, exit through the aperture);
 3. grains that left are re-fed at the top;
 4. neighbour list rebuilt when due (interval, displacement beyond half the skin, or a re-feed);
+   from ``neighbors.sort_from`` grains on, the grains are first reordered in memory by cell;
 5. forces F(n+1) from x(n+1) and v(n+½): pair terms (LJ, damping) behind the pair filter
    (close cutoff), one-body terms (gravity); pair and grain dt limits (slow time down, adaptive);
 6. half kick  v(n+1) = v(n+½) + ½dt·F(n+1);
@@ -76,6 +77,7 @@ class Kernel:
     structure: tuple
     compute_forces: object = None
     build_list: object = None
+    sort_by_cell: object = None
 
     def pack_params(self, scene, extra: dict) -> np.ndarray:
         values = dict(extra)
@@ -188,9 +190,15 @@ def _hooks(effects, name, slots, scene, *args):
 _KERNELS: dict = {}
 
 
+def sorts(scene) -> bool:
+    """Whether the grains are reordered by cell at list builds (``neighbors.sort_from``)."""
+    return 0 < scene.neighbors.sort_from <= scene.system.n_particles
+
+
 def structure_of(scene, parallel: bool) -> tuple:
     """The compile-time structure of a scene: its kernel's cache key."""
-    return (tuple(e.key(scene) for e in enabled_effects(scene)), not scene.silo.enabled, parallel)
+    return (tuple(e.key(scene) for e in enabled_effects(scene)), not scene.silo.enabled, parallel,
+            sorts(scene))
 
 
 def kernel_for(scene, parallel: bool = False) -> Kernel:
@@ -246,7 +254,8 @@ def _build(scene, parallel: bool, key) -> Kernel:
     relocate = relocators[0] if relocators else _no_relocate
 
     displacement, wrap = make_space(periodic)
-    build_list = make_builder(displacement, periodic)
+    build_list, sort_by_cell = make_builder(displacement, periodic)
+    SORT = sorts(scene)
 
     P_LX, P_LY, P_DT, P_RC2, P_RL = P["lx"], P["ly"], P["dt"], P["rc2"], P["r_list"]
     P_HS2, P_INT, P_OBS, P_FRAME = P["half_skin2"], P["interval"], P["obs_every"], P["frame_every"]
@@ -286,7 +295,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
         pe[i] = 0.5 * u
 
     @jit(parallel=True)
-    def forces_full_rows(x, v, f, fd, pe, dtl, ncl, nbr, nnb, prm):
+    def forces_full_rows(x, v, f, fd, pe, dtl, ncl, nbr, nnb, nlow, prm):
         """Each grain sums its own row (threads write only their own grains)."""
         n = x.shape[0]
         lx = prm[P_LX]
@@ -331,7 +340,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
                 ncl[i] = nc
 
     @jit
-    def forces_half_rows(x, v, f, fd, pe, dtl, ncl, nbr, nnb, prm):
+    def forces_half_rows(x, v, f, fd, pe, dtl, ncl, nbr, nnb, nlow, prm):
         """Serial: each pair once (the j > i part of each row), Newton's third law. Every grain
         receives the same terms in the same order as in forces_full_rows (see neighbors)."""
         n = x.shape[0]
@@ -360,11 +369,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
             gy = fd[i, 1] if HAS_DISSIPATION else 0.0
             u = pe[i]
             lim = dtl[i] if HAS_PAIR_DT else np.inf
-            row = nnb[i]
-            start = 0
-            while start < row and nbr[i, start] < i:
-                start += 1
-            for k in range(start, row):
+            for k in range(nlow[i], nnb[i]):
                 j = nbr[i, k]
                 dx, dy = displacement(xi, yi, x[j, 0], x[j, 1], lx, ly)
                 r2 = dx * dx + dy * dy
@@ -470,13 +475,22 @@ def _build(scene, parallel: bool, key) -> Kernel:
         return ke
 
     @jit
-    def store_frame(x, v, icnt, facc, fstep, ftime, fx, fv):
+    def store_frame(x, v, ids, icnt, facc, fstep, ftime, fx, fv):
+        """One frame, grains in their original order (ids[i] is grain i's original index)."""
         k = icnt[C_FRAMES]
         step = icnt[C_STEP]
         fstep[k] = step
         ftime[k] = facc[A_TREF] + (step - icnt[C_TREF]) * facc[A_DT]
-        fx[k, :, :] = x
-        fv[k, :, :] = v
+        if SORT:
+            for i in range(x.shape[0]):
+                g = ids[i]
+                fx[k, g, 0] = x[i, 0]
+                fx[k, g, 1] = x[i, 1]
+                fv[k, g, 0] = v[i, 0]
+                fv[k, g, 1] = v[i, 1]
+        else:
+            fx[k, :, :] = x
+            fv[k, :, :] = v
         icnt[C_FRAMES] = k + 1
 
     @jit(parallel=parallel)
@@ -534,22 +548,24 @@ def _build(scene, parallel: bool, key) -> Kernel:
         return s
 
     @jit
-    def init(x, v, f, fd, xb, nbr, nnb, sc, isc, prm, icnt, facc, hist, obs, fstep, ftime, fx,
-             fv):
+    def init(x, v, ids, f, fd, xb, nbr, nnb, sc, isc, prm, icnt, facc, hist, obs, fstep, ftime,
+             fx, fv):
         """State at step 0: list, forces, the first observation and frame."""
-        nbr = build_list(x, prm[P_LX], prm[P_LY], prm[P_RL], nbr, nnb)
+        if SORT:
+            sort_by_cell(x, v, ids, prm[P_LX], prm[P_LY], prm[P_RL])
+        nbr = build_list(x, prm[P_LX], prm[P_LY], prm[P_RL], nbr, nnb, isc[2])
         xb[:] = x
-        compute_forces(x, v, f, fd, sc[0], sc[2], isc[0], nbr, nnb, prm)
+        compute_forces(x, v, f, fd, sc[0], sc[2], isc[0], nbr, nnb, isc[2], prm)
         half_kick(v, f, fd, sc[1], sc[2], prm, 0.0)  # v unchanged; fills the grains' dt limits
         lim = reduce_forces(sc[2], isc[0], prm, icnt)
         facc[A_DT] = min(prm[P_DT], lim)
         facc[A_LASTKE] = observe(x, v, sc[0], prm, icnt, facc, hist, obs)
-        store_frame(x, v, icnt, facc, fstep, ftime, fx, fv)
+        store_frame(x, v, ids, icnt, facc, fstep, ftime, fx, fv)
         return nbr
 
     @jit
-    def run_chunk(x, v, f, fd, xb, nbr, nnb, sc, isc, prm, icnt, facc, rng, hist, events, obs,
-                  fstep, ftime, fx, fv, end_step):
+    def run_chunk(x, v, ids, f, fd, xb, nbr, nnb, sc, isc, prm, icnt, facc, rng, hist, events,
+                  obs, fstep, ftime, fx, fv, end_step):
         """Advance until ``end_step``, a full buffer, a stop condition or a fault."""
         n = x.shape[0]
         pe = sc[0]
@@ -558,6 +574,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
         d2 = sc[3]
         ncl = isc[0]
         flag = isc[1]
+        nlow = isc[2]
         lx = prm[P_LX]
         ly = prm[P_LY]
         interval = int(prm[P_INT])
@@ -576,10 +593,10 @@ def _build(scene, parallel: bool, key) -> Kernel:
             moved = False
             for i in range(n):
                 if not (d2[i] < 1e300):
-                    icnt[C_FAULT] = i
+                    icnt[C_FAULT] = ids[i]
                     return FAULT_NONFINITE, nbr
                 if flag[i] == 2:
-                    icnt[C_FAULT] = i
+                    icnt[C_FAULT] = ids[i]
                     return FAULT_OUTSIDE, nbr
                 most = max(most, d2[i])
             # 3. re-feed grains that left through the aperture
@@ -588,7 +605,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
                     if flag[i] == 1:
                         ok, du = relocate(i, x, prm, rng, lx, ly)
                         if not ok:
-                            icnt[C_FAULT] = i
+                            icnt[C_FAULT] = ids[i]
                             return FAULT_REFEED, nbr
                         facc[A_REFEED] += du
                         icnt[C_EXIT] += 1
@@ -606,11 +623,13 @@ def _build(scene, parallel: bool, key) -> Kernel:
             else:
                 rebuild = False
             if rebuild:
-                nbr = build_list(x, lx, ly, prm[P_RL], nbr, nnb)
+                if SORT:
+                    sort_by_cell(x, v, ids, lx, ly, prm[P_RL])
+                nbr = build_list(x, lx, ly, prm[P_RL], nbr, nnb, nlow)
                 xb[:] = x
                 icnt[C_SINCE] = 0
             # 5-6. forces at x(n+1), v(n+1/2); second half kick
-            compute_forces(x, v, f, fd, pe, dtl, ncl, nbr, nnb, prm)
+            compute_forces(x, v, f, fd, pe, dtl, ncl, nbr, nnb, nlow, prm)
             half_kick(v, f, fd, wd, dtl, prm, dt)
             if HAS_DISSIPATION:
                 facc[A_DISS] += total(wd)
@@ -618,7 +637,11 @@ def _build(scene, parallel: bool, key) -> Kernel:
             # 7. end-of-step effects
             step = icnt[C_STEP] + 1
             if HAS_END:
+                first_event = icnt[C_EVENTS] if HAS_EVENTS else 0
                 end_of_step(step, x, v, prm, rng, facc, icnt, events)
+                if SORT and HAS_EVENTS:
+                    for e in range(first_event, icnt[C_EVENTS]):
+                        events[e, 1] = ids[int(events[e, 1])]
             # 8. step, time, next dt
             icnt[C_STEP] = step
             if dt < dt0:
@@ -647,7 +670,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
                 elif icnt[C_OBS] == obs.shape[0]:
                     status = OBS_FULL
             if do_frame:
-                store_frame(x, v, icnt, facc, fstep, ftime, fx, fv)
+                store_frame(x, v, ids, icnt, facc, fstep, ftime, fx, fv)
                 if status < 0 and icnt[C_FRAMES] == fx.shape[0]:
                     status = FRAMES_FULL
             if status >= 0:
@@ -655,4 +678,5 @@ def _build(scene, parallel: bool, key) -> Kernel:
         return END, nbr
 
     return Kernel(effects=effects, slots=slots, init=init, run_chunk=run_chunk, structure=key,
-                  compute_forces=compute_forces, build_list=build_list)
+                  compute_forces=compute_forces, build_list=build_list,
+                  sort_by_cell=sort_by_cell)

@@ -14,6 +14,9 @@ write the same places. H5MD: https://www.nongnu.org/h5md/h5md.html (version 1.1)
             edges                      float64[2]          (Lx, Ly)
         position/{step, time, value}   int64[F], float64[F], float64[F, N, 2]
         velocity/{step, time, value}   same frames as position
+        id                             int64[N] = 0 … N−1, time-independent: every frame lists
+                                       the grains in this order (the engine may reorder them
+                                       in memory, see granmd.neighbors)
     /observables/<name>/{step, time, value}
         temperature, kinetic_energy, potential_energy, total_energy       float64[K]
         gravitational_energy, dissipated_work, kick_energy,              (budget terms; only
@@ -43,6 +46,7 @@ or ``"fault"`` (a runtime guard fired). A file whose status is ``"running"`` was
 POSITION = "/particles/all/position"
 VELOCITY = "/particles/all/velocity"
 BOX = "/particles/all/box"
+ID = "/particles/all/id"
 OBSERVABLES = "/observables"
 PARAMETERS = "/parameters"
 SCENE_TOML = "/parameters/scene_toml"

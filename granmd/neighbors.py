@@ -12,7 +12,14 @@ Newton's third law (half the pair work); the parallel loop walks whole rows, eac
 its own force. Both add the same pair terms to each grain in the same order — the serial loop's
 outer index ascends, which is the order of the k < i part — so serial and parallel runs agree
 bit for bit. The builder visits each candidate pair once (i > j) and appends j to row i and i to
-row j; with the outer loop ascending, each row's k < i part comes out ascending.
+row j; with the outer loop ascending, each row's k < i part comes out ascending, and it is
+complete when the outer loop reaches i: its length there is stored in ``nlow[i]``, where the
+serial loop starts.
+
+Locality: from ``neighbors.sort_from`` grains on, the engine reorders the grains in memory by
+cell before each build (``sort_by_cell``, as LAMMPS's ``atom_modify sort`` does), so a cell's
+grains and most of their neighbours sit together in memory; ``ids`` keeps each grain's original
+index, and everything written (frames, events, the grain named by a fault) uses it.
 
 Cells have side ≥ r_list; a periodic dimension with fewer than three cells is one cell, so no
 cell is visited twice. The list is a 2-D array ``nbr[i, :nnb[i]]``; when a grain has more
@@ -24,15 +31,17 @@ from granmd.jit import jit
 
 
 def make_builder(displacement, periodic: bool):
-    """Return ``build(x, lx, ly, r_list, nbr, nnb) -> nbr`` for one boundary kind."""
+    """Return ``build(x, lx, ly, r_list, nbr, nnb, nlow) -> nbr`` and
+    ``sort_by_cell(x, v, ids, lx, ly, r_list)`` for one boundary kind."""
 
     @jit
-    def fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, ncx, ncy, wx, wy):
+    def fill(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, ncx, ncy, wx, wy):
         n = x.shape[0]
         cap = nbr.shape[1]
         for i in range(n):
             nnb[i] = 0
         for j in range(n):
+            nlow[j] = nnb[j]
             xj, yj = x[j, 0], x[j, 1]
             cx = min(max(int(xj / wx), 0), ncx - 1)
             cy = min(max(int(yj / wy), 0), ncy - 1)
@@ -77,7 +86,9 @@ def make_builder(displacement, periodic: bool):
                             nnb[i] = b + 1
 
     @jit
-    def build(x, lx, ly, r_list, nbr, nnb):
+    def cells(x, lx, ly, r_list):
+        """Counting sort of the grains by cell: order[cell_start[c]:cell_start[c+1]] lie in
+        cell c (row-major), each cell's grains in ascending index."""
         n = x.shape[0]
         ncx = max(int(lx / r_list), 1)
         ncy = max(int(ly / r_list), 1)
@@ -89,7 +100,6 @@ def make_builder(displacement, periodic: bool):
         wx = lx / ncx
         wy = ly / ncy
         ncell = ncx * ncy
-        # counting sort of grains by cell: order[cell_start[c]:cell_start[c+1]] are in cell c
         cell_of = np.empty(n, np.int64)
         cell_start = np.zeros(ncell + 1, np.int64)
         for i in range(n):
@@ -106,17 +116,39 @@ def make_builder(displacement, periodic: bool):
             c = cell_of[i]
             order[fillp[c]] = i
             fillp[c] += 1
+        return order, cell_start, ncx, ncy, wx, wy
+
+    @jit
+    def sort_by_cell(x, v, ids, lx, ly, r_list):
+        """Reorder the grains in memory by cell (x, v and their original ids together), so that
+        grains near in space are near in memory; afterwards cell c holds a contiguous range."""
+        order = cells(x, lx, ly, r_list)[0]
+        xs = x.copy()
+        vs = v.copy()
+        si = ids.copy()
+        for p in range(x.shape[0]):
+            i = order[p]
+            x[p, 0] = xs[i, 0]
+            x[p, 1] = xs[i, 1]
+            v[p, 0] = vs[i, 0]
+            v[p, 1] = vs[i, 1]
+            ids[p] = si[i]
+
+    @jit
+    def build(x, lx, ly, r_list, nbr, nnb, nlow):
+        n = x.shape[0]
+        order, cell_start, ncx, ncy, wx, wy = cells(x, lx, ly, r_list)
         r_list2 = r_list * r_list
-        fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, ncx, ncy, wx, wy)
+        fill(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, ncx, ncy, wx, wy)
         most = 0
         for i in range(n):
             most = max(most, nnb[i])
         if most > nbr.shape[1]:
             nbr = np.empty((n, most + most // 4 + 4), np.int32)
-            fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, ncx, ncy, wx, wy)
+            fill(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, ncx, ncy, wx, wy)
         return nbr
 
-    return build
+    return build, sort_by_cell
 
 
 def initial_capacity(n: int, density: float, r_list: float) -> int:

@@ -42,6 +42,7 @@ class Simulation:
         self.initial = initial if initial is not None else initial_state(scene, self.rng)
         self.x = np.array(self.initial.x, dtype=np.float64, order="C")  # copies: the initial
         self.v = np.array(self.initial.v, dtype=np.float64, order="C")  # state stays as it was
+        self.ids = np.arange(n, dtype=np.int64)  # original index of the grain in each slot
         self.f = np.zeros((n, 2))
         self.fd = np.zeros((n, 2))
         self.xb = self.x.copy()
@@ -49,7 +50,7 @@ class Simulation:
         self.nbr = np.zeros((n, initial_capacity(n, n / (s.lx * s.ly), r_list)), np.int32)
         self.nnb = np.zeros(n, np.int32)
         self.sc = np.zeros((4, n))
-        self.isc = np.zeros((2, n), np.int64)
+        self.isc = np.zeros((3, n), np.int64)  # close-cutoff counts, boundary flags, nlow
         numbers = engine_numbers(scene)
         self.prm = self.kernel.pack_params(scene, numbers)
         sl = self.kernel.slots
@@ -93,7 +94,7 @@ class Simulation:
         compute F(0), record the step-0 observation and frame."""
         resolution.check_resolution(self.scene, self.v)
         k = self.kernel
-        self.nbr = k.init(self.x, self.v, self.f, self.fd, self.xb, self.nbr, self.nnb, self.sc, self.isc,
+        self.nbr = k.init(self.x, self.v, self.ids, self.f, self.fd, self.xb, self.nbr, self.nnb, self.sc, self.isc,
                           self.prm, self.icnt, self.facc, self.hist, self.obs, self.fstep,
                           self.ftime, self.fx, self.fv)
         self.advance(self.step)  # compiles (or loads) the step kernel now, not in the first chunk
@@ -105,8 +106,8 @@ class Simulation:
     def advance(self, end_step: int) -> int:
         """Run the kernel until ``end_step`` or an earlier status; returns the status code."""
         status, self.nbr = self.kernel.run_chunk(
-            self.x, self.v, self.f, self.fd, self.xb, self.nbr, self.nnb, self.sc, self.isc, self.prm,
-            self.icnt, self.facc, self.rng, self.hist, self.events, self.obs, self.fstep,
+            self.x, self.v, self.ids, self.f, self.fd, self.xb, self.nbr, self.nnb, self.sc,
+            self.isc, self.prm, self.icnt, self.facc, self.rng, self.hist, self.events, self.obs, self.fstep,
             self.ftime, self.fx, self.fv, end_step)
         return int(status)
 
@@ -116,10 +117,10 @@ class Simulation:
         k = self.kernel
         p = self.kernel.slots.prm
         self.nbr = k.build_list(self.x, self.prm[p["lx"]], self.prm[p["ly"]],
-                                self.prm[p["r_list"]], self.nbr, self.nnb)
+                                self.prm[p["r_list"]], self.nbr, self.nnb, self.isc[2])
         self.xb[:] = self.x
         k.compute_forces(self.x, self.v, self.f, self.fd, self.sc[0], self.sc[2], self.isc[0],
-                         self.nbr, self.nnb, self.prm)
+                         self.nbr, self.nnb, self.isc[2], self.prm)
         return self.f.copy(), float(self.sc[0].sum()), self.fd.copy()
 
     def take_observables(self) -> np.ndarray:
@@ -145,7 +146,7 @@ class Simulation:
 
     # --- checkpoints ------------------------------------------------------------------------
     #: Arrays saved whole in a checkpoint (``nbr`` is saved compactly, see :meth:`state`).
-    STATE_ARRAYS = ("x", "v", "f", "fd", "xb", "nnb", "sc", "isc", "prm", "icnt", "facc", "rng",
+    STATE_ARRAYS = ("x", "v", "ids", "f", "fd", "xb", "nnb", "sc", "isc", "prm", "icnt", "facc", "rng",
                     "hist")
     #: Counters of the buffers that must be empty when a checkpoint is taken.
     PENDING = ("obs_pending", "frames_pending", "events_pending")
@@ -180,6 +181,8 @@ class Simulation:
 
         for name in self.STATE_ARRAYS:
             have = getattr(self, name)
+            if name == "ids" and name not in state:  # written before grains were ever reordered
+                continue
             new = np.asarray(state[name])
             if new.shape != have.shape or new.dtype != have.dtype:
                 raise InputFileError(f"checkpoint array {name} is {new.dtype}{list(new.shape)}, "
@@ -193,6 +196,18 @@ class Simulation:
         self.nbr[self._nbr_mask(cap)] = flat
         self.initial_temperature = float(state["initial_temperature"])
         self.advance(self.step)  # compiles (or loads) the step kernel; advances no step
+
+    def positions(self) -> np.ndarray:
+        """Positions in the grains' original order (memory order differs once they are sorted)."""
+        out = np.empty_like(self.x)
+        out[self.ids] = self.x
+        return out
+
+    def velocities(self) -> np.ndarray:
+        """Velocities in the grains' original order."""
+        out = np.empty_like(self.v)
+        out[self.ids] = self.v
+        return out
 
     # --- what is reported -------------------------------------------------------------------
     def observable_names(self) -> list[str]:
@@ -233,7 +248,7 @@ class Simulation:
                 "temperature": ke / self.n}
 
     def memory_bytes(self) -> int:
-        arrays = [self.x, self.v, self.f, self.fd, self.xb, self.nbr, self.nnb, self.sc, self.isc,
+        arrays = [self.x, self.v, self.ids, self.f, self.fd, self.xb, self.nbr, self.nnb, self.sc, self.isc,
                   self.hist, self.events, self.obs, self.fstep, self.ftime, self.fx, self.fv]
         return int(sum(a.nbytes for a in arrays))
 

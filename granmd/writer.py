@@ -103,6 +103,8 @@ class H5MDWriter:
         boundary = ["none", "none"] if silo else ["periodic", "periodic"]
         box.attrs["boundary"] = np.array(boundary, dtype=h5py.string_dtype())
         box.create_dataset("edges", data=np.array([scene.system.lx, scene.system.ly]))
+        f.create_dataset(layout.ID, data=np.arange(n, dtype=np.int64))  # time-independent: frames
+        # always list the grains in this order, whatever their order in the engine's memory
         self.frames = _Clocked(f, {"position": (layout.POSITION, (n, 2), np.float64),
                                    "velocity": (layout.VELOCITY, (n, 2), np.float64)})
         self.observables = _Clocked(f, {

@@ -182,7 +182,7 @@ def hand_written(n, density, steps, repeats) -> float:
             f[i, 1] = fy
 
     @njit(cache=True)
-    def run(x, v, f, xb, nbr, nnb, steps, dt, gamma, rc2, lx, ly, r_list, half_skin2):
+    def run(x, v, f, xb, nbr, nnb, nlow, steps, dt, gamma, rc2, lx, ly, r_list, half_skin2):
         since = 0
         for _ in range(steps):
             most = 0.0
@@ -206,7 +206,7 @@ def hand_written(n, density, steps, repeats) -> float:
                 most = max(most, dx * dx + dy * dy)
             since += 1
             if since >= 10 or most > half_skin2:
-                nbr = build(x, lx, ly, r_list, nbr, nnb)
+                nbr = build(x, lx, ly, r_list, nbr, nnb, nlow)
                 xb[:] = x
                 since = 0
             forces(x, v, f, nbr, nnb, gamma, rc2, lx, ly)
@@ -215,7 +215,7 @@ def hand_written(n, density, steps, repeats) -> float:
                 v[i, 1] += 0.5 * dt * f[i, 1]
         return nbr
 
-    args = (sim.x, sim.v, sim.f, sim.xb, sim.nbr, sim.nnb)
+    args = (sim.x, sim.v, sim.f, sim.xb, sim.nbr, sim.nnb, sim.isc[2])
     run(*args, 10, 0.001, 100.0, rc2, lx, ly, r_list, half_skin2)
     times = []
     for _ in range(repeats):

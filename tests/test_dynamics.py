@@ -148,7 +148,9 @@ def test_same_seed_gives_bit_identical_files(tmp_path, run):
         assert not np.array_equal(f[layout.POSITION + "/value"][-1], g[layout.POSITION + "/value"][-1])
 
 
-@pytest.mark.parametrize("extra", [(), ("silo.enabled=true", "safeguards.close_cutoff=true")])
+@pytest.mark.parametrize("extra", [(), ("silo.enabled=true", "safeguards.close_cutoff=true"),
+                                   ("neighbors.sort_from=1", "kicks.enabled=true",
+                                    "safeguards.temperature_reduction=true")])
 def test_results_do_not_depend_on_the_thread_count(extra):
     """The serial kernel (half rows, Newton's third law) and the parallel one (full rows, each
     grain its own sum) add the same terms in the same order: bit-identical trajectories."""
@@ -162,3 +164,40 @@ def test_results_do_not_depend_on_the_thread_count(extra):
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
     np.testing.assert_array_equal(runs[0][2], runs[1][2])
+
+
+def test_reordering_grains_in_memory_changes_nothing_but_round_off(tmp_path, run):
+    """neighbors.sort_from = 1 reorders the grains by cell at every list build. The file lists
+    them in the original order (its /particles/all/id is 0…N−1), so a sorted and an unsorted run
+    agree frame by frame — to round-off only, since the force sums run in another order
+    (1e-9σ after 300 steps of a damped gas: the differences start at 1e-16 and grow by at most
+    a few decades over this horizon)."""
+    files = []
+    for sort_from in (0, 1):
+        out = tmp_path / f"sort{sort_from}.h5"
+        run(scene("system.n_particles=400", "system.lx=30", "system.ly=30", "run.steps=300",
+                  f"neighbors.sort_from={sort_from}", "output.steps_per_display=50",
+                  f"output.path='{out}'"))
+        files.append(out)
+    with h5py.File(files[0], "r") as a, h5py.File(files[1], "r") as b:
+        np.testing.assert_array_equal(b[layout.ID][()], np.arange(400))
+        xa, xb = a[layout.POSITION + "/value"][()], b[layout.POSITION + "/value"][()]
+        va, vb = a[layout.VELOCITY + "/value"][()], b[layout.VELOCITY + "/value"][()]
+        np.testing.assert_array_equal(xa[0], xb[0])  # the start, before any step
+        assert np.abs(xa - xb).max() < 1e-9 and np.abs(va - vb).max() < 1e-7
+        ea = a["observables/total_energy/value"][()]
+        eb = b["observables/total_energy/value"][()]
+        np.testing.assert_allclose(ea, eb, rtol=1e-10)
+
+
+def test_sorted_memory_order_is_really_different_and_ids_undo_it():
+    """The reordering happens (a random start is far from cell order) and positions() returns
+    the grains by their original index."""
+    sc = scene("system.n_particles=400", "system.lx=30", "system.ly=30",
+               "neighbors.sort_from=1", "output.steps_per_display=100000")
+    sim = Simulation(sc, threads=1)
+    start = sim.x.copy()
+    sim.start()
+    assert not np.array_equal(sim.ids, np.arange(400))
+    np.testing.assert_array_equal(np.sort(sim.ids), np.arange(400))
+    np.testing.assert_array_equal(sim.positions(), start)  # step 0: sorted, not moved

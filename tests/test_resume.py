@@ -29,12 +29,16 @@ from granmd.runner import Run
 from test_dynamics import _exact
 
 #: N = 300 grains with kicks (the generator state matters) and damping, 30 000 steps, a
-#: checkpoint every 1000 steps: ~2 s of stepping here, so kills land while it steps.
+#: checkpoint every 1000 steps: ~2 s of stepping here, so kills land while it steps. The grains
+#: are reordered in memory at every list build (sort_from = 1), so the checkpoint must carry
+#: the permutation too.
 SCENE = """\
 [system]
 n_particles = 300
 lx = 36.0
 ly = 36.0
+[neighbors]
+sort_from = 1
 [kicks]
 enabled = true
 [run]

@@ -1,0 +1,506 @@
+"""granmd against LAMMPS on the same 2-D WCA scenes: alternating timings, a markdown table of
+medians and ratios granmd/LAMMPS, the performance targets, a cross-check and a plot.
+
+    python scripts/bench_vs_lammps.py                                  # full grid (long)
+    python scripts/bench_vs_lammps.py --cross-check --plot bench.png --json bench.json
+    python scripts/bench_vs_lammps.py --quick                          # smoke test
+    python scripts/bench_vs_lammps.py --cross-check --no-timing        # correctness only
+
+Cases: (a) the default scene, N = 64 in a 20 × 20 box (ρ = 0.16), 68 000 steps, γ = 0 and 100,
+granmd with its seed neighbour settings (radius 3·r_c, forced rebuild every 10 steps) against
+LAMMPS with skin 2·r_c, ``neigh_modify every 10 delay 0 check yes``; (b) every N in --sizes,
+ρ in --densities, γ in (0, 100) and skin in --skins, with displacement-only rebuilds in both
+engines (see the table notes). dt = 0.001 throughout. Both engines start from the same state,
+``lammps_reference.wca_scene(N, ρ, seed=1)`` (``default_scene(1)`` for case a), loaded into
+granmd as its initial state.
+
+Alternating: per case, after a warm-up, each of --repeats rounds runs every engine once in turn
+(granmd 1 thread, granmd 2 threads, LAMMPS serial, [LAMMPS OpenMP]), so slow drifts of the
+machine hit all engines alike. Every run starts afresh from the initial state (a new granmd
+Simulation, a new LAMMPS instance), runs 200 untimed steps, then the timed steps; each engine
+runs the same number of steps, chosen from a short calibration run so that serial LAMMPS
+takes about --target seconds (at least 20 steps; case a: always 68 000). Timings exclude
+compilation (the warm-up compiles or loads the granmd kernels, cached per process) and setup
+(scene building, LAMMPS ``run 0``): only ``Simulation.advance`` and LAMMPS's ``run N`` are
+timed. The table reports medians.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import shlex
+import statistics
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+SCRIPTS = Path(__file__).resolve().parent
+sys.path.insert(0, str(SCRIPTS))
+import lammps_reference as lref
+
+RC = lref.TWO_SIXTH
+DT = 0.001
+SEED = 1
+WARMUP = 200  # untimed steps from the start, both engines
+DEFAULT_STEPS = 68000
+MIN_STEPS = 20
+GAMMAS = (0.0, 100.0)
+DISPLACEMENT_ONLY = 1000000  # granmd neighbors.interval: rebuild on displacement alone
+
+#: skin name → (granmd radius_factor, LAMMPS skin, LAMMPS neigh_modify every)
+SKINS = {
+    "seed": (3.0, 2.0 * RC, 10),
+    "short": (1.0 + 0.3 / RC, 0.3, 1),
+}
+
+#: Targets (granmd / LAMMPS serial, damping on / off, flatness max/min over N).
+TARGET_DEFAULT = 0.5
+TARGET_SERIAL = 0.7
+TARGET_TWO_THREADS = 0.45
+TARGET_DAMPING = 1.3
+TARGET_FLAT = 1.3
+FLAT_FROM_N = 4096
+
+
+@dataclass
+class Case:
+    kind: str  # "default" or "grid"
+    n: int
+    density: float
+    gamma: float
+    skin: str
+    steps: int = 0
+    walls: dict = field(default_factory=dict)  # engine key → [seconds per run]
+    builds: dict = field(default_factory=dict)  # engine key → [neighbour builds per run]
+    calibration: float = math.nan  # serial LAMMPS seconds per step (grid cases)
+
+    @property
+    def label(self):
+        return "default scene" if self.kind == "default" else "WCA"
+
+    def median(self, key):
+        return statistics.median(self.walls[key]) if self.walls.get(key) else math.nan
+
+    def ns(self, key):
+        return self.median(key) / (self.n * self.steps) * 1e9
+
+
+# ------------------------------------------------------------------------------------ engines
+
+def granmd_scene(case: Case):
+    """granmd scene of a case: ``bench.scene_for`` with the case's neighbour settings."""
+    from bench import scene_for
+
+    extra = [f"dynamics.dt={DT!r}"]
+    if case.kind == "grid":
+        extra += [f"neighbors.radius_factor={SKINS[case.skin][0]!r}",
+                  f"neighbors.interval={DISPLACEMENT_ONLY}"]
+    return scene_for(case.n, case.density, case.gamma, extra)
+
+
+def initial_state(case: Case):
+    if case.kind == "default":
+        return lref.default_scene(SEED)
+    return lref.wca_scene(case.n, case.density, SEED)
+
+
+def _advance(sim, end):
+    from granmd.engine import STATUS_NAMES
+
+    while sim.step < end:
+        status = sim.advance(end)
+        if status >= 10:
+            raise RuntimeError(f"granmd fault at step {sim.step}: {STATUS_NAMES[status]}")
+        sim.take_observables()
+        sim.take_frames()
+        sim.take_events()
+
+
+def run_granmd(scene, x, v, steps, threads, warmup=WARMUP):
+    """A fresh Simulation from (x, v): ``warmup`` untimed steps, then ``steps`` timed ones."""
+    from granmd.scene import InitialState
+    from granmd.simulation import Simulation
+
+    sim = Simulation(scene, threads=threads, initial=InitialState(x, v, "file"))
+    sim.start()  # compiles or loads the kernel
+    _advance(sim, warmup)
+    b0 = sum(sim.neighbor_builds().values())
+    t0 = time.perf_counter()
+    _advance(sim, warmup + steps)
+    wall = time.perf_counter() - t0
+    return {"wall_seconds": wall, "neighbor_builds": sum(sim.neighbor_builds().values()) - b0,
+            "positions": sim.x.copy(), "velocities": sim.v.copy()}
+
+
+def engines(args):
+    """Engine keys in alternation order: ``g1``, ``g2``, …, ``L1``, ``L2``, …"""
+    return [f"g{t}" for t in args.threads] + [f"L{t}" for t in args.lammps_threads]
+
+
+def engine_label(key):
+    t = int(key[1:])
+    if key[0] == "g":
+        return f"granmd {t} thread{'s' if t > 1 else ''}"
+    return "LAMMPS" if t == 1 else f"LAMMPS omp {t}"
+
+
+def make_runner(case: Case, key, state):
+    """A callable ``steps → (wall, builds)`` running ``key`` on ``case`` from ``state``."""
+    x, v, box = state
+    threads = int(key[1:])
+    if key[0] == "g":
+        scene = granmd_scene(case)
+        if (scene.system.lx, scene.system.ly) != tuple(box):
+            raise RuntimeError(f"granmd box {scene.system.lx} × {scene.system.ly} ≠ LAMMPS {box}")
+
+        def run(steps):
+            r = run_granmd(scene, x, v, steps, threads)
+            return r["wall_seconds"], r["neighbor_builds"]
+    else:
+        skin, every = (2.0 * RC, 10) if case.kind == "default" else SKINS[case.skin][1:]
+
+        def run(steps):
+            r = lref.run_lammps(x, v, box, periodic=True, gamma=case.gamma, dt=DT, steps=steps,
+                                skin=skin, neigh_every=every, neigh_check=True, threads=threads,
+                                seed=SEED, warmup=WARMUP)
+            return r["wall_seconds"], r["neighbor_builds"]
+    return run
+
+
+def time_case(case: Case, args):
+    """granmd warm-up, a serial-LAMMPS calibration run, then --repeats alternating rounds."""
+    keys = engines(args)
+    state = initial_state(case)
+    runners = {k: make_runner(case, k, state) for k in keys}
+    for k in keys:
+        if k[0] == "g":
+            runners[k](0)  # compiles or loads the kernel (once per process), runs the warm-up
+    if case.kind == "default":
+        case.steps = args.default_steps
+    else:
+        cal = max(10, int(2e6 * args.target / case.n))
+        case.calibration = runners["L1"](cal)[0] / cal
+        case.steps = max(MIN_STEPS, math.ceil(args.target / case.calibration / 10.0) * 10)
+    for _ in range(args.repeats):
+        for k in keys:
+            wall, builds = runners[k](case.steps)
+            case.walls.setdefault(k, []).append(wall)
+            case.builds.setdefault(k, []).append(builds)
+
+
+# ------------------------------------------------------------------------------ report: table
+
+def machine_line():
+    model = platform.processor() or platform.machine()
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+        model = next(ln.split(":", 1)[1].strip() for ln in out.splitlines()
+                     if ln.startswith("Model name")) or model
+    except (OSError, subprocess.CalledProcessError, StopIteration):
+        pass
+    import numba
+
+    try:
+        commit = subprocess.run(["git", "-C", str(SCRIPTS), "describe", "--always", "--dirty"],
+                                capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        commit = "unknown"
+    return (f"machine: {model}, {os.cpu_count()} cores ({len(os.sched_getaffinity(0))} usable), "
+            f"Python {platform.python_version()}, numba {numba.__version__} "
+            f"(NUMBA_NUM_THREADS {numba.config.NUMBA_NUM_THREADS}), numpy {np.__version__}, "
+            f"LAMMPS {lref.lammps_version()}, granmd {commit}")
+
+
+def _f(x, fmt):
+    return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, fmt)
+
+
+def ratio_columns(args):
+    """(header, numerator key, denominator key) of every ratio column."""
+    cols = [(f"{t}t/LAMMPS", f"g{t}", "L1") for t in args.threads]
+    cols += [(f"{t}t/LAMMPS omp {t}", f"g{t}", f"L{t}") for t in args.lammps_threads
+             if t > 1 and t in args.threads]
+    return cols
+
+
+def skin_label(case):
+    if case.kind == "default":
+        return "seed (granmd every 10)"
+    return case.skin
+
+
+def table(cases, args):
+    keys = engines(args)
+    ratios = ratio_columns(args)
+    head = (["case", "N", "ρ", "γ", "skin", "steps"] + [f"{engine_label(k)} s" for k in keys]
+            + [f"{engine_label(k)} ns/p-step" for k in keys] + [r[0] for r in ratios]
+            + ["builds " + " / ".join(engine_label(k) for k in keys)])
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for c in cases:
+        cells = [c.label, str(c.n), f"{c.density:g}", f"{c.gamma:g}", skin_label(c), str(c.steps)]
+        cells += [_f(c.median(k), ".3f") for k in keys]
+        cells += [_f(c.ns(k), ".1f") for k in keys]
+        cells += [_f(c.median(a) / c.median(b), ".2f") for _, a, b in ratios]
+        cells += [" / ".join(str(c.builds[k][0]) for k in keys)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def notes(args):
+    g_seed, l_seed, e_seed = SKINS["seed"]
+    g_short, l_short, e_short = SKINS["short"]
+    return [
+        (f"- Medians of {args.repeats} alternating runs; s = wall seconds of the timed steps "
+         f"(after {WARMUP} untimed steps from the start; compilation and setup excluded); "
+         "ns/p-step = median / (N · steps); ratios = granmd median / LAMMPS median; builds = "
+         "neighbour-list builds in the first timed run."),
+        (f"- steps: serial LAMMPS ≈ {args.target:g} s per run from a calibration run (at least "
+         f"{MIN_STEPS}); default scene {args.default_steps}."),
+        ("- default scene: granmd seed settings (neighbors.radius_factor 3, interval 10: forced "
+         f"rebuild every 10 steps plus on displacement); LAMMPS skin {2 * RC:.4f} (2·r_c), "
+         "neigh_modify every 10 delay 0 check yes."),
+        (f"- seed: granmd radius_factor {g_seed:g}, interval {DISPLACEMENT_ONLY} (rebuild only "
+         "when a grain moved more than half the skin, checked every step); LAMMPS skin "
+         f"{l_seed:.4f} (2·r_c), neigh_modify every {e_seed} delay 0 check yes."),
+        (f"- short: granmd radius_factor {g_short:.6f} (skin 0.3σ), interval "
+         f"{DISPLACEMENT_ONLY}; LAMMPS skin {l_short:g}, neigh_modify every {e_short} delay 0 "
+         "check yes."),
+        (f"- dt = {DT}; start: lammps_reference.wca_scene(N, ρ, seed={SEED}) (KE 10 per grain, "
+         "no pair inside r_c), default_scene(1) for the default scene; LAMMPS serial unless "
+         "marked omp (OPENMP styles, -sf omp)."),
+    ]
+
+
+# ---------------------------------------------------------------------------- report: targets
+
+def _status(ok):
+    return "met" if ok else "**missed**"
+
+
+def _where(c):
+    return f"N={c.n} ρ={c.density:g} γ={c.gamma:g} {skin_label(c)}"
+
+
+def _worst_ratio(rows, key, limit, name):
+    if not rows or "L1" not in rows[0].walls or key not in rows[0].walls:
+        return f"- {name} ≤ {limit}: not measured"
+    vals = [(c.median(key) / c.median("L1"), c) for c in rows]
+    worst, at = max(vals, key=lambda t: t[0])
+    missed = sum(v > limit for v, _ in vals)
+    return (f"- {name} ≤ {limit}: worst {worst:.2f} ({_where(at)}), {missed} of {len(vals)} "
+            f"rows above — {_status(missed == 0)}")
+
+
+def targets(cases, args):
+    default = [c for c in cases if c.kind == "default"]
+    grid = [c for c in cases if c.kind == "grid" and c.n >= FLAT_FROM_N]
+    out = [_worst_ratio(default, "g1", TARGET_DEFAULT, "default scene, granmd 1 thread / LAMMPS"),
+           _worst_ratio(grid, "g1", TARGET_SERIAL, f"N ≥ {FLAT_FROM_N}, granmd 1 thread / LAMMPS"),
+           _worst_ratio(grid, "g2", TARGET_TWO_THREADS,
+                        f"N ≥ {FLAT_FROM_N}, granmd 2 threads / LAMMPS")]
+    by_group = {}
+    for c in cases:
+        by_group.setdefault((c.kind, c.n, c.density, c.skin), {})[c.gamma] = c
+    for t in args.threads:
+        key = f"g{t}"
+        vals = [(g[100.0].ns(key) / g[0.0].ns(key), g[100.0]) for g in by_group.values()
+                if 0.0 in g and 100.0 in g]
+        name = (f"granmd {t} thread{'s' if t > 1 else ''}, damping on / off "
+                "(ns/p-step γ 100 / γ 0)")
+        if not vals:
+            out.append(f"- {name} ≤ {TARGET_DAMPING}: not measured")
+            continue
+        worst, at = max(vals, key=lambda v: v[0])
+        out.append(f"- {name} ≤ {TARGET_DAMPING}: worst {worst:.2f} (N={at.n} ρ={at.density:g} "
+                   f"{skin_label(at)}) over {len(vals)} — {_status(worst <= TARGET_DAMPING)}")
+    series = {}
+    for c in grid:
+        series.setdefault((c.density, c.gamma, c.skin), []).append(c)
+    series = {k: v for k, v in series.items() if len(v) >= 2}
+    for key in engines(args):
+        if not series:
+            out.append(f"- {engine_label(key)}, ns/particle-step max/min over N ≥ {FLAT_FROM_N} "
+                       f"≤ {TARGET_FLAT}: not measured (needs two sizes)")
+            break
+        spreads = []
+        for (rho, gamma, skin), cs in series.items():
+            ns = [c.ns(key) for c in cs]
+            spreads.append((max(ns) / min(ns), f"ρ={rho:g} γ={gamma:g} {skin}"))
+        worst, at = max(spreads)
+        out.append(f"- {engine_label(key)}, ns/particle-step max/min over N = {FLAT_FROM_N}…"
+                   f"{max(c.n for c in grid)} ≤ {TARGET_FLAT} (within 30 %): worst {worst:.2f} "
+                   f"({at}) over {len(spreads)} series — {_status(worst <= TARGET_FLAT)}")
+    return out
+
+
+# --------------------------------------------------------------------------------- cross-check
+
+def granmd_crosscheck_runner(threads):
+    """The granmd side of ``lammps_reference.crosscheck`` for ``threads``."""
+    from bench import scene_for
+
+    def runner(positions, velocities, box, periodic, cutoff_factor, gamma, dt, steps, skin,
+               neigh_every, seed, **_):
+        n = len(positions)
+        scene = scene_for(n, n / (box[0] * box[1]), gamma, [
+            f"system.lx={box[0]!r}", f"system.ly={box[1]!r}", f"dynamics.dt={dt!r}",
+            f"system.cutoff_factor={cutoff_factor!r}", f"neighbors.interval={neigh_every}",
+            f"neighbors.radius_factor={(RC * cutoff_factor + skin) / (RC * cutoff_factor)!r}",
+            f"run.seed={seed}"])
+        assert periodic
+        x = np.mod(np.asarray(positions, dtype=float), box)
+        return run_granmd(scene, x, np.asarray(velocities, dtype=float), steps, threads, 0)
+
+    return runner
+
+
+def cross_check(args):
+    """lammps_reference.crosscheck (N = 64 ρ 0.16 and N = 1024 ρ 0.7, γ 0 and 100, 1 000 steps)
+    for every granmd thread count."""
+    lines = ["| granmd threads | case | max abs Δx | max abs Δv | LAMMPS vs itself Δx | ok |",
+             "|---|---|---|---|---|---|"]
+    rows = []
+    for t in args.threads:
+        for r in lref.crosscheck(granmd_crosscheck_runner(t), steps=1000, dt=DT, seed=SEED):
+            rows.append({"threads": t, **r})
+            lines.append(f"| {t} | {r['case']} | {r['max_dx']:.2e} | {r['max_dv']:.2e} | "
+                         f"{r['lammps_self']:.2e} | {'yes' if r['ok'] else '**no**'} |")
+    lines.append("")
+    lines.append("Same start (wca_scene, seed 1), 1 000 steps, dt 0.001, neighbour radius 3·r_c "
+                 "(LAMMPS skin 2·r_c, every 10 check yes; granmd interval 10); ok: max |Δx| ≤ "
+                 "1e-8 and max |Δv| ≤ 1e-6. LAMMPS vs itself: skin 0.3, every 1 (summation order).")
+    return lines, rows
+
+
+# ------------------------------------------------------------------------------------- plot
+
+def plot(cases, args, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    grid = [c for c in cases if c.kind == "grid"]
+    panels = sorted({(c.skin, c.density) for c in grid})
+    if not panels:
+        return False
+    skins = sorted({p[0] for p in panels})
+    rhos = sorted({p[1] for p in panels})
+    fig, axes = plt.subplots(len(skins), len(rhos), figsize=(5 * len(rhos), 4 * len(skins)),
+                             squeeze=False, sharex=True)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for (skin, rho), ax in ((p, axes[skins.index(p[0])][rhos.index(p[1])]) for p in panels):
+        for i, key in enumerate(engines(args)):
+            for gamma, style in zip(GAMMAS, ("-", "--")):
+                cs = sorted((c for c in grid if (c.skin, c.density, c.gamma) == (skin, rho, gamma)),
+                            key=lambda c: c.n)
+                if cs:
+                    ax.loglog([c.n for c in cs], [c.ns(key) for c in cs], style, marker="o",
+                              color=colors[i % len(colors)],
+                              label=f"{engine_label(key)}, γ={gamma:g}")
+        ax.set_title(f"ρ = {rho:g}, skin {skin}")
+        ax.set_xlabel("N")
+        ax.set_ylabel("ns / particle-step")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
+
+
+# -------------------------------------------------------------------------------------- main
+
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--sizes", type=int, nargs="+",
+                   help="N of the grid cases (default 4096 16384 65536 262144 1048576)")
+    p.add_argument("--densities", type=float, nargs="+", default=[0.16, 0.7])
+    p.add_argument("--skins", nargs="+", choices=sorted(SKINS), default=["seed", "short"],
+                   help="seed: granmd radius 3·r_c / LAMMPS skin 2·r_c every 10; "
+                        "short: skin 0.3σ, LAMMPS every 1 (both engines: rebuild on displacement)")
+    p.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="granmd threads")
+    p.add_argument("--lammps-threads", type=int, nargs="+", default=[],
+                   help="add LAMMPS OpenMP runs with these thread counts (serial always runs)")
+    p.add_argument("--repeats", type=int, help="alternating rounds per case (default 3)")
+    p.add_argument("--target", type=float,
+                   help="seconds of serial LAMMPS's timed run, grid cases (default 1.0)")
+    p.add_argument("--quick", action="store_true",
+                   help="sizes 4096 16384, repeats 1, target 0.3 s (unless given)")
+    p.add_argument("--no-default", action="store_true", help="skip the default-scene case")
+    p.add_argument("--no-timing", action="store_true", help="no timings (with --cross-check)")
+    p.add_argument("--cross-check", action="store_true",
+                   help="granmd vs LAMMPS from a shared state, 1 000 steps")
+    p.add_argument("--plot", metavar="PATH", help="PNG of ns/particle-step against N")
+    p.add_argument("--json", metavar="PATH", help="all raw timings")
+    p.add_argument("--default-steps", type=int, default=DEFAULT_STEPS, help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    quick = {"sizes": [4096, 16384], "repeats": 1, "target": 0.3}
+    full = {"sizes": [4096, 16384, 65536, 262144, 1048576], "repeats": 3, "target": 1.0}
+    for name, value in (quick if args.quick else full).items():
+        if getattr(args, name) is None:
+            setattr(args, name, value)
+    args.lammps_threads = [1] + sorted(set(args.lammps_threads) - {1})
+    args.threads = list(dict.fromkeys(args.threads))
+    import numba
+
+    if max(args.threads) > numba.config.NUMBA_NUM_THREADS:
+        p.error(f"--threads: numba has {numba.config.NUMBA_NUM_THREADS} threads")
+    return args
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    if not lref.lammps_available():
+        sys.exit("lammps is not installed: pip install 'lammps[mpi]'")
+    out = [machine_line(), "command: " + shlex.join([sys.executable, *sys.argv]), ""]
+    print("\n".join(out), flush=True)
+    record = {"machine": out[0], "command": sys.argv, "args": vars(args)}
+
+    if args.cross_check:
+        lines, rows = cross_check(args)
+        print("\n".join(lines) + "\n", flush=True)
+        record["cross_check"] = rows
+
+    if not args.no_timing:
+        cases = []
+        if not args.no_default:
+            cases += [Case("default", 64, 0.16, g, "seed") for g in GAMMAS]
+        cases += [Case("grid", n, rho, g, skin) for skin in args.skins for rho in args.densities
+                  for n in args.sizes for g in GAMMAS]
+        t_all = time.perf_counter()
+        for i, c in enumerate(cases, 1):
+            time_case(c, args)
+            print(f"[{i}/{len(cases)}] {c.label} {_where(c)} steps {c.steps}: "
+                  + ", ".join(f"{engine_label(k)} {c.median(k):.3f} s" for k in engines(args)),
+                  file=sys.stderr, flush=True)
+        print("\n".join(table(cases, args)) + "\n")
+        print("\n".join(notes(args)) + "\n")
+        print("Targets:\n" + "\n".join(targets(cases, args)))
+        print(f"\ntotal benchmark time {time.perf_counter() - t_all:.0f} s", flush=True)
+        record["cases"] = [{"kind": c.kind, "n": c.n, "density": c.density, "gamma": c.gamma,
+                            "skin": c.skin, "steps": c.steps, "walls": c.walls,
+                            "neighbor_builds": c.builds,
+                            "lammps_calibration_s_per_step": c.calibration,
+                            "median_s": {k: c.median(k) for k in c.walls},
+                            "ns_per_particle_step": {k: c.ns(k) for k in c.walls}}
+                           for c in cases]
+        if args.plot and plot(cases, args, args.plot):
+            print(f"plot: {args.plot}")
+
+    if args.json:
+        Path(args.json).write_text(json.dumps(record, indent=1, default=float) + "\n")
+        print(f"json: {args.json}")
+
+
+if __name__ == "__main__":
+    main()
