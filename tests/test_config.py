@@ -23,7 +23,7 @@ def test_defaults_are_the_seeds():
     assert (s.silo.enabled, s.silo.aperture, s.output.steps_per_display) == (False, 5.0, 1)
     sg = s.safeguards
     assert not (sg.close_cutoff or sg.temperature_reduction or sg.slow_time_down)
-    assert (s.run.steps, s.run.seed, s.output.path, s.neighbors.radius_factor) == (68000, 1, "out.h5", 3.0)
+    assert (s.run.steps, s.run.seed, s.output.path, s.neighbors.radius_factor) == (68000, 1, "out.h5", 1.3)
 
 
 @pytest.mark.parametrize("body,needle", [

@@ -28,7 +28,7 @@ from granmd import checkpoint, config, layout
 from granmd.runner import Run
 from test_dynamics import _exact
 
-#: N = 300 grains with kicks (the generator state matters) and damping, 30 000 steps, a
+#: N = 300 grains with kicks (the generator state matters) and damping, 60 000 steps, a
 #: checkpoint every 1000 steps: ~2 s of stepping here, so kills land while it steps. The grains
 #: are reordered in memory at every list build (sort_from = 1), so the checkpoint must carry
 #: the permutation too.
@@ -42,7 +42,7 @@ sort_from = 1
 [kicks]
 enabled = true
 [run]
-steps = 30000
+steps = 60000
 checkpoint_every = 1000
 [output]
 path = "out.h5"
@@ -167,7 +167,7 @@ class Live:
 def _resume_to_end(cwd, *args):
     r = cli(cwd, "--resume", *args)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.strip().splitlines()[-1].startswith("granmd: status=complete steps=30000 ")
+    assert r.stdout.strip().splitlines()[-1].startswith("granmd: status=complete steps=60000 ")
     return r
 
 
@@ -199,8 +199,8 @@ def test_kill9_at_random_moments_then_resume_is_bitwise_identical(reference, tmp
         assert not (d / "out.h5.lock").exists()
         assert_identical(d / "out.h5", reference)
         log = (d / "cron.log").read_text().splitlines()
-        assert "granmd: status=complete steps=30000 time=30 file=out.h5" in log[-1]
-    assert any(0 < k < 30000 for k in resumed_at), resumed_at  # some kills came mid-run
+        assert "granmd: status=complete steps=60000 time=60 file=out.h5" in log[-1]
+    assert any(0 < k < 60000 for k in resumed_at), resumed_at  # some kills came mid-run
 
 
 def test_stale_lock_of_a_dead_process_is_taken_over(reference, work):
@@ -213,7 +213,7 @@ def test_stale_lock_of_a_dead_process_is_taken_over(reference, work):
     assert f"left by process {dead.pid}" in r.stdout
     assert "already complete" in r.stdout
     assert r.stdout.strip().splitlines()[-1] == \
-        "granmd: status=complete steps=30000 time=30 file=out.h5"
+        "granmd: status=complete steps=60000 time=60 file=out.h5"
     assert not (work / "out.h5.lock").exists()
     assert_identical(work / "out.h5", reference)
 
@@ -238,7 +238,7 @@ def test_sigterm_checkpoints_exits_143_and_a_second_writer_is_refused(reference,
     with h5py.File(work / "out.h5", "r") as f:
         assert f[layout.SUMMARY].attrs["status"] == "paused"
         steps = int(f[layout.SUMMARY].attrs["steps"])
-        assert 0 <= steps < 30000
+        assert 0 <= steps < 60000
         ck = checkpoint.read(f)
         assert ck.step == steps
     r = _resume_to_end(work)
