@@ -254,7 +254,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
     relocate = relocators[0] if relocators else _no_relocate
 
     displacement, wrap = make_space(periodic)
-    build_list, sort_by_cell = make_builder(displacement, periodic)
+    build_list, sort_by_cell = make_builder(displacement, periodic, parallel)
     SORT = sorts(scene)
 
     P_LX, P_LY, P_DT, P_RC2, P_RL = P["lx"], P["ly"], P["dt"], P["rc2"], P["r_list"]

@@ -27,10 +27,12 @@ neighbours than the array holds, the builder allocates a wider one and returns i
 """
 
 import numpy as np
+from numba import prange
+
 from granmd.jit import jit
 
 
-def make_builder(displacement, periodic: bool):
+def make_builder(displacement, periodic: bool, parallel: bool = False):
     """Return ``build(x, lx, ly, r_list, nbr, nnb, nlow) -> nbr`` and
     ``sort_by_cell(x, v, ids, lx, ly, r_list)`` for one boundary kind."""
 
@@ -84,6 +86,76 @@ def make_builder(displacement, periodic: bool):
                             if b < cap:
                                 nbr[i, b] = j
                             nnb[i] = b + 1
+
+    @jit(parallel=True)
+    def gather(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, ncx, ncy, wx, wy):
+        """The same rows as ``fill``, each grain building its own (threads write only their own
+        rows): the cells around grain i are visited in fill's order, so the j > i entries come
+        in fill's order; the j < i entries are moved to the front in ascending order, the j > i
+        ones keeping theirs."""
+        n = x.shape[0]
+        cap = nbr.shape[1]
+        for i in prange(n):
+            xi, yi = x[i, 0], x[i, 1]
+            cx = min(max(int(xi / wx), 0), ncx - 1)
+            cy = min(max(int(yi / wy), 0), ncy - 1)
+            m = 0
+            for oy in range(-1, 2):
+                ky = cy + oy
+                if ncy == 1:
+                    if oy != 0:
+                        continue
+                elif periodic:
+                    if ky < 0:
+                        ky += ncy
+                    elif ky >= ncy:
+                        ky -= ncy
+                elif ky < 0 or ky >= ncy:
+                    continue
+                for ox in range(-1, 2):
+                    kx = cx + ox
+                    if ncx == 1:
+                        if ox != 0:
+                            continue
+                    elif periodic:
+                        if kx < 0:
+                            kx += ncx
+                        elif kx >= ncx:
+                            kx -= ncx
+                    elif kx < 0 or kx >= ncx:
+                        continue
+                    c = ky * ncx + kx
+                    for p in range(cell_start[c], cell_start[c + 1]):
+                        j = order[p]
+                        if j == i:
+                            continue
+                        if j > i:
+                            dx, dy = displacement(x[j, 0], x[j, 1], xi, yi, lx, ly)
+                        else:
+                            dx, dy = displacement(xi, yi, x[j, 0], x[j, 1], lx, ly)
+                        if dx * dx + dy * dy < r_list2:
+                            if m < cap:
+                                nbr[i, m] = j
+                            m += 1
+            nnb[i] = m
+            if m > cap:
+                continue  # the caller widens the list and builds again
+            low = 0
+            for t in range(m):
+                e = nbr[i, t]
+                if e < i:  # insert into the sorted front; the entries behind move up by one
+                    q = t
+                    while q > low:
+                        nbr[i, q] = nbr[i, q - 1]
+                        q -= 1
+                    while q > 0 and nbr[i, q - 1] > e:
+                        nbr[i, q] = nbr[i, q - 1]
+                        q -= 1
+                    nbr[i, q] = e
+                    low += 1
+            nlow[i] = low
+
+    fill_rows = gather if parallel else fill
 
     @jit
     def cells(x, lx, ly, r_list):
@@ -139,13 +211,13 @@ def make_builder(displacement, periodic: bool):
         n = x.shape[0]
         order, cell_start, ncx, ncy, wx, wy = cells(x, lx, ly, r_list)
         r_list2 = r_list * r_list
-        fill(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, ncx, ncy, wx, wy)
+        fill_rows(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, ncx, ncy, wx, wy)
         most = 0
         for i in range(n):
             most = max(most, nnb[i])
         if most > nbr.shape[1]:
             nbr = np.empty((n, most + most // 4 + 4), np.int32)
-            fill(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, ncx, ncy, wx, wy)
+            fill_rows(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, ncx, ncy, wx, wy)
         return nbr
 
     return build, sort_by_cell
