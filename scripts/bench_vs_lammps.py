@@ -7,8 +7,9 @@ medians and ratios granmd/LAMMPS, the performance targets, a cross-check and a p
     python scripts/bench_vs_lammps.py --cross-check --no-timing        # correctness only
 
 Cases: (a) the default scene, N = 64 in a 20 × 20 box (ρ = 0.16), 68 000 steps, γ = 0 and 100,
-granmd with its seed neighbour settings (radius 3·r_c, forced rebuild every 10 steps) against
-LAMMPS with skin 2·r_c, ``neigh_modify every 10 delay 0 check yes``; (b) every N in --sizes,
+granmd as the scene says (neighbour radius 1.3·r_c, the seed's forced rebuild every 10 steps
+plus granmd's displacement rule) against LAMMPS with the same skin 0.3·r_c and LAMMPS's safe
+rule ``neigh_modify every 1 delay 0 check yes``; (b) every N in --sizes,
 ρ in --densities, γ in (0, 100) and skin in --skins, with displacement-only rebuilds in both
 engines (see the table notes). dt = 0.001 throughout. Both engines start from the same state,
 ``lammps_reference.wca_scene(N, ρ, seed=1)`` (``default_scene(1)`` for case a), loaded into
@@ -57,8 +58,8 @@ DISPLACEMENT_ONLY = 1000000  # granmd neighbors.interval: rebuild on displacemen
 
 #: skin name → (granmd radius_factor, LAMMPS skin, LAMMPS neigh_modify every)
 SKINS = {
-    "seed": (3.0, 2.0 * RC, 10),
-    "short": (1.0 + 0.3 / RC, 0.3, 1),
+    "default": (1.3, 0.3 * RC, 1),  # granmd's default radius 1.3·r_c: skin 0.3·r_c = 0.337σ
+    "wide": (3.0, 2.0 * RC, 10),  # the radius granmd had before (3·r_c): skin 2·r_c
 }
 
 #: Targets (granmd / LAMMPS serial, damping on / off, flatness max/min over N).
@@ -137,7 +138,7 @@ def run_granmd(scene, x, v, steps, threads, warmup=WARMUP):
     _advance(sim, warmup + steps)
     wall = time.perf_counter() - t0
     return {"wall_seconds": wall, "neighbor_builds": sum(sim.neighbor_builds().values()) - b0,
-            "positions": sim.x.copy(), "velocities": sim.v.copy()}
+            "positions": sim.positions(), "velocities": sim.velocities()}
 
 
 def engines(args):
@@ -165,7 +166,7 @@ def make_runner(case: Case, key, state):
             r = run_granmd(scene, x, v, steps, threads)
             return r["wall_seconds"], r["neighbor_builds"]
     else:
-        skin, every = (2.0 * RC, 10) if case.kind == "default" else SKINS[case.skin][1:]
+        skin, every = SKINS["default" if case.kind == "default" else case.skin][1:]
 
         def run(steps):
             r = lref.run_lammps(x, v, box, periodic=True, gamma=case.gamma, dt=DT, steps=steps,
@@ -233,7 +234,7 @@ def ratio_columns(args):
 
 def skin_label(case):
     if case.kind == "default":
-        return "seed (granmd every 10)"
+        return "default (granmd every 10)"
     return case.skin
 
 
@@ -255,8 +256,8 @@ def table(cases, args):
 
 
 def notes(args):
-    g_seed, l_seed, e_seed = SKINS["seed"]
-    g_short, l_short, e_short = SKINS["short"]
+    g_wide, l_wide, e_wide = SKINS["wide"]
+    g_def, l_def, e_def = SKINS["default"]
     return [
         (f"- Medians of {args.repeats} alternating runs; s = wall seconds of the timed steps "
          f"(after {WARMUP} untimed steps from the start; compilation and setup excluded); "
@@ -264,15 +265,14 @@ def notes(args):
          "neighbour-list builds in the first timed run."),
         (f"- steps: serial LAMMPS ≈ {args.target:g} s per run from a calibration run (at least "
          f"{MIN_STEPS}); default scene {args.default_steps}."),
-        ("- default scene: granmd seed settings (neighbors.radius_factor 3, interval 10: forced "
-         f"rebuild every 10 steps plus on displacement); LAMMPS skin {2 * RC:.4f} (2·r_c), "
-         "neigh_modify every 10 delay 0 check yes."),
-        (f"- seed: granmd radius_factor {g_seed:g}, interval {DISPLACEMENT_ONLY} (rebuild only "
+        ("- default scene: granmd as the scene says (neighbors.radius_factor 1.3, interval 10: "
+         "forced rebuild every 10 steps plus on displacement); LAMMPS the same skin "
+         f"{l_def:.4f} (0.3·r_c), neigh_modify every {e_def} delay 0 check yes."),
+        (f"- default: granmd radius_factor {g_def:g}, interval {DISPLACEMENT_ONLY} (rebuild only "
          "when a grain moved more than half the skin, checked every step); LAMMPS skin "
-         f"{l_seed:.4f} (2·r_c), neigh_modify every {e_seed} delay 0 check yes."),
-        (f"- short: granmd radius_factor {g_short:.6f} (skin 0.3σ), interval "
-         f"{DISPLACEMENT_ONLY}; LAMMPS skin {l_short:g}, neigh_modify every {e_short} delay 0 "
-         "check yes."),
+         f"{l_def:.4f}, neigh_modify every {e_def} delay 0 check yes."),
+        (f"- wide: granmd radius_factor {g_wide:g} (skin 2·r_c), interval {DISPLACEMENT_ONLY}; "
+         f"LAMMPS skin {l_wide:.4f}, neigh_modify every {e_wide} delay 0 check yes."),
         (f"- dt = {DT}; start: lammps_reference.wca_scene(N, ρ, seed={SEED}) (KE 10 per grain, "
          "no pair inside r_c), default_scene(1) for the default scene; LAMMPS serial unless "
          "marked omp (OPENMP styles, -sf omp)."),
@@ -425,9 +425,10 @@ def parse_args(argv=None):
     p.add_argument("--sizes", type=int, nargs="+",
                    help="N of the grid cases (default 4096 16384 65536 262144 1048576)")
     p.add_argument("--densities", type=float, nargs="+", default=[0.16, 0.7])
-    p.add_argument("--skins", nargs="+", choices=sorted(SKINS), default=["seed", "short"],
-                   help="seed: granmd radius 3·r_c / LAMMPS skin 2·r_c every 10; "
-                        "short: skin 0.3σ, LAMMPS every 1 (both engines: rebuild on displacement)")
+    p.add_argument("--skins", nargs="+", choices=sorted(SKINS), default=["default", "wide"],
+                   help="default: granmd radius 1.3·r_c / LAMMPS skin 0.3·r_c every 1; wide: "
+                        "radius 3·r_c / skin 2·r_c every 10 (both engines: rebuild on "
+                        "displacement)")
     p.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="granmd threads")
     p.add_argument("--lammps-threads", type=int, nargs="+", default=[],
                    help="add LAMMPS OpenMP runs with these thread counts (serial always runs)")
@@ -474,7 +475,7 @@ def main(argv=None):
     if not args.no_timing:
         cases = []
         if not args.no_default:
-            cases += [Case("default", 64, 0.16, g, "seed") for g in GAMMAS]
+            cases += [Case("default", 64, 0.16, g, "default") for g in GAMMAS]
         cases += [Case("grid", n, rho, g, skin) for skin in args.skins for rho in args.densities
                   for n in args.sizes for g in GAMMAS]
         t_all = time.perf_counter()

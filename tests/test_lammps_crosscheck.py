@@ -36,7 +36,7 @@ def granmd_runner(positions, velocities, box, periodic, cutoff_factor, gamma, dt
         assert sim.advance(steps) < 10
         sim.take_observables()
         sim.take_frames()
-    return {"positions": sim.x.copy(), "velocities": sim.v.copy()}
+    return {"positions": sim.positions(), "velocities": sim.velocities()}
 
 
 #: The granmd side of the cross-check (signature of ``lammps_reference.crosscheck``).
