@@ -19,21 +19,30 @@ from granmd.scene import engine_numbers, histogram_bins, initial_state
 
 #: Target size of the frame buffer; frames are copied out of the kernel when it fills.
 FRAME_BUFFER_BYTES = 8 << 20
+#: Grains from which ``threads`` > 1 selects the parallel kernel (measured: at N = 4096 two
+#: threads are 10 % slower than one at ρ = 0.16 and 10 % faster at ρ = 0.7; the parallel
+#: region costs microseconds per step, which small systems cannot repay).
+PARALLEL_FROM = 8192
 #: Rows of the observables buffer.
 OBS_BUFFER_ROWS = 8192
 
 
 class Simulation:
-    """Kernel and state of one scene. ``threads`` = 1 compiles the serial kernel."""
+    """Kernel and state of one scene. ``threads`` = 1 compiles the serial kernel; more threads
+    the parallel one, from PARALLEL_FROM grains on (below it the serial kernel is faster, and
+    both give the same results bit for bit); ``parallel`` = True/False forces the choice."""
 
-    def __init__(self, scene, threads: int | None = None, initial=None):
+    def __init__(self, scene, threads: int | None = None, initial=None,
+                 parallel: bool | None = None):
         self.scene = scene
         threads = scene.run.threads if threads is None else threads
         if threads == 0:
             threads = numba.config.NUMBA_NUM_THREADS
         self.threads = threads
-        self.kernel = engine.kernel_for(scene, parallel=threads > 1)
-        if threads > 1:
+        if parallel is None:
+            parallel = threads > 1 and scene.system.n_particles >= PARALLEL_FROM
+        self.kernel = engine.kernel_for(scene, parallel=parallel)
+        if parallel and threads > 1:
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
         s = scene.system
         n = s.n_particles

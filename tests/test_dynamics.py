@@ -158,7 +158,8 @@ def test_results_do_not_depend_on_the_thread_count(extra):
               "output.steps_per_display=100000") + extra
     runs = []
     for threads in (1, 2):
-        sim = Simulation(scene(*common), threads=threads)
+        sim = Simulation(scene(*common), threads=threads, parallel=threads > 1)
+        assert sim.kernel.structure[2] == (threads > 1)  # the parallel kernel really runs
         obs = _run(sim, 1500)
         runs.append((sim.x.copy(), sim.v.copy(), obs))
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
