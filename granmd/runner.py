@@ -505,7 +505,9 @@ class Run:
             if self.resume:
                 self._write_state("running")
                 self.writer.flush()
+            t_loop = time.perf_counter()
             status, stepping, stop = self._loop(total, reporter)
+            self.loop_seconds = time.perf_counter() - t_loop
         finally:
             reporter.close()
         return self._finish(status, stop, stepping, time.monotonic() - t_wall)
@@ -608,7 +610,8 @@ class Run:
         return RunResult(name, summary or summary_of(sim, name), code, message, wall, stepping,
                          {"counters": sim.counters(), "builds": sim.neighbor_builds(),
                           "memory_bytes": sim.memory_bytes(),
-                          "steps_run": sim.step - self.first_step})
+                          "steps_run": sim.step - self.first_step,
+                          "loop_seconds": getattr(self, "loop_seconds", stepping)})
 
 
 def format_duration(seconds: float) -> str:

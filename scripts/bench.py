@@ -7,6 +7,7 @@ Timings exclude compilation (each kernel is compiled or loaded, then warmed up) 
     python scripts/bench.py                 # the full table (a few minutes)
     python scripts/bench.py --quick         # N ≤ 65 536, fewer repeats
     python scripts/bench.py --threads 2     # the parallel kernel
+    python scripts/bench.py --only output   # what writing the file costs
 """
 
 from __future__ import annotations
@@ -225,12 +226,41 @@ def hand_written(n, density, steps, repeats) -> float:
     return 1e9 * statistics.median(times) / (steps * n)
 
 
+def table_output(args):
+    """What writing the file costs: `granmd run` at the seed's strides (positions, velocities
+    and observables every step) and at sparser ones, N ≥ 4096, density 0.7, γ = 100. The output
+    share is 1 − (kernel stepping) / (the run's step loop: stepping, copying the buffers out,
+    HDF5 writes, flushes, progress); start-up and the final checkpoint are outside both."""
+    import os
+    import tempfile
+
+    from granmd.runner import Run
+
+    strides = [(1, 1), (10, 1), (100, 10)]
+    with tempfile.TemporaryDirectory() as d:
+        for n in ([4096, 65536] if args.quick else [4096, 65536, 262144]):
+            steps = int(max(50, min(2000, 4e7 / n)))
+            for frames, obs in strides:
+                out = os.path.join(d, "out.h5")
+                sc = scene_for(n, 0.7, 100.0, [f"output.steps_per_display={frames}",
+                                               f"output.observables_every={obs}",
+                                               f"run.steps={steps}", f"output.path='{out}'"])
+                shares, mb = [], 0.0
+                for _ in range(args.repeats):
+                    r = Run(sc, force=True, quiet=True).execute()
+                    loop = r.extra["loop_seconds"]
+                    shares.append(1.0 - r.stepping_seconds / loop)
+                    mb = os.path.getsize(out) / 1e6
+                print(f"| {n} | {frames} | {obs} | {steps} | {mb:.0f} | "
+                      f"{100 * statistics.median(shares):.1f} % |", flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description="granmd benchmarks")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--only", choices=["scaling", "default", "effects"], default=None)
+    ap.add_argument("--only", choices=["scaling", "default", "effects", "output"], default=None)
     args = ap.parse_args()
     if args.quick:
         args.repeats = min(args.repeats, 3)
@@ -247,6 +277,11 @@ def main():
     if args.only in (None, "effects"):
         print("| N = 4096, density 0.7, γ = 100 | ns/particle-step | vs default |\n|---|---|---|")
         table_effects(args)
+        print()
+    if args.only in (None, "output"):
+        print("| N | frames every | observables every | steps | file MB | output share of the "
+              "step loop |\n|---|---|---|---|---|---|")
+        table_output(args)
 
 
 if __name__ == "__main__":

@@ -125,12 +125,14 @@ def _advance(sim, end):
         sim.take_events()
 
 
-def run_granmd(scene, x, v, steps, threads, warmup=WARMUP):
-    """A fresh Simulation from (x, v): ``warmup`` untimed steps, then ``steps`` timed ones."""
+def run_granmd(scene, x, v, steps, threads, warmup=WARMUP, parallel=None):
+    """A fresh Simulation from (x, v): ``warmup`` untimed steps, then ``steps`` timed ones.
+    ``parallel`` None: granmd's own choice (the parallel kernel from PARALLEL_FROM grains)."""
     from granmd.scene import InitialState
     from granmd.simulation import Simulation
 
-    sim = Simulation(scene, threads=threads, initial=InitialState(x, v, "file"))
+    sim = Simulation(scene, threads=threads, initial=InitialState(x, v, "file"),
+                     parallel=parallel)
     sim.start()  # compiles or loads the kernel
     _advance(sim, warmup)
     b0 = sum(sim.neighbor_builds().values())
@@ -357,7 +359,8 @@ def granmd_crosscheck_runner(threads):
             f"run.seed={seed}"])
         assert periodic
         x = np.mod(np.asarray(positions, dtype=float), box)
-        return run_granmd(scene, x, np.asarray(velocities, dtype=float), steps, threads, 0)
+        return run_granmd(scene, x, np.asarray(velocities, dtype=float), steps, threads, 0,
+                          parallel=threads > 1)  # the parallel kernel even at small N
 
     return runner
 
