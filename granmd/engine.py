@@ -279,7 +279,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
 
     # Candidates beyond r_c: in the common kernels the pair term is evaluated anyway and
     # multiplied by m = 0 (no branch to mispredict: about half the candidates of a 0.3·r_c
-    # skin are outside r_c; 28 % faster on N = 16 384, ρ = 0.7); ×1 and +0 are exact, so the
+    # skin are outside r_c; −25 % of the force time at N = 16 384, ρ = 0.7); ×1 and +0 are exact, so the
     # sums equal the branching ones. Kernels with a pair dt limit or a pair filter branch.
     BRANCHY = HAS_PAIR_DT or HAS_FILTER
 
