@@ -183,6 +183,16 @@ def _no_end_of_step(step, x, v, prm, state, facc, icnt, events):
     pass
 
 
+@jit(inline="always")
+def _bin(b, nb):
+    """Histogram slot of a value b in bin widths: 0 below, nb + 1 above, else ⌊b⌋ + 1."""
+    if b < 0.0:
+        return 0
+    if b >= nb:
+        return nb + 1
+    return int(b) + 1
+
+
 def _hooks(effects, name, slots, scene, *args):
     return [getattr(e, name)(slots, scene, *args) for e in effects if hasattr(e, name)]
 
@@ -456,23 +466,15 @@ def _build(scene, parallel: bool, key) -> Kernel:
         if HAS_EXTERNAL:
             for i in range(n):
                 ug += external(x[i, 0], x[i, 1], prm)[2]
-        w = prm[P_HW]
+        inv_w = 1.0 / prm[P_HW]
         vmin = prm[P_HV]
         nb = hist.shape[1] - 2
-        for i in range(n):
-            for a in range(3):
-                if a < 2:
-                    val = v[i, a]
-                    b = (val - vmin) / w
-                else:
-                    val = np.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
-                    b = val / w
-                if b < 0.0:
-                    hist[a, 0] += 1
-                elif b >= nb:
-                    hist[a, nb + 1] += 1
-                else:
-                    hist[a, int(b) + 1] += 1
+        for i in range(n):  # bin k + 1 holds [vmin + k·w, vmin + (k + 1)·w); 0 and nb + 1 the tails
+            vx = v[i, 0]
+            vy = v[i, 1]
+            hist[0, _bin((vx - vmin) * inv_w, nb)] += 1
+            hist[1, _bin((vy - vmin) * inv_w, nb)] += 1
+            hist[2, _bin(np.sqrt(vx * vx + vy * vy) * inv_w, nb)] += 1
         row = icnt[C_OBS]
         step = icnt[C_STEP]
         obs[row, 0] = step
@@ -580,7 +582,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
         store_frame(x, v, ids, icnt, facc, fstep, ftime, fx, fv)
         return nbr
 
-    @jit
+    @jit(nogil=True)  # the runner's appender writes the previous chunk meanwhile
     def run_chunk(x, v, ids, f, fd, xb, nbr, nnb, sc, isc, prm, icnt, facc, rng, hist, events,
                   obs, fstep, ftime, fx, fv, end_step):
         """Advance until ``end_step``, a full buffer, a stop condition or a fault."""
@@ -601,6 +603,10 @@ def _build(scene, parallel: bool, key) -> Kernel:
         while icnt[C_STEP] < end_step:
             if HAS_EVENTS and icnt[C_EVENTS] + n > events.shape[0]:
                 return EVENTS_FULL, nbr
+            if icnt[C_FRAMES] >= fx.shape[0]:  # not drained since it filled: step no further
+                return FRAMES_FULL, nbr
+            if icnt[C_OBS] >= obs.shape[0]:
+                return OBS_FULL, nbr
             dt = facc[A_DT]
             # 1-2. half kick, drift, boundary
             kick_drift(x, v, f, fd, xb, d2, wd, flag, prm, dt)

@@ -24,6 +24,7 @@ import errno
 import fcntl
 import math
 import os
+import queue
 import shlex
 import signal
 import socket
@@ -293,6 +294,57 @@ def _text(value) -> str:
 
 
 # --- the run -----------------------------------------------------------------------------------
+class Appender:
+    """Appends the drained buffers to the file in a background thread while the kernel steps.
+
+    The kernel releases the GIL (``nogil``), so HDF5 writes of one chunk's rows and frames run on
+    the second core during the next chunk. Only appends go through the thread, in the order they
+    were posted; everything else that touches the file (state, flush, checkpoint, close) first
+    calls :meth:`sync`, which waits until every posted append is written (and raises the error
+    of one that failed). At most ``DEPTH`` chunks wait, so a slow disk slows the run instead of
+    filling the memory."""
+
+    DEPTH = 2
+
+    def __init__(self, writer: H5MDWriter):
+        self.writer = writer
+        self.jobs: queue.Queue = queue.Queue(maxsize=self.DEPTH)
+        self.error: BaseException | None = None
+        self.thread = threading.Thread(target=self._work, name="granmd-appender", daemon=True)
+        self.thread.start()
+
+    def _work(self) -> None:
+        while True:
+            job = self.jobs.get()
+            try:
+                if job is None:
+                    return
+                if self.error is None:
+                    job()
+            except BaseException as err:  # kept and raised in the main thread by sync()
+                self.error = err
+            finally:
+                self.jobs.task_done()
+
+    def post(self, job) -> None:
+        self._raise()
+        self.jobs.put(job)
+
+    def sync(self) -> None:
+        self.jobs.join()
+        self._raise()
+
+    def close(self) -> None:
+        if self.thread.is_alive():
+            self.jobs.put(None)
+            self.thread.join()
+
+    def _raise(self) -> None:
+        if self.error is not None:
+            err, self.error = self.error, None
+            raise err
+
+
 class Run:
     """One ``granmd run``: owns the lock, the simulation, the writer and the checkpoints.
 
@@ -315,6 +367,7 @@ class Run:
         self.resume_hint = resume_hint or "granmd run SCENE --resume"
         self.log = log
         self.writer: H5MDWriter | None = None
+        self.appender: Appender | None = None
         self.checkpoints: checkpoint.CheckpointWriter | None = None
         self.resume_from: checkpoint.Checkpoint | None = None
         self.done: dict | None = None  # the summary of a file that is already complete
@@ -427,22 +480,39 @@ class Run:
         self.writer.path = self.path
 
     def _drain(self, final: bool = False) -> None:
+        """Hand the kernel's buffers (copies) to the appender; flush every ``flush_every``
+        frames and at the end, after the appends before it are written."""
         sim, w = self.sim, self.writer
         rows = sim.take_observables()
-        if len(rows):
-            cols = {name: rows[:, i] for i, name in enumerate(engine.OBS_COLUMNS)}
-            w.append_observables(cols, rows[:, 0].astype(np.int64), rows[:, 1])
-        step, t, x, v = sim.take_frames()
-        if len(step):
-            w.append_frames(step, t, x, v)
+        frames = sim.take_frames()
         ev = sim.take_events()
-        if len(ev):
-            w.append_events(ev)
-        if final or w.frames_since_flush >= self.scene.output.flush_every:
+
+        def append():
+            if len(rows):
+                cols = {name: rows[:, i] for i, name in enumerate(engine.OBS_COLUMNS)}
+                w.append_observables(cols, rows[:, 0].astype(np.int64), rows[:, 1])
+            if len(frames[0]):
+                w.append_frames(*frames)
+            if len(ev):
+                w.append_events(ev)
+
+        if self.appender is None:
+            append()
+        else:
+            self.appender.post(append)
+        self.frames_posted = getattr(self, "frames_posted", 0) + len(frames[0])
+        if final or self.frames_posted >= self.scene.output.flush_every:
+            self._sync()
             self._write_state("running")
             w.flush()
+            self.frames_posted = 0
+
+    def _sync(self) -> None:
+        if self.appender is not None:
+            self.appender.sync()
 
     def _write_state(self, status: str) -> None:
+        self._sync()
         sim = self.sim
         summary = summary_of(sim, status)
         self.writer.write_histograms(sim.hist)
@@ -451,7 +521,7 @@ class Run:
     def _checkpoint(self, status: str = "running", final: bool = False) -> None:
         """Write the state (summary with ``status``), flush, and save a checkpoint."""
         t0 = time.monotonic()
-        self._write_state(status)
+        self._write_state(status)  # after the pending appends: the checkpoint counts their rows
         self.writer.flush()
         self.checkpoints.write(self.sim.state(), self.writer.sizes(), final=final)
         now = time.monotonic()
@@ -467,6 +537,8 @@ class Run:
                 self.signals = signals
                 return self._execute()
         finally:
+            if self.appender is not None:
+                self.appender.close()
             if self.writer is not None:
                 self.writer.close()
             self.lock.release()
@@ -499,6 +571,7 @@ class Run:
         self.ckpt_step, self.ckpt_wall = sim.step, time.monotonic()
         self.first_step = sim.step
         self._open_writer()
+        self.appender = Appender(self.writer)
         total = self.scene.run.steps
         reporter = Reporter(total, self.quiet, self.tty, self.status_every, self.echo, self.log)
         try:
@@ -606,6 +679,7 @@ class Run:
         else:  # the final checkpoint first: a file that says complete has it whole
             self._checkpoint("running", final=True)
             self._write_state(name)
+        self.appender.close()
         self.writer.close()
         return RunResult(name, summary or summary_of(sim, name), code, message, wall, stepping,
                          {"counters": sim.counters(), "builds": sim.neighbor_builds(),

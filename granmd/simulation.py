@@ -139,9 +139,15 @@ class Simulation:
         return rows
 
     def take_frames(self):
+        """The pending frames (step, time, x, v). The position and velocity buffers are handed
+        over whole and replaced by fresh ones: no copy, and the caller may keep them while the
+        kernel fills the new ones (the runner writes them in the background)."""
         c = self.kernel.slots.counter["frames_pending"]
         k = self.icnt[c]
-        out = (self.fstep[:k].copy(), self.ftime[:k].copy(), self.fx[:k].copy(), self.fv[:k].copy())
+        out = (self.fstep[:k].copy(), self.ftime[:k].copy(), self.fx[:k], self.fv[:k])
+        if k:
+            self.fx = np.empty_like(self.fx)
+            self.fv = np.empty_like(self.fv)
         self.icnt[c] = 0
         return out
 

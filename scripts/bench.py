@@ -37,7 +37,10 @@ def time_stepping(sc, steps: int, repeats: int, threads: int, warmup: int = 200)
     """Seconds for ``steps`` steps, ``repeats`` times, from one started state (after warm-up)."""
     sim = Simulation(sc, threads=threads)
     sim.start()
-    sim.advance(warmup)
+    while sim.step < warmup:
+        sim.advance(warmup)
+        sim.take_observables()
+        sim.take_frames()
     out = []
     for _ in range(repeats):
         end = sim.step + steps
@@ -227,32 +230,45 @@ def hand_written(n, density, steps, repeats) -> float:
 
 
 def table_output(args):
-    """What writing the file costs: `granmd run` at the seed's strides (positions, velocities
-    and observables every step) and at sparser ones, N ≥ 4096, density 0.7, γ = 100. The output
-    share is 1 − (kernel stepping) / (the run's step loop: stepping, copying the buffers out,
-    HDF5 writes, flushes, progress); start-up and the final checkpoint are outside both."""
+    """What writing the file costs: `granmd run`'s step loop (stepping, draining the buffers,
+    HDF5 writes in the background appender, flushes, progress; start-up and the final
+    checkpoint excluded) at the seed's strides (positions, velocities and observables every
+    step) and sparser ones, against the same run writing nothing but the last frame, N ≥ 4096,
+    density 0.7, γ = 100. Cost = loop(with output) / loop(without) − 1, medians; "kernel share"
+    is 1 − stepping/loop of the run with output (time the main thread spends outside the
+    kernel)."""
     import os
     import tempfile
 
     from granmd.runner import Run
 
     strides = [(1, 1), (10, 1), (100, 10)]
+
+    def loop(sc):
+        r = Run(sc, force=True, quiet=True).execute()
+        return r.extra["loop_seconds"], r.stepping_seconds
+
     with tempfile.TemporaryDirectory() as d:
+        out = os.path.join(d, "out.h5")
         for n in ([4096, 65536] if args.quick else [4096, 65536, 262144]):
             steps = int(max(50, min(2000, 4e7 / n)))
+            common = [f"run.steps={steps}", f"output.path='{out}'"]
+            quiet = scene_for(n, 0.7, 100.0, [f"output.steps_per_display={steps}",
+                                              f"output.observables_every={steps}", *common])
             for frames, obs in strides:
-                out = os.path.join(d, "out.h5")
                 sc = scene_for(n, 0.7, 100.0, [f"output.steps_per_display={frames}",
-                                               f"output.observables_every={obs}",
-                                               f"run.steps={steps}", f"output.path='{out}'"])
-                shares, mb = [], 0.0
-                for _ in range(args.repeats):
-                    r = Run(sc, force=True, quiet=True).execute()
-                    loop = r.extra["loop_seconds"]
-                    shares.append(1.0 - r.stepping_seconds / loop)
+                                               f"output.observables_every={obs}", *common])
+                with_out, without, outside = [], [], []
+                for _ in range(args.repeats):  # alternating, so drifts of the machine hit both
+                    lp, st = loop(sc)
+                    with_out.append(lp)
+                    outside.append(1.0 - st / lp)
                     mb = os.path.getsize(out) / 1e6
-                print(f"| {n} | {frames} | {obs} | {steps} | {mb:.0f} | "
-                      f"{100 * statistics.median(shares):.1f} % |", flush=True)
+                    without.append(loop(quiet)[0])
+                a, b = statistics.median(with_out), statistics.median(without)
+                print(f"| {n} | {frames} | {obs} | {steps} | {mb:.0f} | {a:.3f} s | {b:.3f} s | "
+                      f"{100 * (a / b - 1):+.1f} % | {100 * statistics.median(outside):.1f} % |",
+                      flush=True)
 
 
 def main():
@@ -279,8 +295,8 @@ def main():
         table_effects(args)
         print()
     if args.only in (None, "output"):
-        print("| N | frames every | observables every | steps | file MB | output share of the "
-              "step loop |\n|---|---|---|---|---|---|")
+        print("| N | frames every | observables every | steps | file MB | step loop | without "
+              "output | output cost | outside the kernel |\n|---|---|---|---|---|---|---|---|---|")
         table_output(args)
 
 

@@ -95,3 +95,20 @@ def test_overlapping_initial_file_refused(tmp_path):
         f[layout.VELOCITY + "/value"] = np.zeros((1, 3, 2))
     with pytest.raises(InputFileError, match="grains 0 and 1 are 0.5σ apart"):
         Simulation(scene("system.n_particles=3", f"initial.file='{p}'"))
+
+
+def test_advancing_without_draining_stops_at_a_full_buffer():
+    """A caller that does not take the frames gets FRAMES_FULL again, without a step and
+    without writing past the buffer."""
+    from granmd import engine
+    from granmd.simulation import Simulation
+
+    sim = Simulation(scene("output.steps_per_display=1", "system.n_particles=64"), threads=1)
+    sim.start()
+    sim.take_frames()
+    cap = sim.fx.shape[0]
+    assert sim.advance(10 * cap) == engine.FRAMES_FULL and sim.step == cap
+    assert sim.advance(10 * cap) == engine.FRAMES_FULL and sim.step == cap  # no step taken
+    step, _, x, _ = sim.take_frames()
+    assert len(step) == cap and step[-1] == cap
+    assert sim.advance(sim.step + 5) == engine.END and sim.step == cap + 5
