@@ -36,6 +36,36 @@ def make_builder(displacement, periodic: bool, parallel: bool = False):
     """Return ``build(x, lx, ly, r_list, nbr, nnb, nlow) -> nbr`` and
     ``sort_by_cell(x, v, ids, lx, ly, r_list)`` for one boundary kind."""
 
+    @jit(inline="always")
+    def stencil_cell(cx, cy, o, ncx, ncy):
+        """Cell o (0…8, rows of offsets −1, 0, 1 in y, then x) around cell (cx, cy), or −1 when it
+        lies outside a closed box or repeats the centre of a one-cell periodic dimension."""
+        oy = o // 3 - 1
+        ox = o % 3 - 1
+        ky = cy + oy
+        if ncy == 1:
+            if oy != 0:
+                return -1
+        elif periodic:
+            if ky < 0:
+                ky += ncy
+            elif ky >= ncy:
+                ky -= ncy
+        elif ky < 0 or ky >= ncy:
+            return -1
+        kx = cx + ox
+        if ncx == 1:
+            if ox != 0:
+                return -1
+        elif periodic:
+            if kx < 0:
+                kx += ncx
+            elif kx >= ncx:
+                kx -= ncx
+        elif kx < 0 or kx >= ncx:
+            return -1
+        return ky * ncx + kx
+
     @jit
     def fill(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, ncx, ncy, wx, wy):
         n = x.shape[0]
@@ -47,31 +77,9 @@ def make_builder(displacement, periodic: bool, parallel: bool = False):
             xj, yj = x[j, 0], x[j, 1]
             cx = min(max(int(xj / wx), 0), ncx - 1)
             cy = min(max(int(yj / wy), 0), ncy - 1)
-            for oy in range(-1, 2):
-                ky = cy + oy
-                if ncy == 1:
-                    if oy != 0:
-                        continue
-                elif periodic:
-                    if ky < 0:
-                        ky += ncy
-                    elif ky >= ncy:
-                        ky -= ncy
-                elif ky < 0 or ky >= ncy:
-                    continue
-                for ox in range(-1, 2):
-                    kx = cx + ox
-                    if ncx == 1:
-                        if ox != 0:
-                            continue
-                    elif periodic:
-                        if kx < 0:
-                            kx += ncx
-                        elif kx >= ncx:
-                            kx -= ncx
-                    elif kx < 0 or kx >= ncx:
-                        continue
-                    c = ky * ncx + kx
+            for o in range(9):
+                c = stencil_cell(cx, cy, o, ncx, ncy)
+                if c >= 0:
                     for p in range(cell_start[c], cell_start[c + 1]):
                         i = order[p]
                         if i <= j:
@@ -100,31 +108,9 @@ def make_builder(displacement, periodic: bool, parallel: bool = False):
             cx = min(max(int(xi / wx), 0), ncx - 1)
             cy = min(max(int(yi / wy), 0), ncy - 1)
             m = 0
-            for oy in range(-1, 2):
-                ky = cy + oy
-                if ncy == 1:
-                    if oy != 0:
-                        continue
-                elif periodic:
-                    if ky < 0:
-                        ky += ncy
-                    elif ky >= ncy:
-                        ky -= ncy
-                elif ky < 0 or ky >= ncy:
-                    continue
-                for ox in range(-1, 2):
-                    kx = cx + ox
-                    if ncx == 1:
-                        if ox != 0:
-                            continue
-                    elif periodic:
-                        if kx < 0:
-                            kx += ncx
-                        elif kx >= ncx:
-                            kx -= ncx
-                    elif kx < 0 or kx >= ncx:
-                        continue
-                    c = ky * ncx + kx
+            for o in range(9):
+                c = stencil_cell(cx, cy, o, ncx, ncy)
+                if c >= 0:
                     for p in range(cell_start[c], cell_start[c + 1]):
                         j = order[p]
                         if j == i:

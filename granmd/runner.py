@@ -306,8 +306,7 @@ class Appender:
 
     DEPTH = 2
 
-    def __init__(self, writer: H5MDWriter):
-        self.writer = writer
+    def __init__(self):
         self.jobs: queue.Queue = queue.Queue(maxsize=self.DEPTH)
         self.error: BaseException | None = None
         self.thread = threading.Thread(target=self._work, name="granmd-appender", daemon=True)
@@ -368,6 +367,7 @@ class Run:
         self.log = log
         self.writer: H5MDWriter | None = None
         self.appender: Appender | None = None
+        self.frames_posted = 0  # frames handed to the writer since its last flush
         self.checkpoints: checkpoint.CheckpointWriter | None = None
         self.resume_from: checkpoint.Checkpoint | None = None
         self.done: dict | None = None  # the summary of a file that is already complete
@@ -480,7 +480,7 @@ class Run:
         self.writer.path = self.path
 
     def _drain(self, final: bool = False) -> None:
-        """Hand the kernel's buffers (copies) to the appender; flush every ``flush_every``
+        """Hand what the kernel's buffers hold to the appender; flush every ``flush_every``
         frames and at the end, after the appends before it are written."""
         sim, w = self.sim, self.writer
         rows = sim.take_observables()
@@ -500,7 +500,7 @@ class Run:
             append()
         else:
             self.appender.post(append)
-        self.frames_posted = getattr(self, "frames_posted", 0) + len(frames[0])
+        self.frames_posted += len(frames[0])
         if final or self.frames_posted >= self.scene.output.flush_every:
             self._sync()
             self._write_state("running")
@@ -571,7 +571,7 @@ class Run:
         self.ckpt_step, self.ckpt_wall = sim.step, time.monotonic()
         self.first_step = sim.step
         self._open_writer()
-        self.appender = Appender(self.writer)
+        self.appender = Appender()
         total = self.scene.run.steps
         reporter = Reporter(total, self.quiet, self.tty, self.status_every, self.echo, self.log)
         try:

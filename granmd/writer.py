@@ -127,7 +127,6 @@ class H5MDWriter:
         events = f.create_group(layout.EVENTS + "/temperature_reduction")
         for name, dt in (("step", np.int64), ("particle", np.int64), ("ke_before", np.float64)):
             events.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dt, chunks=(1024,))
-        self.frames_since_flush = 0
 
     @classmethod
     def reopen(cls, path: str, observables: list[str]) -> H5MDWriter:
@@ -140,7 +139,6 @@ class H5MDWriter:
                                             "velocity": layout.VELOCITY})
         self.observables = _Clocked.existing(f, {name: layout.observable(name)
                                                  for name in observables})
-        self.frames_since_flush = 0
         return self
 
     def sizes(self) -> dict[str, int]:
@@ -169,7 +167,6 @@ class H5MDWriter:
 
     def append_frames(self, step, time, x, v) -> None:
         self.frames.append(step, time, {"position": x, "velocity": v})
-        self.frames_since_flush += len(step)
 
     def append_observables(self, columns: dict[str, np.ndarray], step, time) -> None:
         self.observables.append(step, time, {
@@ -199,7 +196,6 @@ class H5MDWriter:
 
     def flush(self) -> None:
         self.file.flush()
-        self.frames_since_flush = 0
 
     def close(self) -> None:
         if self.file.id.valid:
