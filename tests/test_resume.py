@@ -271,6 +271,10 @@ def test_sigint_exits_130_and_a_second_sigint_stops_at_once(reference, work):
 def test_max_wall_pauses_before_the_limit_and_resume_goes_on(tmp_path):
     """Paused at whatever step this machine reaches before the limit (the run is far too long
     to end first), then resumed to 20 000 steps further; the reference has that length."""
+    warm = tmp_path / "warm"  # compile (or load) the kernel first: the limit is about pausing,
+    warm.mkdir()  # and a cold numba cache on a loaded machine can alone take longer than it
+    (warm / "scene.toml").write_text(LONG_SCENE)
+    assert granmd(warm, "--set", "run.steps=10").returncode == 0
     d = tmp_path / "run"
     d.mkdir()
     (d / "scene.toml").write_text(LONG_SCENE)
