@@ -37,32 +37,28 @@ def make_builder(displacement, periodic: bool, parallel: bool = False):
     ``sort_by_cell(x, v, ids, lx, ly, r_list)`` for one boundary kind."""
 
     @jit(inline="always")
+    def axis_cell(k, o, nc):
+        """Along one axis, the cell k = c + o next to cell c, or −1 when it lies outside a closed
+        box or repeats the centre of a one-cell periodic dimension."""
+        if nc == 1:
+            return 0 if o == 0 else -1
+        if periodic:
+            if k < 0:
+                return k + nc
+            if k >= nc:
+                return k - nc
+            return k
+        return k if 0 <= k < nc else -1
+
+    @jit(inline="always")
     def stencil_cell(cx, cy, o, ncx, ncy):
-        """Cell o (0…8, rows of offsets −1, 0, 1 in y, then x) around cell (cx, cy), or −1 when it
-        lies outside a closed box or repeats the centre of a one-cell periodic dimension."""
+        """Cell o (0…8: offsets −1, 0, 1 in y, within each −1, 0, 1 in x) around cell (cx, cy),
+        or −1 (see axis_cell)."""
         oy = o // 3 - 1
         ox = o % 3 - 1
-        ky = cy + oy
-        if ncy == 1:
-            if oy != 0:
-                return -1
-        elif periodic:
-            if ky < 0:
-                ky += ncy
-            elif ky >= ncy:
-                ky -= ncy
-        elif ky < 0 or ky >= ncy:
-            return -1
-        kx = cx + ox
-        if ncx == 1:
-            if ox != 0:
-                return -1
-        elif periodic:
-            if kx < 0:
-                kx += ncx
-            elif kx >= ncx:
-                kx -= ncx
-        elif kx < 0 or kx >= ncx:
+        ky = axis_cell(cy + oy, oy, ncy)
+        kx = axis_cell(cx + ox, ox, ncx)
+        if ky < 0 or kx < 0:
             return -1
         return ky * ncx + kx
 

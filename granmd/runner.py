@@ -502,8 +502,7 @@ class Run:
             self.appender.post(append)
         self.frames_posted += len(frames[0])
         if final or self.frames_posted >= self.scene.output.flush_every:
-            self._sync()
-            self._write_state("running")
+            self._write_state("running")  # after every posted append (it syncs)
             w.flush()
             self.frames_posted = 0
 

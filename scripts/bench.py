@@ -33,24 +33,30 @@ def scene_for(n: int, density: float, gamma: float, extra=()):
         "output.observables_every=1000000000", "run.steps=1000000000", *extra])
 
 
+def advance_drained(sim, end: int) -> None:
+    """Advance ``sim`` to step ``end``, emptying its buffers after each chunk (nothing is
+    written); a fault raises."""
+    from granmd.engine import STATUS_NAMES
+
+    while sim.step < end:
+        status = sim.advance(end)
+        if status >= 10:
+            raise RuntimeError(f"granmd fault at step {sim.step}: {STATUS_NAMES[status]}")
+        sim.take_observables()
+        sim.take_frames()
+        sim.take_events()
+
+
 def time_stepping(sc, steps: int, repeats: int, threads: int, warmup: int = 200) -> list[float]:
     """Seconds for ``steps`` steps, ``repeats`` times, from one started state (after warm-up)."""
     sim = Simulation(sc, threads=threads)
     sim.start()
-    while sim.step < warmup:
-        sim.advance(warmup)
-        sim.take_observables()
-        sim.take_frames()
+    advance_drained(sim, warmup)
     out = []
     for _ in range(repeats):
         end = sim.step + steps
         t0 = time.perf_counter()
-        while sim.step < end:
-            status = sim.advance(end)
-            if status >= 10:
-                raise RuntimeError(f"fault {status} in benchmark scene")
-            sim.take_observables()
-            sim.take_frames()
+        advance_drained(sim, end)
         out.append(time.perf_counter() - t0)
     return out
 

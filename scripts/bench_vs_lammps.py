@@ -113,31 +113,20 @@ def initial_state(case: Case):
     return lref.wca_scene(case.n, case.density, SEED)
 
 
-def _advance(sim, end):
-    from granmd.engine import STATUS_NAMES
-
-    while sim.step < end:
-        status = sim.advance(end)
-        if status >= 10:
-            raise RuntimeError(f"granmd fault at step {sim.step}: {STATUS_NAMES[status]}")
-        sim.take_observables()
-        sim.take_frames()
-        sim.take_events()
-
-
 def run_granmd(scene, x, v, steps, threads, warmup=WARMUP, parallel=None):
     """A fresh Simulation from (x, v): ``warmup`` untimed steps, then ``steps`` timed ones.
     ``parallel`` None: granmd's own choice (the parallel kernel from PARALLEL_FROM grains)."""
+    from bench import advance_drained
     from granmd.scene import InitialState
     from granmd.simulation import Simulation
 
     sim = Simulation(scene, threads=threads, initial=InitialState(x, v, "file"),
                      parallel=parallel)
     sim.start()  # compiles or loads the kernel
-    _advance(sim, warmup)
+    advance_drained(sim, warmup)
     b0 = sum(sim.neighbor_builds().values())
     t0 = time.perf_counter()
-    _advance(sim, warmup + steps)
+    advance_drained(sim, warmup + steps)
     wall = time.perf_counter() - t0
     return {"wall_seconds": wall, "neighbor_builds": sum(sim.neighbor_builds().values()) - b0,
             "positions": sim.positions(), "velocities": sim.velocities()}
