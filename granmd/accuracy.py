@@ -118,20 +118,22 @@ class Trajectory:
 
 @functools.cache
 def _missed_counter():
-    """A jitted ``count(fresh, nfresh, stale, nstale) -> (missed, total)``: the entries of a fresh
-    full list absent from the stale one (numba is imported only when a study runs)."""
+    """A jitted ``count(fresh, nfresh, nlow_fresh, stale, nstale, nlow_stale) -> (missed,
+    total)``: the pairs of a fresh list absent from the stale one. Each pair is counted once, in
+    the j > i part of row i (``nlow[i]:nnb[i]``), which serial (half) and parallel (full) rows
+    both hold (numba is imported only when a study runs)."""
     from numba import njit
 
     @njit(cache=True)
-    def count(fresh, nfresh, stale, nstale):
+    def count(fresh, nfresh, nlow_fresh, stale, nstale, nlow_stale):
         missed = 0
         total = 0
         for i in range(fresh.shape[0]):
-            for a in range(nfresh[i]):
+            for a in range(nlow_fresh[i], nfresh[i]):
                 j = fresh[i, a]
                 total += 1
                 found = False
-                for b in range(nstale[i]):
+                for b in range(nlow_stale[i], nstale[i]):
                     if stale[i, b] == j:
                         found = True
                         break
@@ -354,10 +356,11 @@ class AccuracyStudy:
                         kick += 1
                 elif what == "missed":
                     fresh = sim.kernel.build_list(sim.x, lx, ly, rc, fresh, nfresh, nlow_fresh)
-                    m, t = _missed_counter()(fresh, nfresh, sim.nbr, sim.nnb)
-                    tr.missed += m // 2
-                    tr.pairs += t // 2
-                    tr.worst_missed = max(tr.worst_missed, m // 2)
+                    m, t = _missed_counter()(fresh, nfresh, nlow_fresh, sim.nbr, sim.nnb,
+                                             sim.isc[2])
+                    tr.missed += m
+                    tr.pairs += t
+                    tr.worst_missed = max(tr.worst_missed, m)
                     tr.missed_samples += 1
         rows.append(sim.take_observables())
         tr.obs = np.concatenate(rows)

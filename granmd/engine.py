@@ -77,7 +77,7 @@ class Kernel:
     structure: tuple
     compute_forces: object = None
     build_list: object = None
-    sort_by_cell: object = None
+    sort_and_build: object = None
 
     def pack_params(self, scene, extra: dict) -> np.ndarray:
         values = dict(extra)
@@ -264,7 +264,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
     relocate = relocators[0] if relocators else _no_relocate
 
     displacement, wrap = make_space(periodic)
-    build_list, sort_by_cell = make_builder(displacement, periodic, parallel)
+    build_list, sort_and_build = make_builder(displacement, periodic, parallel)
     SORT = sorts(scene)
 
     P_LX, P_LY, P_DT, P_RC2, P_RL = P["lx"], P["ly"], P["dt"], P["rc2"], P["r_list"]
@@ -571,8 +571,9 @@ def _build(scene, parallel: bool, key) -> Kernel:
              fx, fv):
         """State at step 0: list, forces, the first observation and frame."""
         if SORT:
-            sort_by_cell(x, v, ids, prm[P_LX], prm[P_LY], prm[P_RL])
-        nbr = build_list(x, prm[P_LX], prm[P_LY], prm[P_RL], nbr, nnb, isc[2])
+            nbr = sort_and_build(x, v, ids, prm[P_LX], prm[P_LY], prm[P_RL], nbr, nnb, isc[2])
+        else:
+            nbr = build_list(x, prm[P_LX], prm[P_LY], prm[P_RL], nbr, nnb, isc[2])
         xb[:] = x
         compute_forces(x, v, f, fd, sc[0], sc[2], isc[0], nbr, nnb, isc[2], prm)
         half_kick(v, f, fd, sc[1], sc[2], prm, 0.0)  # v unchanged; fills the grains' dt limits
@@ -647,8 +648,9 @@ def _build(scene, parallel: bool, key) -> Kernel:
                 rebuild = False
             if rebuild:
                 if SORT:
-                    sort_by_cell(x, v, ids, lx, ly, prm[P_RL])
-                nbr = build_list(x, lx, ly, prm[P_RL], nbr, nnb, nlow)
+                    nbr = sort_and_build(x, v, ids, lx, ly, prm[P_RL], nbr, nnb, nlow)
+                else:
+                    nbr = build_list(x, lx, ly, prm[P_RL], nbr, nnb, nlow)
                 xb[:] = x
                 icnt[C_SINCE] = 0
             # 5-6. forces at x(n+1), v(n+1/2); second half kick
@@ -702,4 +704,4 @@ def _build(scene, parallel: bool, key) -> Kernel:
 
     return Kernel(effects=effects, slots=slots, init=init, run_chunk=run_chunk, structure=key,
                   compute_forces=compute_forces, build_list=build_list,
-                  sort_by_cell=sort_by_cell)
+                  sort_and_build=sort_and_build)

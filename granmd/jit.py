@@ -27,7 +27,11 @@ def _describe(value) -> str:
 
 
 def jit(fn=None, **options):
-    """``njit(cache=True, **options)`` with a deterministic identity (see module docstring)."""
+    """``njit(cache=True, error_model="numpy", **options)`` with a deterministic identity (see
+    module docstring). The numpy error model: a float division by zero gives ±inf or NaN (which
+    the engine's guards catch) instead of a per-division check that raises inside the kernel."""
+
+    options = {"error_model": "numpy", **options}
 
     def wrap(f):
         cells = dict(zip(f.__code__.co_freevars, f.__closure__ or ()))

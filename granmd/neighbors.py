@@ -1,29 +1,32 @@
 """Verlet neighbour list built in O(N) from a cell list, ordered so that its sums do not
 depend on the number of threads.
 
-Every grain lists every other grain within r_list = radius_factor·r_c. The list is rebuilt every
+The list holds the pairs closer than r_list = radius_factor·r_c. It is rebuilt every
 ``interval`` steps and whenever the largest displacement since the last build exceeds half the
 skin r_list − r_c: two grains can then have closed the skin between them, so no interacting
 pair is ever missed (Allen & Tildesley §5.3).
 
-Order: the row of grain i holds first its neighbours k < i in ascending order, then its
-neighbours j > i (in cell order). The serial force loop walks only the j > i part and applies
-Newton's third law (half the pair work); the parallel loop walks whole rows, each grain summing
-its own force. Both add the same pair terms to each grain in the same order — the serial loop's
-outer index ascends, which is the order of the k < i part — so serial and parallel runs agree
-bit for bit. The builder visits each candidate pair once (i > j) and appends j to row i and i to
-row j; with the outer loop ascending, each row's k < i part comes out ascending, and it is
-complete when the outer loop reaches i: its length there is stored in ``nlow[i]``, where the
-serial loop starts.
+Rows. The parallel kernel needs full rows (each grain sums its own force): row i holds first
+its neighbours k < i in ascending order, then its neighbours j > i in stencil order, and
+``nlow[i]`` is where the second part starts (``gather``). The serial kernel walks only the
+j > i part and applies Newton's third law, so the serial builder (``fill``) writes only that
+part (``nlow = 0``), in the same stencil order. Both kernels then add the same pair terms to
+each grain in the same order — the serial loop's outer index ascends, which is the order of the
+k < i part — so serial and parallel runs agree bit for bit.
+
+Stencil. Cells have side ≥ r_list and are numbered row by row; the counting sort puts each
+cell's grains in one contiguous range of ``order``, so the three cells of a stencil row are one
+range (two at a periodic edge in x). Each grain scans its three rows (−1, 0, +1 in y); a periodic
+dimension with fewer than three cells is one cell, so no cell is visited twice.
 
 Locality: from ``neighbors.sort_from`` grains on, the engine reorders the grains in memory by
-cell before each build (``sort_by_cell``, as LAMMPS's ``atom_modify sort`` does), so a cell's
-grains and most of their neighbours sit together in memory; ``ids`` keeps each grain's original
+cell at each build (``sort_and_build``, as LAMMPS's ``atom_modify sort`` does), so a cell's
+grains and most of their neighbours sit together in memory, and the serial builder skips the
+grains below j in each range without looking at them; ``ids`` keeps each grain's original
 index, and everything written (frames, events, the grain named by a fault) uses it.
 
-Cells have side ≥ r_list; a periodic dimension with fewer than three cells is one cell, so no
-cell is visited twice. The list is a 2-D array ``nbr[i, :nnb[i]]``; when a grain has more
-neighbours than the array holds, the builder allocates a wider one and returns it.
+The list is a 2-D array ``nbr[i, :nnb[i]]``; when a row outgrows it, the builder allocates a
+wider one and builds again.
 """
 
 import numpy as np
@@ -34,12 +37,13 @@ from granmd.jit import jit
 
 def make_builder(displacement, periodic: bool, parallel: bool = False):
     """Return ``build(x, lx, ly, r_list, nbr, nnb, nlow) -> nbr`` and
-    ``sort_by_cell(x, v, ids, lx, ly, r_list)`` for one boundary kind."""
+    ``sort_and_build(x, v, ids, lx, ly, r_list, nbr, nnb, nlow) -> nbr`` for one boundary
+    kind."""
 
     @jit(inline="always")
-    def axis_cell(k, o, nc):
-        """Along one axis, the cell k = c + o next to cell c, or −1 when it lies outside a closed
-        box or repeats the centre of a one-cell periodic dimension."""
+    def row_cell(k, o, nc):
+        """Along y, the row k = c + o next to row c, or −1 when it lies outside a closed box or
+        repeats the centre of a one-row periodic dimension."""
         if nc == 1:
             return 0 if o == 0 else -1
         if periodic:
@@ -51,74 +55,105 @@ def make_builder(displacement, periodic: bool, parallel: bool = False):
         return k if 0 <= k < nc else -1
 
     @jit(inline="always")
-    def stencil_cell(cx, cy, o, ncx, ncy):
-        """Cell o (0…8: offsets −1, 0, 1 in y, within each −1, 0, 1 in x) around cell (cx, cy),
-        or −1 (see axis_cell)."""
-        oy = o // 3 - 1
-        ox = o % 3 - 1
-        ky = axis_cell(cy + oy, oy, ncy)
-        kx = axis_cell(cx + ox, ox, ncx)
-        if ky < 0 or kx < 0:
-            return -1
-        return ky * ncx + kx
+    def column_runs(cx, nc):
+        """Along x, the columns cx − 1, cx, cx + 1 (in that order, the ones that exist) as two
+        runs of adjacent columns a0…b0 then a1…b1 (b1 < a1: none): cell-sorted grains of a run
+        lie in one contiguous range, so a stencil row is one or two loops instead of three."""
+        if periodic:
+            if nc == 1:
+                return 0, 0, 1, 0
+            if cx == 0:
+                return nc - 1, nc - 1, 0, 1
+            if cx == nc - 1:
+                return nc - 2, nc - 1, 0, 0
+            return cx - 1, cx + 1, 1, 0
+        return max(cx - 1, 0), min(cx + 1, nc - 1), 1, 0
+
+    @jit(inline="always")
+    def upper_run(j, xj, yj, p0, p1, a, x, lx, ly, r_list2, nbr, order, last):
+        """fill's inner loop over the cell-sorted positions p0…p1 − 1: the grains i > j within
+        r_list, appended to row j from its length a; returns the new length. Branch-free: every
+        candidate is written at the row's end and kept by advancing the length (a row that
+        outgrows the array only overwrites its last column; the caller then widens the list)."""
+        for p in range(p0, p1):
+            i = order[p]
+            dx, dy = displacement(x[i, 0], x[i, 1], xj, yj, lx, ly)
+            keep = (i > j) & (dx * dx + dy * dy < r_list2)
+            nbr[j, min(a, last)] = i
+            a += keep
+        return a
 
     @jit
-    def fill(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, ncx, ncy, wx, wy):
+    def fill(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, cell_of, ncx, ncy,
+             identity):
+        """Serial rows: only the j > i part of each row (the part the serial force loop walks),
+        in the order gather finds it; nlow = 0. ``identity``: the grains are stored in cell order
+        (order[p] = p), so a run's grains below j are skipped without being looked at."""
         n = x.shape[0]
-        cap = nbr.shape[1]
-        for i in range(n):
-            nnb[i] = 0
+        last = nbr.shape[1] - 1
         for j in range(n):
-            nlow[j] = nnb[j]
+            nlow[j] = 0
             xj, yj = x[j, 0], x[j, 1]
-            cx = min(max(int(xj / wx), 0), ncx - 1)
-            cy = min(max(int(yj / wy), 0), ncy - 1)
-            for o in range(9):
-                c = stencil_cell(cx, cy, o, ncx, ncy)
-                if c >= 0:
-                    for p in range(cell_start[c], cell_start[c + 1]):
-                        i = order[p]
-                        if i <= j:
-                            continue
-                        dx, dy = displacement(x[i, 0], x[i, 1], xj, yj, lx, ly)
-                        if dx * dx + dy * dy < r_list2:
-                            a = nnb[j]
-                            if a < cap:
-                                nbr[j, a] = i
-                            nnb[j] = a + 1
-                            b = nnb[i]
-                            if b < cap:
-                                nbr[i, b] = j
-                            nnb[i] = b + 1
+            c = cell_of[j]
+            cy = c // ncx
+            a0, b0, a1, b1 = column_runs(c - cy * ncx, ncx)
+            lo = j + 1 if identity else 0
+            a = 0
+            for oy in range(-1, 2):
+                ky = row_cell(cy + oy, oy, ncy)
+                if ky < 0:
+                    continue
+                base = ky * ncx
+                a = upper_run(j, xj, yj, max(cell_start[base + a0], lo),
+                              cell_start[base + b0 + 1], a, x, lx, ly, r_list2, nbr, order, last)
+                if a1 <= b1:
+                    a = upper_run(j, xj, yj, max(cell_start[base + a1], lo),
+                                  cell_start[base + b1 + 1], a, x, lx, ly, r_list2, nbr, order,
+                                  last)
+            nnb[j] = a
+
+    @jit(inline="always")
+    def gather_run(i, xi, yi, p0, p1, m, x, lx, ly, r_list2, nbr, order, cap):
+        """gather's inner loop over p0…p1 − 1; returns the row length so far."""
+        for p in range(p0, p1):
+            j = order[p]
+            if j == i:
+                continue
+            if j > i:
+                dx, dy = displacement(x[j, 0], x[j, 1], xi, yi, lx, ly)
+            else:
+                dx, dy = displacement(xi, yi, x[j, 0], x[j, 1], lx, ly)
+            if dx * dx + dy * dy < r_list2:
+                if m < cap:
+                    nbr[i, m] = j
+                m += 1
+        return m
 
     @jit(parallel=True)
-    def gather(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, ncx, ncy, wx, wy):
-        """The same rows as ``fill``, each grain building its own (threads write only their own
-        rows): the cells around grain i are visited in fill's order, so the j > i entries come
-        in fill's order; the j < i entries are moved to the front in ascending order, the j > i
-        ones keeping theirs."""
+    def gather(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, cell_of, ncx, ncy,
+               identity):
+        """Full rows, each grain building its own (threads write only their own rows): the
+        cells around grain i are visited in fill's order, so the j > i entries come in fill's
+        order; the j < i entries are moved to the front in ascending order, the j > i ones
+        keeping theirs. (``identity`` is unused: a full row needs both sides of every range.)"""
         n = x.shape[0]
         cap = nbr.shape[1]
         for i in prange(n):
             xi, yi = x[i, 0], x[i, 1]
-            cx = min(max(int(xi / wx), 0), ncx - 1)
-            cy = min(max(int(yi / wy), 0), ncy - 1)
+            c = cell_of[i]
+            cy = c // ncx
+            a0, b0, a1, b1 = column_runs(c - cy * ncx, ncx)
             m = 0
-            for o in range(9):
-                c = stencil_cell(cx, cy, o, ncx, ncy)
-                if c >= 0:
-                    for p in range(cell_start[c], cell_start[c + 1]):
-                        j = order[p]
-                        if j == i:
-                            continue
-                        if j > i:
-                            dx, dy = displacement(x[j, 0], x[j, 1], xi, yi, lx, ly)
-                        else:
-                            dx, dy = displacement(xi, yi, x[j, 0], x[j, 1], lx, ly)
-                        if dx * dx + dy * dy < r_list2:
-                            if m < cap:
-                                nbr[i, m] = j
-                            m += 1
+            for oy in range(-1, 2):
+                ky = row_cell(cy + oy, oy, ncy)
+                if ky < 0:
+                    continue
+                base = ky * ncx
+                m = gather_run(i, xi, yi, cell_start[base + a0], cell_start[base + b0 + 1], m, x,
+                               lx, ly, r_list2, nbr, order, cap)
+                if a1 <= b1:
+                    m = gather_run(i, xi, yi, cell_start[base + a1], cell_start[base + b1 + 1], m,
+                                   x, lx, ly, r_list2, nbr, order, cap)
             nnb[i] = m
             if m > cap:
                 continue  # the caller widens the list and builds again
@@ -170,39 +205,55 @@ def make_builder(displacement, periodic: bool, parallel: bool = False):
             c = cell_of[i]
             order[fillp[c]] = i
             fillp[c] += 1
-        return order, cell_start, ncx, ncy, wx, wy
+        return order, cell_start, cell_of, ncx, ncy
 
     @jit
-    def sort_by_cell(x, v, ids, lx, ly, r_list):
+    def rows(x, lx, ly, r_list, nbr, nnb, nlow, order, cell_start, cell_of, ncx, ncy, identity):
+        """Fill the rows; widen the list and fill again when a row did not fit."""
+        n = x.shape[0]
+        r_list2 = r_list * r_list
+        fill_rows(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, cell_of, ncx, ncy,
+                  identity)
+        most = 0
+        for i in range(n):
+            most = max(most, nnb[i])
+        if most > nbr.shape[1]:
+            nbr = np.empty((n, most + most // 4 + 4), np.int32)
+            fill_rows(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, cell_of, ncx, ncy,
+                      identity)
+        return nbr
+
+    @jit
+    def build(x, lx, ly, r_list, nbr, nnb, nlow):
+        """The list for the grains as they are stored."""
+        order, cell_start, cell_of, ncx, ncy = cells(x, lx, ly, r_list)
+        return rows(x, lx, ly, r_list, nbr, nnb, nlow, order, cell_start, cell_of, ncx, ncy,
+                    False)
+
+    @jit
+    def sort_and_build(x, v, ids, lx, ly, r_list, nbr, nnb, nlow):
         """Reorder the grains in memory by cell (x, v and their original ids together), so that
-        grains near in space are near in memory; afterwards cell c holds a contiguous range."""
-        order = cells(x, lx, ly, r_list)[0]
+        grains near in space are near in memory, then build the list on that order (cell c then
+        holds the contiguous positions cell_start[c]…, and one counting sort serves both)."""
+        n = x.shape[0]
+        order, cell_start, cell_of, ncx, ncy = cells(x, lx, ly, r_list)
         xs = x.copy()
         vs = v.copy()
         si = ids.copy()
-        for p in range(x.shape[0]):
+        cs = cell_of.copy()
+        for p in range(n):
             i = order[p]
             x[p, 0] = xs[i, 0]
             x[p, 1] = xs[i, 1]
             v[p, 0] = vs[i, 0]
             v[p, 1] = vs[i, 1]
             ids[p] = si[i]
+            cell_of[p] = cs[i]
+            order[p] = p
+        return rows(x, lx, ly, r_list, nbr, nnb, nlow, order, cell_start, cell_of, ncx, ncy,
+                    True)
 
-    @jit
-    def build(x, lx, ly, r_list, nbr, nnb, nlow):
-        n = x.shape[0]
-        order, cell_start, ncx, ncy, wx, wy = cells(x, lx, ly, r_list)
-        r_list2 = r_list * r_list
-        fill_rows(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, ncx, ncy, wx, wy)
-        most = 0
-        for i in range(n):
-            most = max(most, nnb[i])
-        if most > nbr.shape[1]:
-            nbr = np.empty((n, most + most // 4 + 4), np.int32)
-            fill_rows(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, ncx, ncy, wx, wy)
-        return nbr
-
-    return build, sort_by_cell
+    return build, sort_and_build
 
 
 def initial_capacity(n: int, density: float, r_list: float) -> int:
