@@ -344,12 +344,14 @@ class AccuracyStudy:
                 break
             for what in events[step]:
                 if what == "x":
-                    tr.positions.append(sim.x.copy())
+                    tr.positions.append(sim.positions())  # original order: runs sort apart
                 elif what == "hist":
                     sim.hist[:] = 0
                 elif what == "kick":
+                    slot = np.empty(sim.n, np.int64)  # memory slot of each original grain
+                    slot[sim.ids] = np.arange(sim.n)
                     while kick < len(kick_steps) and kick_steps[kick] == step:
-                        i = self.kicks[0][kick]
+                        i = slot[self.kicks[0][kick]]
                         old = 0.5 * float(sim.v[i] @ sim.v[i])
                         sim.v[i] = self.kicks[1][kick]
                         tr.kick_energy[kick] = 0.5 * float(sim.v[i] @ sim.v[i]) - old

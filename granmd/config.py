@@ -66,7 +66,7 @@ class Neighbors(_Section):
                          seed="Find Neighbor Time (steps)", unit="steps", ge=1, le=1_000_000)
     radius_factor: float = _key(1.3, "neighbour-list radius in units of r_c (skin 0.3·r_c)",
                                 ge=1.0, le=10.0)
-    sort_from: int = _key(16384, "from this N on, the grains are reordered in memory by cell at "
+    sort_from: int = _key(1024, "from this N on, the grains are reordered in memory by cell at "
                                  "every list build, for locality (the output keeps the original "
                                  "order); 0: never", ge=0, le=10_000_000)
 

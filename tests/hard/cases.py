@@ -167,14 +167,15 @@ def displacements(x, i, j, lx, ly, periodic):
 def missed_pairs(sim: Simulation) -> int:
     """Pairs closer than r_c (brute force) that the kernel's current neighbour list lacks.
 
-    The list of grain i is ``nbr[i, :nnb[i]]`` (both directions are listed)."""
+    Pair (i, j), i < j, is listed when j is in the j > i part of row i,
+    ``nbr[i, nlow[i]:nnb[i]]`` (serial rows hold only that part, parallel rows both)."""
     sc = sim.scene
     pairs = close_pairs(sim.x, sc.system.lx, sc.system.ly, not sc.silo.enabled, sc.cutoff)
+    nlow = sim.isc[2]
     missed = 0
     for a, b in pairs:
-        row_a = sim.nbr[a, :sim.nnb[a]]
-        row_b = sim.nbr[b, :sim.nnb[b]]
-        if b not in row_a or a not in row_b:
+        i, j = min(a, b), max(a, b)
+        if j not in sim.nbr[i, nlow[i]:sim.nnb[i]]:
             missed += 1
     return missed
 
