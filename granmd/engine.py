@@ -37,7 +37,7 @@ from numba import prange
 from granmd.jit import jit
 
 from granmd.effects import Slots, enabled_effects
-from granmd.neighbors import make_builder
+from granmd.neighbors import make_builder, pair_array
 from granmd.space import make_space
 
 # --- status codes returned by a chunk -------------------------------------------------------
@@ -57,7 +57,7 @@ ENGINE_PARAMS = ("lx", "ly", "dt", "rc2", "r_list", "half_skin2", "interval", "o
 # --- integer counters and float accumulators the engine keeps -------------------------------
 ENGINE_COUNTERS = ("step", "since_build", "builds_interval", "builds_displacement",
                    "builds_forced", "slowed_steps", "time_ref_step", "obs_pending",
-                   "frames_pending", "fault_particle")
+                   "frames_pending", "fault_particle", "pairs")
 ENGINE_ACCUMULATORS = ("time_ref", "dt_current", "dissipated_work", "last_ke")
 
 #: Columns of one row of the observables buffer.
@@ -78,6 +78,7 @@ class Kernel:
     compute_forces: object = None
     build_list: object = None
     sort_and_build: object = None
+    pair_array: object = None
 
     def pack_params(self, scene, extra: dict) -> np.ndarray:
         values = dict(extra)
@@ -271,6 +272,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
     P_HS2, P_INT, P_OBS, P_FRAME = P["half_skin2"], P["interval"], P["obs_every"], P["frame_every"]
     P_STOP, P_JUMP, P_HW, P_HV = P["stop_temperature"], P["ke_jump_factor"], P["hist_width"], P["hist_vmin"]
     P_FLOOR = P["ke_floor"]
+    C_PAIRS = C["pairs"]
     C_STEP, C_SINCE, C_BI, C_BD, C_BF = (C["step"], C["since_build"], C["builds_interval"],
                                          C["builds_displacement"], C["builds_forced"])
     C_SLOW, C_TREF, C_OBS, C_FRAMES, C_FAULT = (C["slowed_steps"], C["time_ref_step"],
@@ -311,8 +313,9 @@ def _build(scene, parallel: bool, key) -> Kernel:
         pe[i] = 0.5 * u
 
     @jit(parallel=True)
-    def forces_full_rows(x, v, f, fd, pe, dtl, ncl, nbr, nnb, nlow, prm):
-        """Each grain sums its own row (threads write only their own grains)."""
+    def forces_full_rows(x, v, f, fd, pe, dtl, ncl, nbr, nnb, nlow, pairs, npairs, prm):
+        """Each grain sums its own row (threads write only their own grains; ``pairs`` is
+        unused)."""
         n = x.shape[0]
         lx = prm[P_LX]
         ly = prm[P_LY]
@@ -359,9 +362,11 @@ def _build(scene, parallel: bool, key) -> Kernel:
                 ncl[i] = nc
 
     @jit
-    def forces_half_rows(x, v, f, fd, pe, dtl, ncl, nbr, nnb, nlow, prm):
-        """Serial: each pair once (the j > i part of each row), Newton's third law. Every grain
-        receives the same terms in the same order as in forces_full_rows (see neighbors)."""
+    def forces_pairs(x, v, f, fd, pe, dtl, ncl, nbr, nnb, nlow, pairs, npairs, prm):
+        """Serial: each pair once, from the flat pair array (the j > i parts of the rows, row
+        after row), Newton's third law. Every grain receives the same terms in the same order
+        as in forces_full_rows (see neighbors): its own pairs (k, i) with k < i in ascending k,
+        then its row. f and fd hold the conservative and dissipative sums until the last pass."""
         n = x.shape[0]
         lx = prm[P_LX]
         ly = prm[P_LY]
@@ -377,58 +382,49 @@ def _build(scene, parallel: bool, key) -> Kernel:
                 dtl[i] = np.inf
             if HAS_FILTER:
                 ncl[i] = 0
-        for i in range(n):
-            xi = x[i, 0]
-            yi = x[i, 1]
-            vxi = v[i, 0]
-            vyi = v[i, 1]
-            fx = f[i, 0]
-            fy = f[i, 1]
-            gx = fd[i, 0] if HAS_DISSIPATION else 0.0
-            gy = fd[i, 1] if HAS_DISSIPATION else 0.0
-            u = pe[i]
-            lim = dtl[i] if HAS_PAIR_DT else np.inf
-            for k in range(nlow[i], nnb[i]):
-                j = nbr[i, k]
-                dx, dy = displacement(xi, yi, x[j, 0], x[j, 1], lx, ly)
-                r2 = dx * dx + dy * dy
-                inside = r2 < rc2
-                if BRANCHY and not inside:
-                    continue
-                m = 1.0 if inside else 0.0
-                dvx = vxi - v[j, 0]
-                dvy = vyi - v[j, 1]
-                if HAS_PAIR_DT:
-                    lp = pair_dt_limit(dx, dy, r2, dvx, dvy, prm)
-                    lim = min(lim, lp)
-                    dtl[j] = min(dtl[j], lp)
-                if HAS_FILTER:
-                    if pair_filter(dx, dy, prm):
-                        ncl[i] += 1
-                        ncl[j] += 1
-                        continue
-                ax, ay, au, adx, ady = pair(dx, dy, r2, dvx, dvy, prm)
-                ax *= m
-                ay *= m
-                au *= m
-                fx += ax
-                fy += ay
-                u += au
-                f[j, 0] += -ax
-                f[j, 1] += -ay
-                pe[j] += au
-                if HAS_DISSIPATION:
-                    adx *= m
-                    ady *= m
-                    gx += adx
-                    gy += ady
-                    fd[j, 0] += -adx
-                    fd[j, 1] += -ady
-            store_grain(i, xi, yi, fx, fy, gx, gy, u, f, fd, pe, prm)
+        for p in range(npairs):
+            i = pairs[p, 0]
+            j = pairs[p, 1]
+            dx, dy = displacement(x[i, 0], x[i, 1], x[j, 0], x[j, 1], lx, ly)
+            r2 = dx * dx + dy * dy
+            inside = r2 < rc2
+            if BRANCHY and not inside:
+                continue
+            m = 1.0 if inside else 0.0
+            dvx = v[i, 0] - v[j, 0]
+            dvy = v[i, 1] - v[j, 1]
             if HAS_PAIR_DT:
-                dtl[i] = lim
+                lp = pair_dt_limit(dx, dy, r2, dvx, dvy, prm)
+                dtl[i] = min(dtl[i], lp)
+                dtl[j] = min(dtl[j], lp)
+            if HAS_FILTER:
+                if pair_filter(dx, dy, prm):
+                    ncl[i] += 1
+                    ncl[j] += 1
+                    continue
+            ax, ay, au, adx, ady = pair(dx, dy, r2, dvx, dvy, prm)
+            ax *= m
+            ay *= m
+            au *= m
+            f[i, 0] += ax
+            f[i, 1] += ay
+            pe[i] += au
+            f[j, 0] += -ax
+            f[j, 1] += -ay
+            pe[j] += au
+            if HAS_DISSIPATION:
+                adx *= m
+                ady *= m
+                fd[i, 0] += adx
+                fd[i, 1] += ady
+                fd[j, 0] += -adx
+                fd[j, 1] += -ady
+        for i in range(n):
+            store_grain(i, x[i, 0], x[i, 1], f[i, 0], f[i, 1],
+                        fd[i, 0] if HAS_DISSIPATION else 0.0,
+                        fd[i, 1] if HAS_DISSIPATION else 0.0, pe[i], f, fd, pe, prm)
 
-    compute_forces = forces_full_rows if parallel else forces_half_rows
+    compute_forces = forces_full_rows if parallel else forces_pairs
 
     @jit
     def reduce_forces(dtl, ncl, prm, icnt):
@@ -512,52 +508,109 @@ def _build(scene, parallel: bool, key) -> Kernel:
             fv[k, :, :] = v
         icnt[C_FRAMES] = k + 1
 
-    @jit(parallel=parallel)
-    def kick_drift(x, v, f, fd, xb, d2, wd, flag, prm, dt):
-        """Half kick and drift, boundary, displacement since the last build; wd[i] is the work
-        the dissipative force removes in this half kick, −(dt/2)·F_d·(v_before + v_after)/2."""
-        n = x.shape[0]
+    @jit(inline="always")
+    def kick_drift_grain(i, x, v, f, fd, xb, prm, lx, ly, dt):
+        """Half kick and drift of grain i, boundary; returns its squared displacement since the
+        last build, its boundary flag (0 inside, 1 left through the aperture, 2 outside) and the
+        work the dissipative force removes in this half kick, −(dt/2)·F_d·(v_before + v_after)/2."""
+        h = 0.5 * dt
+        vx = v[i, 0] + h * f[i, 0]
+        vy = v[i, 1] + h * f[i, 1]
+        w = 0.0
+        if HAS_DISSIPATION:
+            w = -h * (fd[i, 0] * 0.5 * (v[i, 0] + vx) + fd[i, 1] * 0.5 * (v[i, 1] + vy))
+        px = x[i, 0] + dt * vx
+        py = x[i, 1] + dt * vy
+        px, py = wrap(px, py, lx, ly)
+        out = 0
+        if HAS_WALLS:
+            fc = f[i, 1] - fd[i, 1] if HAS_DISSIPATION else f[i, 1]
+            px, py, vx, vy, gone = wall(px, py, vx, vy, prm, lx, ly, dt, fc)
+            if gone:
+                out = 1
+        if out == 0 and not (0.0 <= px <= lx and 0.0 <= py <= ly):
+            out = 2
+        x[i, 0] = px
+        x[i, 1] = py
+        v[i, 0] = vx
+        v[i, 1] = vy
+        ddx, ddy = displacement(px, py, xb[i, 0], xb[i, 1], lx, ly)
+        return ddx * ddx + ddy * ddy, out, w
+
+    @jit(parallel=True)
+    def kick_drift_parallel(x, v, f, fd, xb, d2, wd, flag, prm, dt):
+        """kick_drift_grain for every grain; the per-grain results go to d2, flag and wd."""
         lx = prm[P_LX]
         ly = prm[P_LY]
-        h = 0.5 * dt
-        for i in prange(n):
-            vx = v[i, 0] + h * f[i, 0]
-            vy = v[i, 1] + h * f[i, 1]
-            if HAS_DISSIPATION:
-                wd[i] = -h * (fd[i, 0] * 0.5 * (v[i, 0] + vx) + fd[i, 1] * 0.5 * (v[i, 1] + vy))
-            px = x[i, 0] + dt * vx
-            py = x[i, 1] + dt * vy
-            px, py = wrap(px, py, lx, ly)
-            out = 0
-            if HAS_WALLS:
-                fc = f[i, 1] - fd[i, 1] if HAS_DISSIPATION else f[i, 1]
-                px, py, vx, vy, gone = wall(px, py, vx, vy, prm, lx, ly, dt, fc)
-                if gone:
-                    out = 1
-            if out == 0 and not (0.0 <= px <= lx and 0.0 <= py <= ly):
-                out = 2
-            x[i, 0] = px
-            x[i, 1] = py
-            v[i, 0] = vx
-            v[i, 1] = vy
-            flag[i] = out
-            ddx, ddy = displacement(px, py, xb[i, 0], xb[i, 1], lx, ly)
-            d2[i] = ddx * ddx + ddy * ddy
+        for i in prange(x.shape[0]):
+            d2[i], flag[i], wd[i] = kick_drift_grain(i, x, v, f, fd, xb, prm, lx, ly, dt)
 
-    @jit(parallel=parallel)
-    def half_kick(v, f, fd, wd, dtl, prm, dt):
-        """Second half kick (with its dissipated work in wd) and the grains' dt limits."""
-        h = 0.5 * dt
+    @jit
+    def first_bad(d2, flag):
+        """The largest squared displacement, and the first grain whose state is not finite
+        (kind FAULT_NONFINITE) or which is outside the box (FAULT_OUTSIDE); −1, 0 if none."""
+        most = 0.0
+        for i in range(d2.shape[0]):
+            if not (d2[i] < 1e300):
+                return most, i, FAULT_NONFINITE
+            if flag[i] == 2:
+                return most, i, FAULT_OUTSIDE
+            most = max(most, d2[i])
+        return most, -1, 0
+
+    @jit
+    def kick_drift_serial(x, v, f, fd, xb, d2, wd, flag, prm, dt):
+        """kick_drift_grain for every grain with the reductions done in the same pass: the
+        largest displacement, the first bad grain (as first_bad) and the dissipated work summed
+        in grain order (as total(wd)). Only flag is stored (the re-feed reads it)."""
+        lx = prm[P_LX]
+        ly = prm[P_LY]
+        most = 0.0
+        bad = -1
+        kind = 0
+        wsum = 0.0
+        for i in range(x.shape[0]):
+            d, out, w = kick_drift_grain(i, x, v, f, fd, xb, prm, lx, ly, dt)
+            if HAS_WALLS:
+                flag[i] = out
+            wsum += w
+            if bad < 0:
+                if not (d < 1e300):
+                    bad = i
+                    kind = FAULT_NONFINITE
+                elif out == 2:
+                    bad = i
+                    kind = FAULT_OUTSIDE
+                else:
+                    most = max(most, d)
+        return most, bad, kind, wsum
+
+    @jit(inline="always")
+    def half_kick_grain(i, v, f, fd, dtl, prm, h):
+        """Second half kick of grain i (returns its dissipated work) and its dt limit."""
+        vx = v[i, 0] + h * f[i, 0]
+        vy = v[i, 1] + h * f[i, 1]
+        w = 0.0
+        if HAS_DISSIPATION:
+            w = -h * (fd[i, 0] * 0.5 * (v[i, 0] + vx) + fd[i, 1] * 0.5 * (v[i, 1] + vy))
+        v[i, 0] = vx
+        v[i, 1] = vy
+        if HAS_PARTICLE_DT:
+            lim = particle_dt_limit(vx, vy, prm)
+            dtl[i] = min(dtl[i], lim) if HAS_PAIR_DT else lim
+        return w
+
+    @jit(parallel=True)
+    def half_kick_parallel(v, f, fd, wd, dtl, prm, dt):
         for i in prange(v.shape[0]):
-            vx = v[i, 0] + h * f[i, 0]
-            vy = v[i, 1] + h * f[i, 1]
-            if HAS_DISSIPATION:
-                wd[i] = -h * (fd[i, 0] * 0.5 * (v[i, 0] + vx) + fd[i, 1] * 0.5 * (v[i, 1] + vy))
-            v[i, 0] = vx
-            v[i, 1] = vy
-            if HAS_PARTICLE_DT:
-                lim = particle_dt_limit(vx, vy, prm)
-                dtl[i] = min(dtl[i], lim) if HAS_PAIR_DT else lim
+            wd[i] = half_kick_grain(i, v, f, fd, dtl, prm, 0.5 * dt)
+
+    @jit
+    def half_kick_serial(v, f, fd, wd, dtl, prm, dt):
+        wsum = 0.0
+        for i in range(v.shape[0]):
+            wsum += half_kick_grain(i, v, f, fd, dtl, prm, 0.5 * dt)
+        return wsum
 
     @jit
     def total(a):
@@ -567,25 +620,35 @@ def _build(scene, parallel: bool, key) -> Kernel:
         return s
 
     @jit
-    def init(x, v, ids, f, fd, xb, nbr, nnb, sc, isc, prm, icnt, facc, hist, obs, fstep, ftime,
-             fx, fv):
-        """State at step 0: list, forces, the first observation and frame."""
+    def relist(x, v, ids, nbr, nnb, nlow, pairs, prm, icnt):
+        """Build the neighbour list (sorting the grains first from ``neighbors.sort_from``) and,
+        for the serial kernel, its flat pair array; returns both (either may be widened)."""
         if SORT:
-            nbr = sort_and_build(x, v, ids, prm[P_LX], prm[P_LY], prm[P_RL], nbr, nnb, isc[2])
+            nbr = sort_and_build(x, v, ids, prm[P_LX], prm[P_LY], prm[P_RL], nbr, nnb, nlow)
         else:
-            nbr = build_list(x, prm[P_LX], prm[P_LY], prm[P_RL], nbr, nnb, isc[2])
+            nbr = build_list(x, prm[P_LX], prm[P_LY], prm[P_RL], nbr, nnb, nlow)
+        if not parallel:
+            pairs, icnt[C_PAIRS] = pair_array(nbr, nnb, nlow, pairs)
+        return nbr, pairs
+
+    @jit
+    def init(x, v, ids, f, fd, xb, nbr, nnb, pairs, sc, isc, prm, icnt, facc, hist, obs, fstep,
+             ftime, fx, fv):
+        """State at step 0: list, forces, the first observation and frame."""
+        nbr, pairs = relist(x, v, ids, nbr, nnb, isc[2], pairs, prm, icnt)
         xb[:] = x
-        compute_forces(x, v, f, fd, sc[0], sc[2], isc[0], nbr, nnb, isc[2], prm)
-        half_kick(v, f, fd, sc[1], sc[2], prm, 0.0)  # v unchanged; fills the grains' dt limits
+        compute_forces(x, v, f, fd, sc[0], sc[2], isc[0], nbr, nnb, isc[2], pairs, icnt[C_PAIRS],
+                       prm)
+        half_kick_serial(v, f, fd, sc[1], sc[2], prm, 0.0)  # v unchanged; fills the grains' dt limits
         lim = reduce_forces(sc[2], isc[0], prm, icnt)
         facc[A_DT] = min(prm[P_DT], lim)
         facc[A_LASTKE] = observe(x, v, sc[0], prm, icnt, facc, hist, obs)
         store_frame(x, v, ids, icnt, facc, fstep, ftime, fx, fv)
-        return nbr
+        return nbr, pairs
 
     @jit(nogil=True)  # the runner's appender writes the previous chunk meanwhile
-    def run_chunk(x, v, ids, f, fd, xb, nbr, nnb, sc, isc, prm, icnt, facc, rng, hist, events,
-                  obs, fstep, ftime, fx, fv, end_step):
+    def run_chunk(x, v, ids, f, fd, xb, nbr, nnb, pairs, sc, isc, prm, icnt, facc, rng, hist,
+                  events, obs, fstep, ftime, fx, fv, end_step):
         """Advance until ``end_step``, a full buffer, a stop condition or a fault."""
         n = x.shape[0]
         pe = sc[0]
@@ -603,26 +666,25 @@ def _build(scene, parallel: bool, key) -> Kernel:
         dt0 = prm[P_DT]
         while icnt[C_STEP] < end_step:
             if HAS_EVENTS and icnt[C_EVENTS] + n > events.shape[0]:
-                return EVENTS_FULL, nbr
+                return EVENTS_FULL, nbr, pairs
             if icnt[C_FRAMES] >= fx.shape[0]:  # not drained since it filled: step no further
-                return FRAMES_FULL, nbr
+                return FRAMES_FULL, nbr, pairs
             if icnt[C_OBS] >= obs.shape[0]:
-                return OBS_FULL, nbr
+                return OBS_FULL, nbr, pairs
             dt = facc[A_DT]
             # 1-2. half kick, drift, boundary
-            kick_drift(x, v, f, fd, xb, d2, wd, flag, prm, dt)
+            if parallel:
+                kick_drift_parallel(x, v, f, fd, xb, d2, wd, flag, prm, dt)
+                most, bad, kind = first_bad(d2, flag)
+                wsum = total(wd) if HAS_DISSIPATION else 0.0
+            else:
+                most, bad, kind, wsum = kick_drift_serial(x, v, f, fd, xb, d2, wd, flag, prm, dt)
             if HAS_DISSIPATION:
-                facc[A_DISS] += total(wd)
-            most = 0.0
+                facc[A_DISS] += wsum
+            if bad >= 0:
+                icnt[C_FAULT] = ids[bad]
+                return kind, nbr, pairs
             moved = False
-            for i in range(n):
-                if not (d2[i] < 1e300):
-                    icnt[C_FAULT] = ids[i]
-                    return FAULT_NONFINITE, nbr
-                if flag[i] == 2:
-                    icnt[C_FAULT] = ids[i]
-                    return FAULT_OUTSIDE, nbr
-                most = max(most, d2[i])
             # 3. re-feed grains that left through the aperture
             if HAS_REFEED:
                 for i in range(n):
@@ -630,7 +692,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
                         ok, du = relocate(i, x, prm, rng, lx, ly)
                         if not ok:
                             icnt[C_FAULT] = ids[i]
-                            return FAULT_REFEED, nbr
+                            return FAULT_REFEED, nbr, pairs
                         facc[A_REFEED] += du
                         icnt[C_EXIT] += 1
                         icnt[C_SILO] -= 1
@@ -647,17 +709,18 @@ def _build(scene, parallel: bool, key) -> Kernel:
             else:
                 rebuild = False
             if rebuild:
-                if SORT:
-                    nbr = sort_and_build(x, v, ids, lx, ly, prm[P_RL], nbr, nnb, nlow)
-                else:
-                    nbr = build_list(x, lx, ly, prm[P_RL], nbr, nnb, nlow)
+                nbr, pairs = relist(x, v, ids, nbr, nnb, nlow, pairs, prm, icnt)
                 xb[:] = x
                 icnt[C_SINCE] = 0
             # 5-6. forces at x(n+1), v(n+1/2); second half kick
-            compute_forces(x, v, f, fd, pe, dtl, ncl, nbr, nnb, nlow, prm)
-            half_kick(v, f, fd, wd, dtl, prm, dt)
+            compute_forces(x, v, f, fd, pe, dtl, ncl, nbr, nnb, nlow, pairs, icnt[C_PAIRS], prm)
+            if parallel:
+                half_kick_parallel(v, f, fd, wd, dtl, prm, dt)
+                wsum = total(wd) if HAS_DISSIPATION else 0.0
+            else:
+                wsum = half_kick_serial(v, f, fd, wd, dtl, prm, dt)
             if HAS_DISSIPATION:
-                facc[A_DISS] += total(wd)
+                facc[A_DISS] += wsum
             lim = reduce_forces(dtl, ncl, prm, icnt)
             # 7. end-of-step effects
             step = icnt[C_STEP] + 1
@@ -686,7 +749,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
                 ke = kinetic_energy(v)
                 if ke > prm[P_JUMP] * max(facc[A_LASTKE], prm[P_FLOOR]):
                     icnt[C_FAULT] = -1
-                    return FAULT_KE_JUMP, nbr
+                    return FAULT_KE_JUMP, nbr, pairs
                 facc[A_LASTKE] = ke
             if do_obs:
                 ke = observe(x, v, pe, prm, icnt, facc, hist, obs)
@@ -699,9 +762,9 @@ def _build(scene, parallel: bool, key) -> Kernel:
                 if status < 0 and icnt[C_FRAMES] == fx.shape[0]:
                     status = FRAMES_FULL
             if status >= 0:
-                return status, nbr
-        return END, nbr
+                return status, nbr, pairs
+        return END, nbr, pairs
 
     return Kernel(effects=effects, slots=slots, init=init, run_chunk=run_chunk, structure=key,
                   compute_forces=compute_forces, build_list=build_list,
-                  sort_and_build=sort_and_build)
+                  sort_and_build=sort_and_build, pair_array=None if parallel else pair_array)

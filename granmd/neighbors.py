@@ -259,3 +259,23 @@ def make_builder(displacement, periodic: bool, parallel: bool = False):
 def initial_capacity(n: int, density: float, r_list: float) -> int:
     """Neighbours per grain to allocate at first: 1.5× the mean count in a disk of r_list, + 8."""
     return int(1.5 * density * np.pi * r_list**2) + 8
+
+
+@jit
+def pair_array(nbr, nnb, nlow, pairs):
+    """The j > i parts of the rows as one array of pairs (i, j), row after row: the serial force
+    loop walks it in one loop, without a loop (and a mispredicted exit) per grain. Returns the
+    array (widened when the pairs outgrow it) and the number of pairs."""
+    n = nnb.shape[0]
+    count = 0
+    for i in range(n):
+        count += nnb[i] - nlow[i]
+    if count > pairs.shape[0]:
+        pairs = np.empty((count + count // 4 + 16, 2), np.int32)
+    p = 0
+    for i in range(n):
+        for k in range(nlow[i], nnb[i]):
+            pairs[p, 0] = i
+            pairs[p, 1] = nbr[i, k]
+            p += 1
+    return pairs, count

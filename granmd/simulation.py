@@ -58,6 +58,7 @@ class Simulation:
         r_list = scene.neighbors.radius_factor * scene.cutoff
         self.nbr = np.zeros((n, initial_capacity(n, n / (s.lx * s.ly), r_list)), np.int32)
         self.nnb = np.zeros(n, np.int32)
+        self.pairs = np.zeros((0, 2), np.int32)  # the serial kernel's flat pair array (derived)
         self.sc = np.zeros((4, n))
         self.isc = np.zeros((3, n), np.int64)  # close-cutoff counts, boundary flags, nlow
         numbers = engine_numbers(scene)
@@ -103,9 +104,10 @@ class Simulation:
         compute F(0), record the step-0 observation and frame."""
         resolution.check_resolution(self.scene, self.v)
         k = self.kernel
-        self.nbr = k.init(self.x, self.v, self.ids, self.f, self.fd, self.xb, self.nbr, self.nnb, self.sc, self.isc,
-                          self.prm, self.icnt, self.facc, self.hist, self.obs, self.fstep,
-                          self.ftime, self.fx, self.fv)
+        self.nbr, self.pairs = k.init(
+            self.x, self.v, self.ids, self.f, self.fd, self.xb, self.nbr, self.nnb, self.pairs,
+            self.sc, self.isc, self.prm, self.icnt, self.facc, self.hist, self.obs, self.fstep,
+            self.ftime, self.fx, self.fv)
         self.advance(self.step)  # compiles (or loads) the step kernel now, not in the first chunk
         self.initial_temperature = float(self.obs[0, 2])
         frac = self.scene.run.stop_temperature_fraction
@@ -114,9 +116,9 @@ class Simulation:
 
     def advance(self, end_step: int) -> int:
         """Run the kernel until ``end_step`` or an earlier status; returns the status code."""
-        status, self.nbr = self.kernel.run_chunk(
-            self.x, self.v, self.ids, self.f, self.fd, self.xb, self.nbr, self.nnb, self.sc,
-            self.isc, self.prm, self.icnt, self.facc, self.rng, self.hist, self.events, self.obs, self.fstep,
+        status, self.nbr, self.pairs = self.kernel.run_chunk(
+            self.x, self.v, self.ids, self.f, self.fd, self.xb, self.nbr, self.nnb, self.pairs,
+            self.sc, self.isc, self.prm, self.icnt, self.facc, self.rng, self.hist, self.events, self.obs, self.fstep,
             self.ftime, self.fx, self.fv, end_step)
         return int(status)
 
@@ -128,8 +130,10 @@ class Simulation:
         self.nbr = k.build_list(self.x, self.prm[p["lx"]], self.prm[p["ly"]],
                                 self.prm[p["r_list"]], self.nbr, self.nnb, self.isc[2])
         self.xb[:] = self.x
+        self._flatten_pairs()
         k.compute_forces(self.x, self.v, self.f, self.fd, self.sc[0], self.sc[2], self.isc[0],
-                         self.nbr, self.nnb, self.isc[2], self.prm)
+                         self.nbr, self.nnb, self.isc[2], self.pairs, self.counter("pairs"),
+                         self.prm)
         return self.f.copy(), float(self.sc[0].sum()), self.fd.copy()
 
     def take_observables(self) -> np.ndarray:
@@ -209,8 +213,15 @@ class Simulation:
             raise InputFileError("checkpoint neighbour list does not match its row lengths")
         self.nbr = np.zeros((self.n, cap), np.int32)
         self.nbr[self._nbr_mask(cap)] = flat
+        self._flatten_pairs()
         self.initial_temperature = float(state["initial_temperature"])
         self.advance(self.step)  # compiles (or loads) the step kernel; advances no step
+
+    def _flatten_pairs(self) -> None:
+        """The serial kernel's pair array from the rows (it is derived, not saved)."""
+        if self.kernel.pair_array is not None:
+            self.pairs, count = self.kernel.pair_array(self.nbr, self.nnb, self.isc[2], self.pairs)
+            self.icnt[self.kernel.slots.counter["pairs"]] = count
 
     def positions(self) -> np.ndarray:
         """Positions in the grains' original order (memory order differs once they are sorted)."""
@@ -245,7 +256,7 @@ class Simulation:
     def counters(self) -> dict[str, int]:
         skip = {"step", "since_build", "builds_interval", "builds_displacement", "builds_forced",
                 "time_ref_step", "obs_pending", "frames_pending", "fault_particle",
-                "events_pending"}
+                "events_pending", "pairs"}
         if not any(hasattr(e, "pair_dt_limit") or hasattr(e, "particle_dt_limit")
                    for e in self.kernel.effects):
             skip.add("slowed_steps")
@@ -263,8 +274,8 @@ class Simulation:
                 "temperature": ke / self.n}
 
     def memory_bytes(self) -> int:
-        arrays = [self.x, self.v, self.ids, self.f, self.fd, self.xb, self.nbr, self.nnb, self.sc, self.isc,
-                  self.hist, self.events, self.obs, self.fstep, self.ftime, self.fx, self.fv]
+        arrays = [self.x, self.v, self.ids, self.f, self.fd, self.xb, self.nbr, self.nnb,
+                  self.pairs, self.sc, self.isc, self.hist, self.events, self.obs, self.fstep, self.ftime, self.fx, self.fv]
         return int(sum(a.nbytes for a in arrays))
 
 

@@ -164,11 +164,12 @@ def hand_written(n, density, steps, repeats) -> float:
     half_skin2 = (0.5 * (r_list - sc.cutoff)) ** 2
 
     @njit(cache=True)
-    def forces(x, v, f, nbr, nnb, gamma, rc2, lx, ly):
+    def forces(x, v, f, nbr, nnb, nlow, gamma, rc2, lx, ly):
+        f[:] = 0.0
         for i in range(x.shape[0]):
             fx = 0.0
             fy = 0.0
-            for k in range(nnb[i]):
+            for k in range(nlow[i], nnb[i]):  # the j > i part of row i: each pair once
                 j = nbr[i, k]
                 dx = x[i, 0] - x[j, 0]
                 dy = x[i, 1] - x[j, 1]
@@ -188,8 +189,10 @@ def hand_written(n, density, steps, repeats) -> float:
                     c = 24.0 * ir6 * (2.0 * ir6 - 1.0) * ir2 - gamma * vr * ir2
                     fx += c * dx
                     fy += c * dy
-            f[i, 0] = fx
-            f[i, 1] = fy
+                    f[j, 0] -= c * dx
+                    f[j, 1] -= c * dy
+            f[i, 0] += fx
+            f[i, 1] += fy
 
     @njit(cache=True)
     def run(x, v, f, xb, nbr, nnb, nlow, steps, dt, gamma, rc2, lx, ly, r_list, half_skin2):
@@ -219,7 +222,7 @@ def hand_written(n, density, steps, repeats) -> float:
                 nbr = build(x, lx, ly, r_list, nbr, nnb, nlow)
                 xb[:] = x
                 since = 0
-            forces(x, v, f, nbr, nnb, gamma, rc2, lx, ly)
+            forces(x, v, f, nbr, nnb, nlow, gamma, rc2, lx, ly)
             for i in range(x.shape[0]):
                 v[i, 0] += 0.5 * dt * f[i, 0]
                 v[i, 1] += 0.5 * dt * f[i, 1]
