@@ -110,8 +110,9 @@ def run(scene_file, overrides, output, force, resume, max_wall, log_file, quiet,
                      resume_hint=_resume_command(scene_file, overrides, output), log=log)
         if verbose and runner.sim is not None:
             say("effects: " + ", ".join(e.name for e in runner.sim.kernel.effects))
-            say(f"memory: {runner.sim.memory_bytes() / runner.sim.n:.0f} bytes per particle")
         result = runner.execute()
+        if verbose and runner.sim is not None:  # after the run: the pair array has its size
+            say(f"memory: {runner.sim.memory_bytes() / runner.sim.n:.0f} bytes per particle")
         path = scene.output.path
         show = say if not quiet else log
         if result.extra.get("already_complete"):

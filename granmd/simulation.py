@@ -19,10 +19,12 @@ from granmd.scene import engine_numbers, histogram_bins, initial_state
 
 #: Target size of the frame buffer; frames are copied out of the kernel when it fills.
 FRAME_BUFFER_BYTES = 8 << 20
-#: Grains from which ``threads`` > 1 selects the parallel kernel (measured: at N = 4096 two
-#: threads are 10 % slower than one at ρ = 0.16 and 10 % faster at ρ = 0.7; the parallel
-#: region costs microseconds per step, which small systems cannot repay).
-PARALLEL_FROM = 8192
+#: Grains from which ``threads`` > 1 selects the parallel kernel. Measured with
+#: scripts/bench_vs_lammps.py (README, Benchmarks): the serial kernel walks each pair once from
+#: its flat pair array, the parallel one walks full rows (each pair twice, once per thread's
+#: grain), so below 262 144 grains two threads were 0.9-1.5× the serial time (slower at
+#: ρ = 0.16 and at 16 384); from 262 144 on 0.75-1.09×.
+PARALLEL_FROM = 262144
 #: Rows of the observables buffer.
 OBS_BUFFER_ROWS = 8192
 
