@@ -118,22 +118,21 @@ class Trajectory:
 
 @functools.cache
 def _missed_counter():
-    """A jitted ``count(fresh, nfresh, nlow_fresh, stale, nstale, nlow_stale) -> (missed,
-    total)``: the pairs of a fresh list absent from the stale one. Each pair is counted once, in
-    the j > i part of row i (``nlow[i]:nnb[i]``), which serial (half) and parallel (full) rows
-    both hold (numba is imported only when a study runs)."""
+    """A jitted ``count(fresh, nfresh, stale, nstale) -> (missed, total)``: the pairs of a fresh
+    list absent from the stale one, each pair once (row i holds the pairs (i, j), j > i; numba
+    is imported only when a study runs)."""
     from numba import njit
 
     @njit(cache=True)
-    def count(fresh, nfresh, nlow_fresh, stale, nstale, nlow_stale):
+    def count(fresh, nfresh, stale, nstale):
         missed = 0
         total = 0
         for i in range(fresh.shape[0]):
-            for a in range(nlow_fresh[i], nfresh[i]):
+            for a in range(nfresh[i]):
                 j = fresh[i, a]
                 total += 1
                 found = False
-                for b in range(nlow_stale[i], nstale[i]):
+                for b in range(nstale[i]):
                     if stale[i, b] == j:
                         found = True
                         break
@@ -328,7 +327,6 @@ class AccuracyStudy:
         rows = [sim.take_observables()]
         fresh = np.zeros_like(sim.nbr)
         nfresh = np.zeros(sim.n, np.int32)
-        nlow_fresh = np.zeros(sim.n, np.int64)
         p = sim.kernel.slots.prm
         lx, ly, rc = sim.prm[p["lx"]], sim.prm[p["ly"]], math.sqrt(sim.prm[p["rc2"]])
         kick = 0
@@ -357,9 +355,8 @@ class AccuracyStudy:
                         tr.kick_energy[kick] = 0.5 * float(sim.v[i] @ sim.v[i]) - old
                         kick += 1
                 elif what == "missed":
-                    fresh = sim.kernel.build_list(sim.x, lx, ly, rc, fresh, nfresh, nlow_fresh)
-                    m, t = _missed_counter()(fresh, nfresh, nlow_fresh, sim.nbr, sim.nnb,
-                                             sim.isc[2])
+                    fresh = sim.kernel.build_list(sim.x, lx, ly, rc, fresh, nfresh)
+                    m, t = _missed_counter()(fresh, nfresh, sim.nbr, sim.nnb)
                     tr.missed += m
                     tr.pairs += t
                     tr.worst_missed = max(tr.worst_missed, m)

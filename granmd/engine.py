@@ -79,6 +79,8 @@ class Kernel:
     build_list: object = None
     sort_and_build: object = None
     pair_array: object = None
+    parallel: bool = False
+    terms_width: int = 5
 
     def pack_params(self, scene, extra: dict) -> np.ndarray:
         values = dict(extra)
@@ -312,19 +314,61 @@ def _build(scene, parallel: bool, key) -> Kernel:
             f[i, 1] = fy
         pe[i] = 0.5 * u
 
+    #: Columns of the parallel kernel's per-pair buffer: the pair term (F_x, F_y, U, F_d,x,
+    #: F_d,y) on the lower grain, then the pair's dt limit and whether the filter dropped it.
+    T_LIM = 5
+    T_FILT = 5 + HAS_PAIR_DT
+    TERMS_WIDTH = 5 + HAS_PAIR_DT + HAS_FILTER
+
     @jit(parallel=True)
-    def forces_full_rows(x, v, f, fd, pe, dtl, ncl, nbr, nnb, nlow, pairs, npairs, prm):
-        """Each grain sums its own row (threads write only their own grains; ``pairs`` is
-        unused)."""
+    def forces_pairs_parallel(x, v, f, fd, pe, dtl, ncl, pairs, npairs, links, terms, prm):
+        """Parallel: each pair's term once into ``terms`` (threads write only their own pairs),
+        then each grain sums the terms of its pairs in the order the serial loop adds them
+        (its pairs (k, i), k < i, in ascending pair index, then its row; see
+        neighbors.pair_array), so the sums equal the serial kernel's bit for bit whatever the
+        number of threads."""
         n = x.shape[0]
         lx = prm[P_LX]
         ly = prm[P_LY]
         rc2 = prm[P_RC2]
-        for i in prange(n):
-            xi = x[i, 0]
-            yi = x[i, 1]
-            vxi = v[i, 0]
-            vyi = v[i, 1]
+        for p in prange(npairs):
+            i = pairs[p, 0]
+            j = pairs[p, 1]
+            dx, dy = displacement(x[i, 0], x[i, 1], x[j, 0], x[j, 1], lx, ly)
+            r2 = dx * dx + dy * dy
+            inside = r2 < rc2
+            m = 1.0 if inside else 0.0
+            ax = 0.0
+            ay = 0.0
+            au = 0.0
+            adx = 0.0
+            ady = 0.0
+            lp = np.inf
+            dropped = 0.0
+            if inside or not BRANCHY:
+                dvx = v[i, 0] - v[j, 0]
+                dvy = v[i, 1] - v[j, 1]
+                if HAS_PAIR_DT:
+                    lp = pair_dt_limit(dx, dy, r2, dvx, dvy, prm)
+                if HAS_FILTER and pair_filter(dx, dy, prm):
+                    dropped = 1.0
+                else:
+                    ax, ay, au, adx, ady = pair(dx, dy, r2, dvx, dvy, prm)
+                    ax *= m
+                    ay *= m
+                    au *= m
+                    adx *= m
+                    ady *= m
+            terms[p, 0] = ax
+            terms[p, 1] = ay
+            terms[p, 2] = au
+            terms[p, 3] = adx
+            terms[p, 4] = ady
+            if HAS_PAIR_DT:
+                terms[p, T_LIM] = lp
+            if HAS_FILTER:
+                terms[p, T_FILT] = dropped
+        for g in prange(n):
             fx = 0.0
             fy = 0.0
             gx = 0.0
@@ -332,41 +376,41 @@ def _build(scene, parallel: bool, key) -> Kernel:
             u = 0.0
             lim = np.inf
             nc = 0
-            for k in range(nnb[i]):
-                j = nbr[i, k]
-                dx, dy = displacement(xi, yi, x[j, 0], x[j, 1], lx, ly)
-                r2 = dx * dx + dy * dy
-                inside = r2 < rc2
-                if BRANCHY and not inside:
-                    continue
-                m = 1.0 if inside else 0.0
-                dvx = vxi - v[j, 0]
-                dvy = vyi - v[j, 1]
-                if HAS_PAIR_DT:
-                    lim = min(lim, pair_dt_limit(dx, dy, r2, dvx, dvy, prm))
-                if HAS_FILTER:
-                    if pair_filter(dx, dy, prm):
-                        nc += 1
-                        continue
-                ax, ay, au, adx, ady = pair(dx, dy, r2, dvx, dvy, prm)
-                fx += m * ax
-                fy += m * ay
-                u += m * au
+            for q in range(links[1, g], links[1, g + 1]):
+                p = pairs[q, 2]
+                fx += -terms[p, 0]
+                fy += -terms[p, 1]
+                u += terms[p, 2]
                 if HAS_DISSIPATION:
-                    gx += m * adx
-                    gy += m * ady
-            store_grain(i, xi, yi, fx, fy, gx, gy, u, f, fd, pe, prm)
+                    gx += -terms[p, 3]
+                    gy += -terms[p, 4]
+                if HAS_PAIR_DT:
+                    lim = min(lim, terms[p, T_LIM])
+                if HAS_FILTER:
+                    nc += int(terms[p, T_FILT])
+            for p in range(links[0, g], links[0, g + 1]):
+                fx += terms[p, 0]
+                fy += terms[p, 1]
+                u += terms[p, 2]
+                if HAS_DISSIPATION:
+                    gx += terms[p, 3]
+                    gy += terms[p, 4]
+                if HAS_PAIR_DT:
+                    lim = min(lim, terms[p, T_LIM])
+                if HAS_FILTER:
+                    nc += int(terms[p, T_FILT])
+            store_grain(g, x[g, 0], x[g, 1], fx, fy, gx, gy, u, f, fd, pe, prm)
             if HAS_PAIR_DT:
-                dtl[i] = lim
+                dtl[g] = lim
             if HAS_FILTER:
-                ncl[i] = nc
+                ncl[g] = nc
 
     @jit
-    def forces_pairs(x, v, f, fd, pe, dtl, ncl, nbr, nnb, nlow, pairs, npairs, prm):
-        """Serial: each pair once, from the flat pair array (the j > i parts of the rows, row
-        after row), Newton's third law. Every grain receives the same terms in the same order
-        as in forces_full_rows (see neighbors): its own pairs (k, i) with k < i in ascending k,
-        then its row. f and fd hold the conservative and dissipative sums until the last pass."""
+    def forces_pairs(x, v, f, fd, pe, dtl, ncl, pairs, npairs, links, terms, prm):
+        """Serial: each pair once, from the flat pair array (the rows, row after row), Newton's
+        third law; every grain receives its pairs (k, i), k < i, in ascending pair index, then
+        its row. f and fd hold the conservative and dissipative sums until the last pass.
+        (``links`` and ``terms`` are the parallel kernel's.)"""
         n = x.shape[0]
         lx = prm[P_LX]
         ly = prm[P_LY]
@@ -424,7 +468,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
                         fd[i, 0] if HAS_DISSIPATION else 0.0,
                         fd[i, 1] if HAS_DISSIPATION else 0.0, pe[i], f, fd, pe, prm)
 
-    compute_forces = forces_full_rows if parallel else forces_pairs
+    compute_forces = forces_pairs_parallel if parallel else forces_pairs
 
     @jit
     def reduce_forces(dtl, ncl, prm, icnt):
@@ -620,35 +664,36 @@ def _build(scene, parallel: bool, key) -> Kernel:
         return s
 
     @jit
-    def relist(x, v, ids, nbr, nnb, nlow, pairs, prm, icnt):
-        """Build the neighbour list (sorting the grains first from ``neighbors.sort_from``) and,
-        for the serial kernel, its flat pair array; returns both (either may be widened)."""
+    def relist(x, v, ids, nbr, nnb, pairs, links, terms, prm, icnt):
+        """Build the neighbour list (sorting the grains first from ``neighbors.sort_from``) and
+        its flat pair array (with each grain's pairs, and a term buffer as long, for the
+        parallel kernel); returns nbr, pairs, terms (any may be widened)."""
         if SORT:
-            nbr = sort_and_build(x, v, ids, prm[P_LX], prm[P_LY], prm[P_RL], nbr, nnb, nlow)
+            nbr = sort_and_build(x, v, ids, prm[P_LX], prm[P_LY], prm[P_RL], nbr, nnb)
         else:
-            nbr = build_list(x, prm[P_LX], prm[P_LY], prm[P_RL], nbr, nnb, nlow)
-        if not parallel:
-            pairs, icnt[C_PAIRS] = pair_array(nbr, nnb, nlow, pairs)
-        return nbr, pairs
+            nbr = build_list(x, prm[P_LX], prm[P_LY], prm[P_RL], nbr, nnb)
+        pairs, icnt[C_PAIRS] = pair_array(nbr, nnb, pairs, links, parallel)
+        if parallel and terms.shape[0] < pairs.shape[0]:
+            terms = np.empty((pairs.shape[0], TERMS_WIDTH))
+        return nbr, pairs, terms
 
     @jit
-    def init(x, v, ids, f, fd, xb, nbr, nnb, pairs, sc, isc, prm, icnt, facc, hist, obs, fstep,
-             ftime, fx, fv):
+    def init(x, v, ids, f, fd, xb, nbr, nnb, pairs, links, terms, sc, isc, prm, icnt, facc, hist,
+             obs, fstep, ftime, fx, fv):
         """State at step 0: list, forces, the first observation and frame."""
-        nbr, pairs = relist(x, v, ids, nbr, nnb, isc[2], pairs, prm, icnt)
+        nbr, pairs, terms = relist(x, v, ids, nbr, nnb, pairs, links, terms, prm, icnt)
         xb[:] = x
-        compute_forces(x, v, f, fd, sc[0], sc[2], isc[0], nbr, nnb, isc[2], pairs, icnt[C_PAIRS],
-                       prm)
+        compute_forces(x, v, f, fd, sc[0], sc[2], isc[0], pairs, icnt[C_PAIRS], links, terms, prm)
         half_kick_serial(v, f, fd, sc[1], sc[2], prm, 0.0)  # v unchanged; fills the grains' dt limits
         lim = reduce_forces(sc[2], isc[0], prm, icnt)
         facc[A_DT] = min(prm[P_DT], lim)
         facc[A_LASTKE] = observe(x, v, sc[0], prm, icnt, facc, hist, obs)
         store_frame(x, v, ids, icnt, facc, fstep, ftime, fx, fv)
-        return nbr, pairs
+        return nbr, pairs, terms
 
     @jit(nogil=True)  # the runner's appender writes the previous chunk meanwhile
-    def run_chunk(x, v, ids, f, fd, xb, nbr, nnb, pairs, sc, isc, prm, icnt, facc, rng, hist,
-                  events, obs, fstep, ftime, fx, fv, end_step):
+    def run_chunk(x, v, ids, f, fd, xb, nbr, nnb, pairs, links, terms, sc, isc, prm, icnt, facc,
+                  rng, hist, events, obs, fstep, ftime, fx, fv, end_step):
         """Advance until ``end_step``, a full buffer, a stop condition or a fault."""
         n = x.shape[0]
         pe = sc[0]
@@ -657,7 +702,6 @@ def _build(scene, parallel: bool, key) -> Kernel:
         d2 = sc[3]
         ncl = isc[0]
         flag = isc[1]
-        nlow = isc[2]
         lx = prm[P_LX]
         ly = prm[P_LY]
         interval = int(prm[P_INT])
@@ -666,11 +710,11 @@ def _build(scene, parallel: bool, key) -> Kernel:
         dt0 = prm[P_DT]
         while icnt[C_STEP] < end_step:
             if HAS_EVENTS and icnt[C_EVENTS] + n > events.shape[0]:
-                return EVENTS_FULL, nbr, pairs
+                return EVENTS_FULL, nbr, pairs, terms
             if icnt[C_FRAMES] >= fx.shape[0]:  # not drained since it filled: step no further
-                return FRAMES_FULL, nbr, pairs
+                return FRAMES_FULL, nbr, pairs, terms
             if icnt[C_OBS] >= obs.shape[0]:
-                return OBS_FULL, nbr, pairs
+                return OBS_FULL, nbr, pairs, terms
             dt = facc[A_DT]
             # 1-2. half kick, drift, boundary
             if parallel:
@@ -683,7 +727,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
                 facc[A_DISS] += wsum
             if bad >= 0:
                 icnt[C_FAULT] = ids[bad]
-                return kind, nbr, pairs
+                return kind, nbr, pairs, terms
             moved = False
             # 3. re-feed grains that left through the aperture
             if HAS_REFEED:
@@ -692,7 +736,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
                         ok, du = relocate(i, x, prm, rng, lx, ly)
                         if not ok:
                             icnt[C_FAULT] = ids[i]
-                            return FAULT_REFEED, nbr, pairs
+                            return FAULT_REFEED, nbr, pairs, terms
                         facc[A_REFEED] += du
                         icnt[C_EXIT] += 1
                         icnt[C_SILO] -= 1
@@ -709,11 +753,11 @@ def _build(scene, parallel: bool, key) -> Kernel:
             else:
                 rebuild = False
             if rebuild:
-                nbr, pairs = relist(x, v, ids, nbr, nnb, nlow, pairs, prm, icnt)
+                nbr, pairs, terms = relist(x, v, ids, nbr, nnb, pairs, links, terms, prm, icnt)
                 xb[:] = x
                 icnt[C_SINCE] = 0
             # 5-6. forces at x(n+1), v(n+1/2); second half kick
-            compute_forces(x, v, f, fd, pe, dtl, ncl, nbr, nnb, nlow, pairs, icnt[C_PAIRS], prm)
+            compute_forces(x, v, f, fd, pe, dtl, ncl, pairs, icnt[C_PAIRS], links, terms, prm)
             if parallel:
                 half_kick_parallel(v, f, fd, wd, dtl, prm, dt)
                 wsum = total(wd) if HAS_DISSIPATION else 0.0
@@ -749,7 +793,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
                 ke = kinetic_energy(v)
                 if ke > prm[P_JUMP] * max(facc[A_LASTKE], prm[P_FLOOR]):
                     icnt[C_FAULT] = -1
-                    return FAULT_KE_JUMP, nbr, pairs
+                    return FAULT_KE_JUMP, nbr, pairs, terms
                 facc[A_LASTKE] = ke
             if do_obs:
                 ke = observe(x, v, pe, prm, icnt, facc, hist, obs)
@@ -762,9 +806,10 @@ def _build(scene, parallel: bool, key) -> Kernel:
                 if status < 0 and icnt[C_FRAMES] == fx.shape[0]:
                     status = FRAMES_FULL
             if status >= 0:
-                return status, nbr, pairs
-        return END, nbr, pairs
+                return status, nbr, pairs, terms
+        return END, nbr, pairs, terms
 
     return Kernel(effects=effects, slots=slots, init=init, run_chunk=run_chunk, structure=key,
                   compute_forces=compute_forces, build_list=build_list,
-                  sort_and_build=sort_and_build, pair_array=None if parallel else pair_array)
+                  sort_and_build=sort_and_build, pair_array=pair_array, parallel=parallel,
+                  terms_width=TERMS_WIDTH)

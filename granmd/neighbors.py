@@ -6,13 +6,13 @@ The list holds the pairs closer than r_list = radius_factor·r_c. It is rebuilt 
 skin r_list − r_c: two grains can then have closed the skin between them, so no interacting
 pair is ever missed (Allen & Tildesley §5.3).
 
-Rows. The parallel kernel needs full rows (each grain sums its own force): row i holds first
-its neighbours k < i in ascending order, then its neighbours j > i in stencil order, and
-``nlow[i]`` is where the second part starts (``gather``). The serial kernel walks only the
-j > i part and applies Newton's third law, so the serial builder (``fill``) writes only that
-part (``nlow = 0``), in the same stencil order. Both kernels then add the same pair terms to
-each grain in the same order — the serial loop's outer index ascends, which is the order of the
-k < i part — so serial and parallel runs agree bit for bit.
+Rows. Row i holds the neighbours j > i (each pair once), in stencil order; each
+row depends only on the positions, so the rows are built in parallel and come out the same for
+any number of threads. ``pair_array`` lays the rows out as one array of pairs, row after row:
+the serial force loop walks it with Newton's third law, so grain i receives its pairs (k, i),
+k < i, in ascending pair index, then its row; the parallel loop computes each pair's term once
+and lets each grain sum its terms in that same order — serial and parallel runs agree bit for
+bit.
 
 Stencil. Cells have side ≥ r_list and are numbered row by row; the counting sort puts each
 cell's grains in one contiguous range of ``order``, so the three cells of a stencil row are one
@@ -21,7 +21,7 @@ dimension with fewer than three cells is one cell, so no cell is visited twice.
 
 Locality: from ``neighbors.sort_from`` grains on, the engine reorders the grains in memory by
 cell at each build (``sort_and_build``, as LAMMPS's ``atom_modify sort`` does), so a cell's
-grains and most of their neighbours sit together in memory, and the serial builder skips the
+grains and most of their neighbours sit together in memory, and the builder skips the
 grains below j in each range without looking at them; ``ids`` keeps each grain's original
 index, and everything written (frames, events, the grain named by a fault) uses it.
 
@@ -36,8 +36,8 @@ from granmd.jit import jit
 
 
 def make_builder(displacement, periodic: bool, parallel: bool = False):
-    """Return ``build(x, lx, ly, r_list, nbr, nnb, nlow) -> nbr`` and
-    ``sort_and_build(x, v, ids, lx, ly, r_list, nbr, nnb, nlow) -> nbr`` for one boundary
+    """Return ``build(x, lx, ly, r_list, nbr, nnb) -> nbr`` and
+    ``sort_and_build(x, v, ids, lx, ly, r_list, nbr, nnb) -> nbr`` for one boundary
     kind."""
 
     @jit(inline="always")
@@ -83,16 +83,17 @@ def make_builder(displacement, periodic: bool, parallel: bool = False):
             a += keep
         return a
 
-    @jit
-    def fill(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, cell_of, ncx, ncy,
+    @jit(parallel=parallel)
+    def fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, cell_of, ncx, ncy,
              identity):
-        """Serial rows: only the j > i part of each row (the part the serial force loop walks),
-        in the order gather finds it; nlow = 0. ``identity``: the grains are stored in cell order
-        (order[p] = p), so a run's grains below j are skipped without being looked at."""
+        """The rows: row j holds the grains i > j within r_list in stencil order.
+        Each row depends only on the positions, so threads build rows side by side and the
+        rows are the same for any number of threads. ``identity``: the grains are stored in
+        cell order (order[p] = p), so a run's grains below j are skipped without being looked
+        at."""
         n = x.shape[0]
         last = nbr.shape[1] - 1
-        for j in range(n):
-            nlow[j] = 0
+        for j in prange(n):
             xj, yj = x[j, 0], x[j, 1]
             c = cell_of[j]
             cy = c // ncx
@@ -111,68 +112,6 @@ def make_builder(displacement, periodic: bool, parallel: bool = False):
                                   cell_start[base + b1 + 1], a, x, lx, ly, r_list2, nbr, order,
                                   last)
             nnb[j] = a
-
-    @jit(inline="always")
-    def gather_run(i, xi, yi, p0, p1, m, x, lx, ly, r_list2, nbr, order, cap):
-        """gather's inner loop over p0…p1 − 1; returns the row length so far."""
-        for p in range(p0, p1):
-            j = order[p]
-            if j == i:
-                continue
-            if j > i:
-                dx, dy = displacement(x[j, 0], x[j, 1], xi, yi, lx, ly)
-            else:
-                dx, dy = displacement(xi, yi, x[j, 0], x[j, 1], lx, ly)
-            if dx * dx + dy * dy < r_list2:
-                if m < cap:
-                    nbr[i, m] = j
-                m += 1
-        return m
-
-    @jit(parallel=True)
-    def gather(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, cell_of, ncx, ncy,
-               identity):
-        """Full rows, each grain building its own (threads write only their own rows): the
-        cells around grain i are visited in fill's order, so the j > i entries come in fill's
-        order; the j < i entries are moved to the front in ascending order, the j > i ones
-        keeping theirs. (``identity`` is unused: a full row needs both sides of every range.)"""
-        n = x.shape[0]
-        cap = nbr.shape[1]
-        for i in prange(n):
-            xi, yi = x[i, 0], x[i, 1]
-            c = cell_of[i]
-            cy = c // ncx
-            a0, b0, a1, b1 = column_runs(c - cy * ncx, ncx)
-            m = 0
-            for oy in range(-1, 2):
-                ky = row_cell(cy + oy, oy, ncy)
-                if ky < 0:
-                    continue
-                base = ky * ncx
-                m = gather_run(i, xi, yi, cell_start[base + a0], cell_start[base + b0 + 1], m, x,
-                               lx, ly, r_list2, nbr, order, cap)
-                if a1 <= b1:
-                    m = gather_run(i, xi, yi, cell_start[base + a1], cell_start[base + b1 + 1], m,
-                                   x, lx, ly, r_list2, nbr, order, cap)
-            nnb[i] = m
-            if m > cap:
-                continue  # the caller widens the list and builds again
-            low = 0
-            for t in range(m):
-                e = nbr[i, t]
-                if e < i:  # insert into the sorted front; the entries behind move up by one
-                    q = t
-                    while q > low:
-                        nbr[i, q] = nbr[i, q - 1]
-                        q -= 1
-                    while q > 0 and nbr[i, q - 1] > e:
-                        nbr[i, q] = nbr[i, q - 1]
-                        q -= 1
-                    nbr[i, q] = e
-                    low += 1
-            nlow[i] = low
-
-    fill_rows = gather if parallel else fill
 
     @jit
     def cells(x, lx, ly, r_list):
@@ -208,30 +147,30 @@ def make_builder(displacement, periodic: bool, parallel: bool = False):
         return order, cell_start, cell_of, ncx, ncy
 
     @jit
-    def rows(x, lx, ly, r_list, nbr, nnb, nlow, order, cell_start, cell_of, ncx, ncy, identity):
+    def rows(x, lx, ly, r_list, nbr, nnb, order, cell_start, cell_of, ncx, ncy, identity):
         """Fill the rows; widen the list and fill again when a row did not fit."""
         n = x.shape[0]
         r_list2 = r_list * r_list
-        fill_rows(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, cell_of, ncx, ncy,
+        fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, cell_of, ncx, ncy,
                   identity)
         most = 0
         for i in range(n):
             most = max(most, nnb[i])
         if most > nbr.shape[1]:
             nbr = np.empty((n, most + most // 4 + 4), np.int32)
-            fill_rows(x, lx, ly, r_list2, nbr, nnb, nlow, order, cell_start, cell_of, ncx, ncy,
+            fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, cell_of, ncx, ncy,
                       identity)
         return nbr
 
     @jit
-    def build(x, lx, ly, r_list, nbr, nnb, nlow):
+    def build(x, lx, ly, r_list, nbr, nnb):
         """The list for the grains as they are stored."""
         order, cell_start, cell_of, ncx, ncy = cells(x, lx, ly, r_list)
-        return rows(x, lx, ly, r_list, nbr, nnb, nlow, order, cell_start, cell_of, ncx, ncy,
+        return rows(x, lx, ly, r_list, nbr, nnb, order, cell_start, cell_of, ncx, ncy,
                     False)
 
     @jit
-    def sort_and_build(x, v, ids, lx, ly, r_list, nbr, nnb, nlow):
+    def sort_and_build(x, v, ids, lx, ly, r_list, nbr, nnb):
         """Reorder the grains in memory by cell (x, v and their original ids together), so that
         grains near in space are near in memory, then build the list on that order (cell c then
         holds the contiguous positions cell_start[c]…, and one counting sort serves both)."""
@@ -250,7 +189,7 @@ def make_builder(displacement, periodic: bool, parallel: bool = False):
             ids[p] = si[i]
             cell_of[p] = cs[i]
             order[p] = p
-        return rows(x, lx, ly, r_list, nbr, nnb, nlow, order, cell_start, cell_of, ncx, ncy,
+        return rows(x, lx, ly, r_list, nbr, nnb, order, cell_start, cell_of, ncx, ncy,
                     True)
 
     return build, sort_and_build
@@ -262,20 +201,39 @@ def initial_capacity(n: int, density: float, r_list: float) -> int:
 
 
 @jit
-def pair_array(nbr, nnb, nlow, pairs):
-    """The j > i parts of the rows as one array of pairs (i, j), row after row: the serial force
-    loop walks it in one loop, without a loop (and a mispredicted exit) per grain. Returns the
-    array (widened when the pairs outgrow it) and the number of pairs."""
+def pair_array(nbr, nnb, pairs, links, incoming):
+    """The rows as one array of pairs (i, j), i < j, row after row (columns 0 and 1): the
+    serial force loop walks it in one loop, without a loop (and a mispredicted exit) per grain.
+    With ``incoming`` also, for the parallel kernel, where each grain's pairs are: its own row
+    is pairs[links[0, g]:links[0, g + 1]], and the pairs (k, g) with k < g are
+    pairs[pairs[q, 2]] for q in links[1, g]:links[1, g + 1], in ascending pair index — the
+    order in which the serial loop adds them to g. Returns the array (widened when the pairs
+    outgrow it) and the number of pairs."""
     n = nnb.shape[0]
     count = 0
     for i in range(n):
-        count += nnb[i] - nlow[i]
+        count += nnb[i]
     if count > pairs.shape[0]:
-        pairs = np.empty((count + count // 4 + 16, 2), np.int32)
+        pairs = np.empty((count + count // 4 + 16, 3), np.int32)
     p = 0
     for i in range(n):
-        for k in range(nlow[i], nnb[i]):
+        if incoming:
+            links[0, i] = p
+        for k in range(nnb[i]):
             pairs[p, 0] = i
             pairs[p, 1] = nbr[i, k]
             p += 1
+    if incoming:
+        links[0, n] = p
+        start = links[1]
+        start[:] = 0
+        for q in range(count):
+            start[pairs[q, 1] + 1] += 1
+        for g in range(n):
+            start[g + 1] += start[g]
+        fillp = start[:-1].copy()
+        for q in range(count):  # ascending q: each grain's incoming pairs come out ascending
+            g = pairs[q, 1]
+            pairs[fillp[g], 2] = q
+            fillp[g] += 1
     return pairs, count

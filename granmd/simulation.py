@@ -19,12 +19,11 @@ from granmd.scene import engine_numbers, histogram_bins, initial_state
 
 #: Target size of the frame buffer; frames are copied out of the kernel when it fills.
 FRAME_BUFFER_BYTES = 8 << 20
-#: Grains from which ``threads`` > 1 selects the parallel kernel. Measured with
-#: scripts/bench_vs_lammps.py (README, Benchmarks): the serial kernel walks each pair once from
-#: its flat pair array, the parallel one walks full rows (each pair twice, once per thread's
-#: grain), so below 262 144 grains two threads were 0.9-1.5× the serial time (slower at
-#: ρ = 0.16 and at 16 384); from 262 144 on 0.75-1.09×.
-PARALLEL_FROM = 262144
+#: Grains from which ``threads`` > 1 selects the parallel kernel. Measured on this 2-core
+#: machine (each pair's term once in parallel, then each grain's sum): from 16 384 grains two
+#: threads took 0.71-1.13× the serial time (median 0.9; 0.71 at 262 144, ρ = 0.7, γ = 100);
+#: below, the parallel regions' fixed cost per step is not repaid.
+PARALLEL_FROM = 16384
 #: Rows of the observables buffer.
 OBS_BUFFER_ROWS = 8192
 
@@ -60,9 +59,13 @@ class Simulation:
         r_list = scene.neighbors.radius_factor * scene.cutoff
         self.nbr = np.zeros((n, initial_capacity(n, n / (s.lx * s.ly), r_list)), np.int32)
         self.nnb = np.zeros(n, np.int32)
-        self.pairs = np.zeros((0, 2), np.int32)  # the serial kernel's flat pair array (derived)
+        # derived from the rows at every build (not saved): the flat pair array, and for the
+        # parallel kernel each grain's pairs and the per-pair term buffer
+        self.pairs = np.zeros((0, 3), np.int32)
+        self.links = np.zeros((2, n + 1), np.int64)
+        self.terms = np.zeros((0, self.kernel.terms_width))
         self.sc = np.zeros((4, n))
-        self.isc = np.zeros((3, n), np.int64)  # close-cutoff counts, boundary flags, nlow
+        self.isc = np.zeros((2, n), np.int64)  # close-cutoff counts, boundary flags
         numbers = engine_numbers(scene)
         self.prm = self.kernel.pack_params(scene, numbers)
         sl = self.kernel.slots
@@ -106,10 +109,10 @@ class Simulation:
         compute F(0), record the step-0 observation and frame."""
         resolution.check_resolution(self.scene, self.v)
         k = self.kernel
-        self.nbr, self.pairs = k.init(
+        self.nbr, self.pairs, self.terms = k.init(
             self.x, self.v, self.ids, self.f, self.fd, self.xb, self.nbr, self.nnb, self.pairs,
-            self.sc, self.isc, self.prm, self.icnt, self.facc, self.hist, self.obs, self.fstep,
-            self.ftime, self.fx, self.fv)
+            self.links, self.terms, self.sc, self.isc, self.prm, self.icnt, self.facc, self.hist,
+            self.obs, self.fstep, self.ftime, self.fx, self.fv)
         self.advance(self.step)  # compiles (or loads) the step kernel now, not in the first chunk
         self.initial_temperature = float(self.obs[0, 2])
         frac = self.scene.run.stop_temperature_fraction
@@ -118,10 +121,10 @@ class Simulation:
 
     def advance(self, end_step: int) -> int:
         """Run the kernel until ``end_step`` or an earlier status; returns the status code."""
-        status, self.nbr, self.pairs = self.kernel.run_chunk(
+        status, self.nbr, self.pairs, self.terms = self.kernel.run_chunk(
             self.x, self.v, self.ids, self.f, self.fd, self.xb, self.nbr, self.nnb, self.pairs,
-            self.sc, self.isc, self.prm, self.icnt, self.facc, self.rng, self.hist, self.events, self.obs, self.fstep,
-            self.ftime, self.fx, self.fv, end_step)
+            self.links, self.terms, self.sc, self.isc, self.prm, self.icnt, self.facc, self.rng,
+            self.hist, self.events, self.obs, self.fstep, self.ftime, self.fx, self.fv, end_step)
         return int(status)
 
     def evaluate_forces(self) -> tuple[np.ndarray, float, float]:
@@ -130,12 +133,11 @@ class Simulation:
         k = self.kernel
         p = self.kernel.slots.prm
         self.nbr = k.build_list(self.x, self.prm[p["lx"]], self.prm[p["ly"]],
-                                self.prm[p["r_list"]], self.nbr, self.nnb, self.isc[2])
+                                self.prm[p["r_list"]], self.nbr, self.nnb)
         self.xb[:] = self.x
         self._flatten_pairs()
         k.compute_forces(self.x, self.v, self.f, self.fd, self.sc[0], self.sc[2], self.isc[0],
-                         self.nbr, self.nnb, self.isc[2], self.pairs, self.counter("pairs"),
-                         self.prm)
+                         self.pairs, self.counter("pairs"), self.links, self.terms, self.prm)
         return self.f.copy(), float(self.sc[0].sum()), self.fd.copy()
 
     def take_observables(self) -> np.ndarray:
@@ -220,10 +222,13 @@ class Simulation:
         self.advance(self.step)  # compiles (or loads) the step kernel; advances no step
 
     def _flatten_pairs(self) -> None:
-        """The serial kernel's pair array from the rows (it is derived, not saved)."""
-        if self.kernel.pair_array is not None:
-            self.pairs, count = self.kernel.pair_array(self.nbr, self.nnb, self.isc[2], self.pairs)
-            self.icnt[self.kernel.slots.counter["pairs"]] = count
+        """The pair array (and for the parallel kernel the grains' pairs and the term buffer)
+        from the rows; they are derived, not saved."""
+        k = self.kernel
+        self.pairs, count = k.pair_array(self.nbr, self.nnb, self.pairs, self.links, k.parallel)
+        self.icnt[k.slots.counter["pairs"]] = count
+        if k.parallel and self.terms.shape[0] < self.pairs.shape[0]:
+            self.terms = np.empty((self.pairs.shape[0], k.terms_width))
 
     def positions(self) -> np.ndarray:
         """Positions in the grains' original order (memory order differs once they are sorted)."""
@@ -277,7 +282,8 @@ class Simulation:
 
     def memory_bytes(self) -> int:
         arrays = [self.x, self.v, self.ids, self.f, self.fd, self.xb, self.nbr, self.nnb,
-                  self.pairs, self.sc, self.isc, self.hist, self.events, self.obs, self.fstep, self.ftime, self.fx, self.fv]
+                  self.pairs, self.links, self.terms, self.sc, self.isc, self.hist, self.events,
+                  self.obs, self.fstep, self.ftime, self.fx, self.fv]
         return int(sum(a.nbytes for a in arrays))
 
 

@@ -164,12 +164,12 @@ def hand_written(n, density, steps, repeats) -> float:
     half_skin2 = (0.5 * (r_list - sc.cutoff)) ** 2
 
     @njit(cache=True)
-    def forces(x, v, f, nbr, nnb, nlow, gamma, rc2, lx, ly):
+    def forces(x, v, f, nbr, nnb, gamma, rc2, lx, ly):
         f[:] = 0.0
         for i in range(x.shape[0]):
             fx = 0.0
             fy = 0.0
-            for k in range(nlow[i], nnb[i]):  # the j > i part of row i: each pair once
+            for k in range(nnb[i]):  # row i: its neighbours j > i, each pair once
                 j = nbr[i, k]
                 dx = x[i, 0] - x[j, 0]
                 dy = x[i, 1] - x[j, 1]
@@ -195,7 +195,7 @@ def hand_written(n, density, steps, repeats) -> float:
             f[i, 1] += fy
 
     @njit(cache=True)
-    def run(x, v, f, xb, nbr, nnb, nlow, steps, dt, gamma, rc2, lx, ly, r_list, half_skin2):
+    def run(x, v, f, xb, nbr, nnb, steps, dt, gamma, rc2, lx, ly, r_list, half_skin2):
         since = 0
         for _ in range(steps):
             most = 0.0
@@ -219,16 +219,16 @@ def hand_written(n, density, steps, repeats) -> float:
                 most = max(most, dx * dx + dy * dy)
             since += 1
             if since >= 10 or most > half_skin2:
-                nbr = build(x, lx, ly, r_list, nbr, nnb, nlow)
+                nbr = build(x, lx, ly, r_list, nbr, nnb)
                 xb[:] = x
                 since = 0
-            forces(x, v, f, nbr, nnb, nlow, gamma, rc2, lx, ly)
+            forces(x, v, f, nbr, nnb, gamma, rc2, lx, ly)
             for i in range(x.shape[0]):
                 v[i, 0] += 0.5 * dt * f[i, 0]
                 v[i, 1] += 0.5 * dt * f[i, 1]
         return nbr
 
-    args = (sim.x, sim.v, sim.f, sim.xb, sim.nbr, sim.nnb, sim.isc[2])
+    args = (sim.x, sim.v, sim.f, sim.xb, sim.nbr, sim.nnb)
     run(*args, 10, 0.001, 100.0, rc2, lx, ly, r_list, half_skin2)
     times = []
     for _ in range(repeats):

@@ -167,15 +167,14 @@ def displacements(x, i, j, lx, ly, periodic):
 def missed_pairs(sim: Simulation) -> int:
     """Pairs closer than r_c (brute force) that the kernel's current neighbour list lacks.
 
-    Pair (i, j), i < j, is listed when j is in the j > i part of row i,
-    ``nbr[i, nlow[i]:nnb[i]]`` (serial rows hold only that part, parallel rows both)."""
+    Pair (i, j), i < j, is listed when j is in row i, ``nbr[i, :nnb[i]]`` (rows hold the
+    neighbours j > i)."""
     sc = sim.scene
     pairs = close_pairs(sim.x, sc.system.lx, sc.system.ly, not sc.silo.enabled, sc.cutoff)
-    nlow = sim.isc[2]
     missed = 0
     for a, b in pairs:
         i, j = min(a, b), max(a, b)
-        if j not in sim.nbr[i, nlow[i]:sim.nnb[i]]:
+        if j not in sim.nbr[i, :sim.nnb[i]]:
             missed += 1
     return missed
 
