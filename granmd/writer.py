@@ -79,8 +79,26 @@ class _Clocked:
 
 
 def _set_attrs(obj, values: dict) -> None:
+    """Set attributes, changing the file's layout as little as possible: an unchanged value is
+    not written, a new value of the same type and shape overwrites the old one in place
+    (``attrs.modify``); only a new key or a changed type re-creates an attribute (h5py's
+    ``attrs[k] = v`` deletes and re-creates it every time). The summary is rewritten at every
+    flush, so this keeps a file killed between or during flushes from holding half-moved object
+    headers."""
+    attrs = obj.attrs
     for k, v in values.items():
-        obj.attrs[k] = v
+        if k in attrs:
+            old = attrs[k]
+            if isinstance(old, str) or isinstance(v, str):
+                if isinstance(old, str) and isinstance(v, str) and old == v:
+                    continue
+            else:
+                a, b = np.asarray(old), np.asarray(v)
+                if a.shape == b.shape and a.dtype == b.dtype:
+                    if not np.array_equal(a, b, equal_nan=a.dtype.kind == "f"):
+                        attrs.modify(k, v)
+                    continue
+        attrs[k] = v
 
 
 class H5MDWriter:
