@@ -314,6 +314,43 @@ def _build(scene, parallel: bool, key) -> Kernel:
             f[i, 1] = fy
         pe[i] = 0.5 * u
 
+    @jit(inline="always")
+    def pair_term_at(p, pairs, x, v, lx, ly, rc2, prm):
+        """Pair p of the pair array: its grains i < j, the pair term on i masked beyond r_c
+        (F_x, F_y, U, F_d,x, F_d,y; ×1 inside, ×0 outside), the pair's dt limit, and its state:
+        0 evaluated, 1 beyond r_c in a branching kernel (nothing evaluated), 2 dropped by the
+        pair filter (dt limit evaluated, no term)."""
+        i = pairs[p, 0]
+        j = pairs[p, 1]
+        dx, dy = displacement(x[i, 0], x[i, 1], x[j, 0], x[j, 1], lx, ly)
+        r2 = dx * dx + dy * dy
+        inside = r2 < rc2
+        m = 1.0 if inside else 0.0
+        ax = 0.0
+        ay = 0.0
+        au = 0.0
+        adx = 0.0
+        ady = 0.0
+        lp = np.inf
+        state = 0
+        if BRANCHY and not inside:
+            state = 1
+        else:
+            dvx = v[i, 0] - v[j, 0]
+            dvy = v[i, 1] - v[j, 1]
+            if HAS_PAIR_DT:
+                lp = pair_dt_limit(dx, dy, r2, dvx, dvy, prm)
+            if HAS_FILTER and pair_filter(dx, dy, prm):
+                state = 2
+            else:
+                ax, ay, au, adx, ady = pair(dx, dy, r2, dvx, dvy, prm)
+                ax *= m
+                ay *= m
+                au *= m
+                adx *= m
+                ady *= m
+        return i, j, ax, ay, au, adx, ady, lp, state
+
     #: Columns of the parallel kernel's per-pair buffer: the pair term (F_x, F_y, U, F_d,x,
     #: F_d,y) on the lower grain, then the pair's dt limit and whether the filter dropped it.
     T_LIM = 5
@@ -332,33 +369,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
         ly = prm[P_LY]
         rc2 = prm[P_RC2]
         for p in prange(npairs):
-            i = pairs[p, 0]
-            j = pairs[p, 1]
-            dx, dy = displacement(x[i, 0], x[i, 1], x[j, 0], x[j, 1], lx, ly)
-            r2 = dx * dx + dy * dy
-            inside = r2 < rc2
-            m = 1.0 if inside else 0.0
-            ax = 0.0
-            ay = 0.0
-            au = 0.0
-            adx = 0.0
-            ady = 0.0
-            lp = np.inf
-            dropped = 0.0
-            if inside or not BRANCHY:
-                dvx = v[i, 0] - v[j, 0]
-                dvy = v[i, 1] - v[j, 1]
-                if HAS_PAIR_DT:
-                    lp = pair_dt_limit(dx, dy, r2, dvx, dvy, prm)
-                if HAS_FILTER and pair_filter(dx, dy, prm):
-                    dropped = 1.0
-                else:
-                    ax, ay, au, adx, ady = pair(dx, dy, r2, dvx, dvy, prm)
-                    ax *= m
-                    ay *= m
-                    au *= m
-                    adx *= m
-                    ady *= m
+            i, j, ax, ay, au, adx, ady, lp, state = pair_term_at(p, pairs, x, v, lx, ly, rc2, prm)
             terms[p, 0] = ax
             terms[p, 1] = ay
             terms[p, 2] = au
@@ -367,7 +378,7 @@ def _build(scene, parallel: bool, key) -> Kernel:
             if HAS_PAIR_DT:
                 terms[p, T_LIM] = lp
             if HAS_FILTER:
-                terms[p, T_FILT] = dropped
+                terms[p, T_FILT] = 1.0 if state == 2 else 0.0
         for g in prange(n):
             fx = 0.0
             fy = 0.0
@@ -427,29 +438,16 @@ def _build(scene, parallel: bool, key) -> Kernel:
             if HAS_FILTER:
                 ncl[i] = 0
         for p in range(npairs):
-            i = pairs[p, 0]
-            j = pairs[p, 1]
-            dx, dy = displacement(x[i, 0], x[i, 1], x[j, 0], x[j, 1], lx, ly)
-            r2 = dx * dx + dy * dy
-            inside = r2 < rc2
-            if BRANCHY and not inside:
+            i, j, ax, ay, au, adx, ady, lp, state = pair_term_at(p, pairs, x, v, lx, ly, rc2, prm)
+            if state == 1:
                 continue
-            m = 1.0 if inside else 0.0
-            dvx = v[i, 0] - v[j, 0]
-            dvy = v[i, 1] - v[j, 1]
             if HAS_PAIR_DT:
-                lp = pair_dt_limit(dx, dy, r2, dvx, dvy, prm)
                 dtl[i] = min(dtl[i], lp)
                 dtl[j] = min(dtl[j], lp)
-            if HAS_FILTER:
-                if pair_filter(dx, dy, prm):
-                    ncl[i] += 1
-                    ncl[j] += 1
-                    continue
-            ax, ay, au, adx, ady = pair(dx, dy, r2, dvx, dvy, prm)
-            ax *= m
-            ay *= m
-            au *= m
+            if state == 2:
+                ncl[i] += 1
+                ncl[j] += 1
+                continue
             f[i, 0] += ax
             f[i, 1] += ay
             pe[i] += au
@@ -457,8 +455,6 @@ def _build(scene, parallel: bool, key) -> Kernel:
             f[j, 1] += -ay
             pe[j] += au
             if HAS_DISSIPATION:
-                adx *= m
-                ady *= m
                 fd[i, 0] += adx
                 fd[i, 1] += ady
                 fd[j, 0] += -adx

@@ -150,10 +150,14 @@ def test_same_seed_gives_bit_identical_files(tmp_path, run):
 
 @pytest.mark.parametrize("extra", [(), ("silo.enabled=true", "safeguards.close_cutoff=true"),
                                    ("neighbors.sort_from=1", "kicks.enabled=true",
-                                    "safeguards.temperature_reduction=true")])
+                                    "safeguards.temperature_reduction=true"),
+                                   ("safeguards.slow_time_down=true", "dynamics.adaptive=true",
+                                    "system.initial_ke=40")])
 def test_results_do_not_depend_on_the_thread_count(extra):
-    """The serial kernel (half rows, Newton's third law) and the parallel one (full rows, each
-    grain its own sum) add the same terms in the same order: bit-identical trajectories."""
+    """The serial kernel (one loop over the pair array, Newton's third law) and the parallel one
+    (each pair's term once, then each grain's sum in the serial loop's order) add the same
+    terms in the same order: bit-identical trajectories, with the pair filter (close cutoff)
+    and the pair and grain dt limits (slow time down, adaptive step) too."""
     common = ("system.n_particles=300", "system.lx=30", "system.ly=30", "dynamics.damping=20",
               "output.steps_per_display=100000") + extra
     runs = []
