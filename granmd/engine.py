@@ -78,8 +78,7 @@ class Kernel:
     compute_forces: object = None
     build_list: object = None
     sort_and_build: object = None
-    pair_array: object = None
-    parallel: bool = False
+    lay_out: object = None
     terms_width: int = 5
 
     def pack_params(self, scene, extra: dict) -> np.ndarray:
@@ -660,17 +659,23 @@ def _build(scene, parallel: bool, key) -> Kernel:
         return s
 
     @jit
+    def lay_out(nbr, nnb, pairs, links, terms, icnt):
+        """The pair array of the rows (with each grain's pairs, and a term buffer as long, for
+        the parallel kernel); returns pairs, terms (either may be widened)."""
+        pairs, icnt[C_PAIRS] = pair_array(nbr, nnb, pairs, links, parallel)
+        if parallel and terms.shape[0] < pairs.shape[0]:
+            terms = np.empty((pairs.shape[0], TERMS_WIDTH))
+        return pairs, terms
+
+    @jit
     def relist(x, v, ids, nbr, nnb, pairs, links, terms, prm, icnt):
         """Build the neighbour list (sorting the grains first from ``neighbors.sort_from``) and
-        its flat pair array (with each grain's pairs, and a term buffer as long, for the
-        parallel kernel); returns nbr, pairs, terms (any may be widened)."""
+        lay it out; returns nbr, pairs, terms (any may be widened)."""
         if SORT:
             nbr = sort_and_build(x, v, ids, prm[P_LX], prm[P_LY], prm[P_RL], nbr, nnb)
         else:
             nbr = build_list(x, prm[P_LX], prm[P_LY], prm[P_RL], nbr, nnb)
-        pairs, icnt[C_PAIRS] = pair_array(nbr, nnb, pairs, links, parallel)
-        if parallel and terms.shape[0] < pairs.shape[0]:
-            terms = np.empty((pairs.shape[0], TERMS_WIDTH))
+        pairs, terms = lay_out(nbr, nnb, pairs, links, terms, icnt)
         return nbr, pairs, terms
 
     @jit
@@ -807,5 +812,4 @@ def _build(scene, parallel: bool, key) -> Kernel:
 
     return Kernel(effects=effects, slots=slots, init=init, run_chunk=run_chunk, structure=key,
                   compute_forces=compute_forces, build_list=build_list,
-                  sort_and_build=sort_and_build, pair_array=pair_array, parallel=parallel,
-                  terms_width=TERMS_WIDTH)
+                  sort_and_build=sort_and_build, lay_out=lay_out, terms_width=TERMS_WIDTH)

@@ -151,15 +151,13 @@ def make_builder(displacement, periodic: bool, parallel: bool = False):
         """Fill the rows; widen the list and fill again when a row did not fit."""
         n = x.shape[0]
         r_list2 = r_list * r_list
-        fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, cell_of, ncx, ncy,
-                  identity)
+        fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, cell_of, ncx, ncy, identity)
         most = 0
         for i in range(n):
             most = max(most, nnb[i])
         if most > nbr.shape[1]:
             nbr = np.empty((n, most + most // 4 + 4), np.int32)
-            fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, cell_of, ncx, ncy,
-                      identity)
+            fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, cell_of, ncx, ncy, identity)
         return nbr
 
     @jit

@@ -135,7 +135,7 @@ class Simulation:
         self.nbr = k.build_list(self.x, self.prm[p["lx"]], self.prm[p["ly"]],
                                 self.prm[p["r_list"]], self.nbr, self.nnb)
         self.xb[:] = self.x
-        self._flatten_pairs()
+        self._lay_out_pairs()
         k.compute_forces(self.x, self.v, self.f, self.fd, self.sc[0], self.sc[2], self.isc[0],
                          self.pairs, self.counter("pairs"), self.links, self.terms, self.prm)
         return self.f.copy(), float(self.sc[0].sum()), self.fd.copy()
@@ -217,18 +217,15 @@ class Simulation:
             raise InputFileError("checkpoint neighbour list does not match its row lengths")
         self.nbr = np.zeros((self.n, cap), np.int32)
         self.nbr[self._nbr_mask(cap)] = flat
-        self._flatten_pairs()
+        self._lay_out_pairs()
         self.initial_temperature = float(state["initial_temperature"])
         self.advance(self.step)  # compiles (or loads) the step kernel; advances no step
 
-    def _flatten_pairs(self) -> None:
+    def _lay_out_pairs(self) -> None:
         """The pair array (and for the parallel kernel the grains' pairs and the term buffer)
         from the rows; they are derived, not saved."""
-        k = self.kernel
-        self.pairs, count = k.pair_array(self.nbr, self.nnb, self.pairs, self.links, k.parallel)
-        self.icnt[k.slots.counter["pairs"]] = count
-        if k.parallel and self.terms.shape[0] < self.pairs.shape[0]:
-            self.terms = np.empty((self.pairs.shape[0], k.terms_width))
+        self.pairs, self.terms = self.kernel.lay_out(self.nbr, self.nnb, self.pairs, self.links,
+                                                     self.terms, self.icnt)
 
     def positions(self) -> np.ndarray:
         """Positions in the grains' original order (memory order differs once they are sorted)."""
