@@ -1,0 +1,78 @@
+"""The golden scenes: the seed configs plus the structures the refactors must not change.
+
+Each entry is (name, scene file, overrides). ``digest_file`` reduces an output file to one
+SHA-256 per dataset (dtype, shape and bytes) and the summary, counter and neighbour attributes, so
+the golden test can name the first dataset that differs. The checkpoint group is left out: it is
+the engine's internal state layout (its bit-exact round trip is tested by tests/test_resume.py);
+what a run *produces* — frames, observables, histograms, events, summary — is all in.
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+import h5py
+import numpy as np
+
+SCENES = [
+    ("default", "configs/default.toml", ["run.steps=3000"]),
+    ("kicks", "configs/kicks.toml", ["run.steps=3000"]),
+    ("silo", "configs/silo.toml", ["run.steps=4000"]),
+    ("cooling", "configs/cooling.toml", ["run.steps=6000"]),
+    ("sorted_2048", "configs/default.toml",
+     ["system.n_particles=2048", "system.lx=80", "system.ly=80", "neighbors.sort_from=1024",
+      "dynamics.damping=10", "run.steps=400", "output.steps_per_display=50",
+      "output.observables_every=10"]),
+    ("adaptive_silo_kicks", "configs/silo.toml",
+     ["kicks.enabled=true", "kicks.desired_ke=2.0", "dynamics.adaptive=true",
+      "dynamics.damping=20", "run.steps=3000", "output.steps_per_display=10"]),
+    ("safeguards", "configs/kicks.toml",
+     ["safeguards.close_cutoff=true", "safeguards.temperature_reduction=true",
+      "safeguards.slow_time_down=true", "safeguards.close_distance=0.75",
+      "safeguards.ke_factor=2.0", "dynamics.damping=1", "kicks.desired_ke=20", "run.steps=3000",
+      "output.steps_per_display=10"]),
+    ("shifted_force_1.5", "configs/kicks.toml",
+     ["system.cutoff_factor=1.5", "run.steps=2000", "output.steps_per_display=10"]),
+]
+
+SKIP = ("/granmd/checkpoint",)
+ATTR_GROUPS = ("/granmd/summary", "/granmd/counters", "/granmd/neighbors")
+
+
+def _attr_text(value) -> str:
+    if isinstance(value, bytes):
+        return value.decode()
+    if isinstance(value, np.ndarray):
+        return repr(value.tolist())
+    if isinstance(value, (np.generic, float, int)):
+        return repr(np.asarray(value).item())
+    return str(value)
+
+
+def digest_file(path: str) -> dict[str, str]:
+    """{dataset path: sha256 of dtype, shape and bytes} plus {group@attr: value text}."""
+    out: dict[str, str] = {}
+    with h5py.File(path, "r") as f:
+        def visit(name, obj):
+            full = "/" + name
+            if any(full.startswith(s) for s in SKIP):
+                return
+            if isinstance(obj, h5py.Dataset):
+                data = obj[()]
+                h = hashlib.sha256()
+                if isinstance(data, bytes):
+                    h.update(data)
+                elif isinstance(data, str):
+                    h.update(data.encode())
+                else:
+                    arr = np.asarray(data)
+                    h.update(str(arr.dtype).encode() + repr(arr.shape).encode())
+                    h.update(np.ascontiguousarray(arr).tobytes())
+                out[full] = h.hexdigest()
+
+        f.visititems(visit)
+        for group in ATTR_GROUPS:
+            if group in f:
+                for k, v in f[group].attrs.items():
+                    out[f"{group}@{k}"] = _attr_text(v)
+    return out

@@ -1,0 +1,40 @@
+"""Golden trajectories: every dataset the seed configs and the guarded structures produce is
+bit-identical to the reference commit named in tests/golden/digests.json.
+
+Exact equality is the claim (same machine, same scene and seed → the same bytes), so there is
+no tolerance. Datasets added since the reference are allowed; every reference dataset and
+attribute must be present and equal. To set a new reference on purpose (a change of physics,
+written down in the docs): ``python tests/golden/make_golden.py``.
+"""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "golden"))
+from scenes import SCENES, digest_file  # noqa: E402
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+with open(os.path.join(ROOT, "tests", "golden", "digests.json")) as fh:
+    GOLDEN = json.load(fh)
+
+
+@pytest.mark.parametrize("name,cfg,sets", SCENES, ids=[s[0] for s in SCENES])
+def test_scene_output_is_bit_identical_to_the_reference(name, cfg, sets, tmp_path):
+    path = tmp_path / f"{name}.h5"
+    cmd = [sys.executable, "-m", "granmd", "run", os.path.join(ROOT, cfg), "-o", str(path), "-q"]
+    for s in sets:
+        cmd += ["--set", s]
+    done = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    got = digest_file(str(path))
+    want = GOLDEN["scenes"][name]
+    missing = sorted(set(want) - set(got))
+    assert not missing, f"{name}: missing {missing}"
+    differ = sorted(k for k in want if got[k] != want[k])
+    assert not differ, (f"{name}: differs from {GOLDEN['commit']} in {differ[:8]}"
+                        + "".join(f"\n  {k}: {want[k][:40]} -> {got[k][:40]}" for k in differ[:8]
+                                  if "@" in k))
