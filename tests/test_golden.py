@@ -25,7 +25,7 @@ with open(os.path.join(ROOT, "tests", "golden", "digests.json")) as fh:
 @pytest.mark.parametrize("name,cfg,sets", SCENES, ids=[s[0] for s in SCENES])
 def test_scene_output_is_bit_identical_to_the_reference(name, cfg, sets, tmp_path):
     path = tmp_path / f"{name}.h5"
-    cmd = [sys.executable, "-m", "granmd", "run", os.path.join(ROOT, cfg), "-o", str(path), "-q"]
+    cmd = [sys.executable, "-m", "granmd", "run", os.path.join(ROOT, cfg), "-o", path.name, "-q"]
     for s in sets:
         cmd += ["--set", s]
     done = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True)

@@ -19,7 +19,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for name, cfg, sets in SCENES:
             path = os.path.join(tmp, name + ".h5")
-            cmd = [sys.executable, "-m", "granmd", "run", os.path.join(ROOT, cfg), "-o", path, "-q"]
+            cmd = [sys.executable, "-m", "granmd", "run", os.path.join(ROOT, cfg), "-o", name + ".h5", "-q"]
             for s in sets:
                 cmd += ["--set", s]
             subprocess.run(cmd, check=True, cwd=tmp)
