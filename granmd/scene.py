@@ -226,7 +226,7 @@ def read_initial_file(scene) -> tuple[np.ndarray, np.ndarray]:
     """Positions and velocities of the last frame of an H5MD file; N and box must match."""
     import h5py
 
-    from granmd import layout
+    from granmd.io import layout
 
     path = scene.initial.file
     s = scene.system

@@ -14,7 +14,7 @@ import numba
 import numpy as np
 
 from granmd import engine, resolution, rng
-from granmd.neighbors import initial_capacity
+from granmd.engine.neighbors import initial_capacity
 from granmd.scene import engine_numbers, histogram_bins, initial_state
 
 #: Target size of the frame buffer; frames are copied out of the kernel when it fills.
@@ -241,7 +241,7 @@ class Simulation:
 
     # --- what is reported -------------------------------------------------------------------
     def observable_names(self) -> list[str]:
-        from granmd import layout
+        from granmd.io import layout
 
         names = list(layout.CORE_OBSERVABLES)
         have = {e.name for e in self.kernel.effects}

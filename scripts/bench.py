@@ -92,7 +92,7 @@ def default_scene(args):
     import os
     import tempfile
 
-    from granmd.runner import Run
+    from granmd.run.runner import Run
 
     sc = config.load_scene(None)
     res = {}
@@ -249,7 +249,7 @@ def table_output(args):
     import os
     import tempfile
 
-    from granmd.runner import Run
+    from granmd.run.runner import Run
 
     strides = [(1, 1), (10, 1), (100, 10)]
 

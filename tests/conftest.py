@@ -15,7 +15,7 @@ def scene(*overrides, path=None):
 
 def run_scene(sc):
     """Run a scene quietly to its output.path; returns the RunResult."""
-    from granmd.runner import Run
+    from granmd.run.runner import Run
 
     return Run(sc, quiet=True, force=True).execute()
 

@@ -1,4 +1,4 @@
-"""Small synthetic granmd output files with known answers, written with h5py after granmd.layout.
+"""Small synthetic granmd output files with known answers, written with h5py after granmd.io.layout.
 
 ``write_run`` makes a file whose velocities are drawn from a Gaussian of known variance, whose
 temperature follows Haff's law T0/(1 + t/τ)² (or stays at T), and, for a silo, whose silo count
@@ -12,7 +12,7 @@ import math
 import h5py
 import numpy as np
 
-from granmd import layout
+from granmd.io import layout
 
 TWO_SIXTH = 2.0 ** (1.0 / 6.0)
 

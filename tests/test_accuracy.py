@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from granmd.accuracy import AccuracyStudy, Setting, fitted_order, pareto_front
+from granmd.studies.accuracy import AccuracyStudy, Setting, fitted_order, pareto_front
 from granmd.cli import main
 from conftest import scene
 

@@ -16,14 +16,14 @@ import pytest
 from click.testing import CliRunner
 from scipy.stats import norm
 
-from granmd import layout
+from granmd.io import layout
 from granmd.analysis.beverloo import BeverlooFit, beverloo
 from granmd.analysis.budget import EnergyBudget
 from granmd.analysis.cooling import Cooling, haff
 from granmd.analysis.flow import SiloFlow
 from granmd.analysis.gaussian import GaussianFit
 from granmd.analysis.maxwell import MaxwellBoltzmann2D
-from granmd.analysis.reader import RunFile
+from granmd.io.reader import RunFile
 from granmd.analysis.report import analyse_file
 from granmd.errors import InputFileError
 from synthetic import real_run, write_run

@@ -7,7 +7,7 @@ import h5py
 import numpy as np
 import pytest
 
-from granmd import layout
+from granmd.io import layout
 from granmd.restitution import restitution, restitution_reference
 from granmd.simulation import Simulation
 from conftest import scene

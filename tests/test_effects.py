@@ -5,7 +5,7 @@ import h5py
 import numpy as np
 import pytest
 
-from granmd import layout
+from granmd.io import layout
 from granmd.effects import enabled_effects
 from granmd.engine import structure_of
 from granmd.simulation import Simulation

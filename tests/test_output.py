@@ -7,7 +7,7 @@ import h5py
 import numpy as np
 import pytest
 
-from granmd import layout
+from granmd.io import layout
 from granmd.errors import InputFileError
 from granmd.simulation import Simulation
 from conftest import scene

@@ -15,8 +15,8 @@ from click.testing import CliRunner
 from PIL import Image
 
 from granmd.analysis.film import GifStream
-from granmd.render import DASHBOARD_PIXELS
-from granmd.analysis.reader import RunFile
+from granmd.analysis.render import DASHBOARD_PIXELS
+from granmd.io.reader import RunFile
 from granmd.errors import InputFileError
 from synthetic import real_run, write_run
 

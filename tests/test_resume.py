@@ -24,8 +24,10 @@ import h5py
 import numpy as np
 import pytest
 
-from granmd import checkpoint, config, layout
-from granmd.runner import Run
+from granmd import config
+from granmd.io import checkpoint
+from granmd.io import layout
+from granmd.run.runner import Run
 from test_dynamics import _exact
 
 #: N = 300 grains with kicks (the generator state matters) and damping, 60 000 steps, a
@@ -172,7 +174,7 @@ def _resume_to_end(cwd, *args):
 
 
 def test_kill9_at_random_moments_then_resume_is_bitwise_identical(reference, tmp_path):
-    from granmd.analysis.reader import RunFile
+    from granmd.io.reader import RunFile
 
     rng = np.random.default_rng(7)
     resumed_at = []
@@ -358,7 +360,7 @@ def test_a_torn_checkpoint_write_leaves_the_previous_one(reference, tmp_path):
 
 def test_parse_duration():
     from granmd.errors import GranmdError
-    from granmd.run_command import parse_duration
+    from granmd.cli.run import parse_duration
 
     assert parse_duration("3h") == 10800.0
     assert parse_duration("1h30m") == 5400.0

@@ -22,15 +22,15 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from granmd import layout
+from granmd.io import layout
 from granmd.analysis.beverloo import beverloo
 from granmd.config import load_scene
 from granmd.errors import InputFileError
-from granmd.runner import Run
-from granmd.sweep import SweepFile
-from granmd.sweep_cluster import run_sweep
-from granmd.sweep_point import PointOutcome, PointTask, run_point
-from granmd.sweep_table import beverloo_fits, points_frame
+from granmd.run.runner import Run
+from granmd.studies.sweep import SweepFile
+from granmd.studies.sweep.cluster import run_sweep
+from granmd.studies.sweep.point import PointOutcome, PointTask, run_point
+from granmd.studies.sweep.table import beverloo_fits, points_frame
 
 TINY_SCENE = """\
 [silo]
@@ -291,7 +291,7 @@ def test_same_grid_on_a_hand_started_dask_scheduler_and_worker(local_sweep, tmp_
 
 
 def test_unreachable_scheduler_is_one_line(tmp_path, monkeypatch):
-    from granmd import sweep_cluster
+    from granmd.studies.sweep import cluster as sweep_cluster
     from granmd.cli import main
 
     monkeypatch.setattr(sweep_cluster, "CONNECT_TIMEOUT", "1s")

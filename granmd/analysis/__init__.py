@@ -1,7 +1,8 @@
 """Analysis of granmd output files, freud style: settings in the constructor, ``compute(...)``
 returns self, results as attributes.
 
-- :class:`RunFile` (``reader``): read-only access to an output file, partial or still written.
+- :class:`RunFile` (``granmd.io.reader``): read-only access to an output file, partial or still
+  written.
 - :class:`GaussianFit` (``gaussian``): Origin-style Gaussian fit of a vx or vy histogram.
 - :class:`MaxwellBoltzmann2D` (``maxwell``): speed histogram against the 2D Maxwell–Boltzmann law.
 - :class:`Cooling` (``cooling``): 50 % and 10 % times and Haff's law T0/(1 + t/τ)².
@@ -15,14 +16,15 @@ The classes are imported on first use, so ``granmd --help`` does not load scipy.
 
 import importlib
 
-_MODULE_OF = {"BeverlooFit": "beverloo", "Cooling": "cooling", "EnergyBudget": "budget",
-              "GaussianFit": "gaussian", "MaxwellBoltzmann2D": "maxwell", "RunFile": "reader",
-              "SiloFlow": "flow"}
+_MODULE_OF = {"BeverlooFit": "granmd.analysis.beverloo", "Cooling": "granmd.analysis.cooling",
+              "EnergyBudget": "granmd.analysis.budget", "GaussianFit": "granmd.analysis.gaussian",
+              "MaxwellBoltzmann2D": "granmd.analysis.maxwell", "RunFile": "granmd.io.reader",
+              "SiloFlow": "granmd.analysis.flow"}
 
 __all__ = sorted(_MODULE_OF)
 
 
 def __getattr__(name):
     if name in _MODULE_OF:
-        return getattr(importlib.import_module(f"granmd.analysis.{_MODULE_OF[name]}"), name)
+        return getattr(importlib.import_module(_MODULE_OF[name]), name)
     raise AttributeError(f"module 'granmd.analysis' has no attribute {name!r}")

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from granmd import layout
-from granmd.analysis.reader import RunFile, Series
+from granmd.io import layout
+from granmd.io.reader import RunFile, Series
 
 
 class EnergyBudget:

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from granmd.analysis.maxwell import speed_density
-from granmd.analysis.reader import RunFile
+from granmd.io.reader import RunFile
 from granmd.analysis.report import FileAnalysis
 
 

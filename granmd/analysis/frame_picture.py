@@ -12,7 +12,7 @@ import numpy as np
 from matplotlib.collections import EllipseCollection
 from matplotlib.colors import Normalize
 
-from granmd.analysis.reader import RunFile
+from granmd.io.reader import RunFile
 
 WALL_COLOUR = "0.15"
 APERTURE_COLOUR = "tab:red"

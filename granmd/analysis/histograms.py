@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from granmd import layout
-from granmd.analysis.reader import RunFile
+from granmd.io import layout
+from granmd.io.reader import RunFile
 from granmd.errors import InputFileError
 
 

@@ -19,14 +19,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from granmd import layout
+from granmd.io import layout
 from granmd.analysis.budget import EnergyBudget
 from granmd.analysis.cooling import Cooling
 from granmd.analysis.flow import SiloFlow
 from granmd.analysis.gaussian import GaussianFit
 from granmd.analysis.histograms import VelocityHistograms, velocity_histograms
 from granmd.analysis.maxwell import MaxwellBoltzmann2D
-from granmd.analysis.reader import RunFile
+from granmd.io.reader import RunFile
 from granmd.errors import InputFileError
 
 SUMMARY_KEYS = ("status", "density", "steps", "time", "final_temperature", "final_total_energy",

@@ -6,7 +6,7 @@ case means the table shows exactly what the tests check.
 
 Energy error, as reported: for γ = 0 the largest |E(t) − E(0)| / E(0) over every observation;
 with damping, kicks, gravity or re-feeds the same for the budget
-B = E + U_grav + W_dissipated − E_kicks + E_safeguard − E_refeed (``granmd.layout.BUDGET_SIGNS``),
+B = E + U_grav + W_dissipated − E_kicks + E_safeguard − E_refeed (``granmd.io.layout.BUDGET_SIGNS``),
 divided by the largest |E| + |U_grav| the run reached.
 """
 
@@ -23,7 +23,8 @@ import h5py
 import numpy as np
 from scipy.spatial import cKDTree
 
-from granmd import config, engine, layout
+from granmd import config, engine
+from granmd.io import layout
 from granmd.effects.lj import shifted_force_energy, shifted_force_force
 from granmd.errors import GranmdError
 from granmd.simulation import Simulation
@@ -470,7 +471,7 @@ def read_budget(path: str) -> tuple[float, int]:
 def kicks(workdir: str, adaptive: bool, steps: int = 20_000, desired_ke: float = 1e4) -> Outcome:
     """The default scene with kicks at ``desired_ke`` (a kicked grain moves ≈ 0.14σ in one
     default step), run by the runner to a file."""
-    from granmd.runner import Run
+    from granmd.run.runner import Run
 
     t0 = time.perf_counter()
     out = os.path.join(workdir, f"kicks_{'adaptive' if adaptive else 'fixed'}.h5")

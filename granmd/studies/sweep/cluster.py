@@ -2,7 +2,7 @@
 
 Order of work: every point's scene is validated here first (a point that does not validate is
 reported at once and not submitted); the valid points are submitted, one task each
-(:func:`granmd.sweep_point.run_point`), to a ``LocalCluster`` of process workers with one thread
+(:func:`granmd.studies.sweep.point.run_point`), to a ``LocalCluster`` of process workers with one thread
 each — as many as cores, or ``workers`` — or to the scheduler at ``scheduler`` (an address, or
 the file ``dask scheduler --scheduler-file`` wrote). A line is printed
 as each point finishes. Then the table is printed and written to ``DIR/sweep.csv``, and for an
@@ -27,7 +27,7 @@ from pathlib import Path
 import pandas as pd
 
 from granmd.errors import ConfigError, GranmdError, InputFileError, RunFault
-from granmd.sweep_point import PointOutcome, PointTask, run_point
+from granmd.studies.sweep.point import PointOutcome, PointTask, run_point
 
 #: Seconds to wait for a ``--scheduler`` to answer.
 CONNECT_TIMEOUT = "10s"
@@ -47,7 +47,7 @@ class SweepReport:
 
     outcomes: list[PointOutcome]
     table: pd.DataFrame
-    fits: list = field(default_factory=list)  # granmd.sweep_table.BeverlooGroup
+    fits: list = field(default_factory=list)  # granmd.studies.sweep.table.BeverlooGroup
     written: list[Path] = field(default_factory=list)
 
     @property
@@ -170,8 +170,8 @@ def _write_tables(out_dir: Path, table: pd.DataFrame, fits) -> list[Path]:
 
 def run_sweep(spec, out_dir: Path, scheduler: str | None = None, workers: int | None = None,
               echo=print) -> SweepReport:
-    """Run every point of ``spec`` (a :class:`granmd.sweep.SweepFile`) into ``out_dir``."""
-    from granmd.sweep_table import beverloo_fits, beverloo_text, points_frame, printed
+    """Run every point of ``spec`` (a :class:`granmd.studies.sweep.SweepFile`) into ``out_dir``."""
+    from granmd.studies.sweep.table import beverloo_fits, beverloo_text, points_frame, printed
 
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():

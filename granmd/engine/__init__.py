@@ -37,8 +37,8 @@ from numba import prange
 from granmd.jit import jit
 
 from granmd.effects import Slots, enabled_effects
-from granmd.neighbors import make_builder, pair_array
-from granmd.space import make_space
+from granmd.engine.neighbors import make_builder, pair_array
+from granmd.engine.space import make_space
 
 # --- status codes returned by a chunk -------------------------------------------------------
 END, OBS_FULL, FRAMES_FULL, EVENTS_FULL, STOP_TEMPERATURE = 0, 1, 2, 3, 4

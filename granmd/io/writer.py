@@ -6,7 +6,7 @@ frames and at the end; with HDF5's default file format a file killed between flu
 every flushed frame readable (SWMR is not used: its files do not open in plain readers after a
 crash). Nothing wall-clock-dependent is written, so a scene and seed give identical contents.
 A resumed run reopens the file (:meth:`H5MDWriter.reopen`), cuts every series back to the rows a
-checkpoint counts (:meth:`H5MDWriter.truncate`) and appends from there (``granmd.checkpoint``).
+checkpoint counts (:meth:`H5MDWriter.truncate`) and appends from there (``granmd.io.checkpoint``).
 """
 
 from __future__ import annotations
@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 import h5py
 
-from granmd import __version__, layout
+from granmd import __version__
+from granmd.io import layout
 
 #: Bytes aimed at per chunk of a time series (HDF5 recommends chunks of 10 KiB–1 MiB); at most
 #: 4096 rows a chunk, so a short run's scalar series do not each reserve a large chunk.

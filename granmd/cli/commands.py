@@ -2,16 +2,19 @@
 
 
 def register_all(group):
-    from granmd import run_command
+    from granmd.cli import run as run_command
 
     group.add_command(run_command.run)
     group.add_command(run_command.config)
 
-    from granmd import export, render
+    from granmd.analysis import render
     from granmd.analysis.command import analyze
+    from granmd.io import export
+    from granmd.studies.accuracy import accuracy
+    from granmd.studies.sweep import sweep
 
     group.add_command(analyze)
     group.add_command(export.export)
     group.add_command(render.render)
-    from granmd.accuracy import accuracy; group.add_command(accuracy)
-    from granmd.sweep import sweep; group.add_command(sweep)
+    group.add_command(accuracy)
+    group.add_command(sweep)

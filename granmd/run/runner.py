@@ -15,7 +15,7 @@ Order of work:
 4. Write the final state and (complete or stopped) the final checkpoint, flush, close, unlock.
 
 The trajectory never depends on where chunks end, so a run resumed from a checkpoint writes the
-same file as one that was never interrupted (``granmd.checkpoint``).
+same file as one that was never interrupted (``granmd.io.checkpoint``).
 """
 
 from __future__ import annotations
@@ -35,10 +35,12 @@ from dataclasses import dataclass, field
 import h5py
 import numpy as np
 
-from granmd import checkpoint, engine, layout
+from granmd import engine
+from granmd.io import checkpoint
+from granmd.io import layout
 from granmd.errors import GranmdError, InputFileError, RunFault
 from granmd.simulation import Simulation, steps_per_second_guess
-from granmd.writer import H5MDWriter
+from granmd.io.writer import H5MDWriter
 
 CHUNK_SECONDS = 0.5
 #: The first chunk is this fraction of a chunk at the guessed speed; it measures the real one.

@@ -16,7 +16,7 @@ write the same places. H5MD: https://www.nongnu.org/h5md/h5md.html (version 1.1)
         velocity/{step, time, value}   same frames as position
         id                             int64[N] = 0 … N−1, time-independent: every frame lists
                                        the grains in this order (the engine may reorder them
-                                       in memory, see granmd.neighbors)
+                                       in memory, see granmd.engine.neighbors)
     /observables/<name>/{step, time, value}
         temperature, kinetic_energy, potential_energy, total_energy       float64[K]
         gravitational_energy, dissipated_work, kick_energy,              (budget terms; only
@@ -32,7 +32,7 @@ write the same places. H5MD: https://www.nongnu.org/h5md/h5md.html (version 1.1)
         neighbors                      attrs: builds_interval, builds_displacement, builds_forced
         counters                       attrs: one per effect counter (kicks, close_cutoff, ...)
         events/temperature_reduction   step int64[E], particle int64[E], ke_before float64[E]
-        checkpoint                     the resumable state (see granmd.checkpoint)
+        checkpoint                     the resumable state (see granmd.io.checkpoint)
 
 The energy identity stored in the budget terms, constant to integration accuracy:
 ``total_energy + gravitational_energy + dissipated_work - kick_energy + safeguard_energy

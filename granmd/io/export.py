@@ -27,7 +27,7 @@ import h5py
 import numpy as np
 
 from granmd import __version__
-from granmd.analysis.reader import RunFile
+from granmd.io.reader import RunFile
 from granmd.errors import InputFileError
 
 

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import h5py
 import numpy as np
 
-from granmd import layout
+from granmd.io import layout
 
 FORMAT = 1
 SLOTS = ("a", "b")

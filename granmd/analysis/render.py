@@ -62,7 +62,7 @@ def render_film(path: Path, out: Path, every: int = 1, fps: float = 20.0,
 
     from granmd.analysis.film import GifStream, Mp4Stream
     from granmd.analysis.frame_picture import FramePicture, speed_scale
-    from granmd.analysis.reader import RunFile
+    from granmd.io.reader import RunFile
 
     with RunFile(path) as run:
         indices = run.frame_indices(t_from, t_to, every)
@@ -110,7 +110,7 @@ def render_dashboard(path: Path, out: Path, t_from: float | None = None,
     import matplotlib.pyplot as plt
 
     from granmd.analysis import plots
-    from granmd.analysis.reader import RunFile
+    from granmd.io.reader import RunFile
     from granmd.analysis.report import analyse_file
 
     analysis = analyse_file(path, t_from, t_to)

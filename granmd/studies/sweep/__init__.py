@@ -19,7 +19,7 @@ applied, written to ``DIR/<name>.h5`` where the name is made of the point's own 
 ``aperture-3_seed-1.h5`` (the bare key when it is unique among the point keys, else the full one).
 
 Errors in the sweep file itself stop the sweep before anything runs; a point whose scene does
-not validate is reported with its error and the other points run (see :mod:`granmd.sweep_cluster`).
+not validate is reported with its error and the other points run (see :mod:`granmd.studies.sweep.cluster`).
 """
 
 from __future__ import annotations
@@ -208,7 +208,7 @@ def sweep(sweep_file, scheduler, workers, out_dir):
     """
     import sys
 
-    from granmd.sweep_cluster import run_sweep
+    from granmd.studies.sweep.cluster import run_sweep
 
     if scheduler is not None and workers is not None:
         raise InputFileError("--workers sizes the local cluster; with --scheduler the workers "

@@ -1,4 +1,4 @@
-"""Read-only access to a granmd output file (paths from :mod:`granmd.layout`).
+"""Read-only access to a granmd output file (paths from :mod:`granmd.io.layout`).
 
 The file may still be open for writing by a running ``granmd run`` or be the remains of a killed
 one: it is opened read-only without HDF5 file locking (in SWMR read mode when the file was
@@ -18,7 +18,7 @@ from typing import Iterator
 import h5py
 import numpy as np
 
-from granmd import layout
+from granmd.io import layout
 from granmd.errors import InputFileError
 
 TWO_SIXTH = 2.0 ** (1.0 / 6.0)

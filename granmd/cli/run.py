@@ -91,7 +91,7 @@ def run(scene_file, overrides, output, force, resume, max_wall, log_file, quiet,
     Exit codes: 0 complete, stopped or paused (--max-wall); 2 bad input (scene, file, lock);
     3 a runtime fault; 130 SIGINT and 143 SIGTERM (checkpointed: --resume continues).
     """
-    from granmd.runner import Run, format_summary, process_start, status_line
+    from granmd.run.runner import Run, format_summary, process_start, status_line
 
     started = process_start()
     log = _Log(log_file)

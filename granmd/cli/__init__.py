@@ -29,7 +29,7 @@ def main():
 
 # Sub-commands live beside the code they drive and register themselves here.
 def _register():
-    from granmd.commands import register_all
+    from granmd.cli.commands import register_all
 
     register_all(main)
 

@@ -1,6 +1,6 @@
 """One sweep point, as run by a Dask worker: run or continue its file, then analyse it.
 
-The point is run with ``granmd run --resume`` semantics (:class:`granmd.runner.Run` with
+The point is run with ``granmd run --resume`` semantics (:class:`granmd.run.runner.Run` with
 ``resume=True``), so what happens to the point's file follows from the file:
 
 * absent — the scene is run into it (action ``ran``);
@@ -60,7 +60,7 @@ def run_point(task: PointTask) -> PointOutcome:
     import os
     import socket
 
-    from granmd.runner import Run
+    from granmd.run.runner import Run
 
     t0 = time.monotonic()
     worker = f"{socket.gethostname()}:{os.getpid()}"

@@ -372,7 +372,7 @@ class AccuracyStudy:
         """Drift, fluctuation and RMS deviation of the energy budget, relative to E."""
         if not tr.ok or len(tr.obs) < 3:
             return {"energy_drift": math.inf, "energy_fluctuation": math.inf, "energy_rms": math.inf}
-        from granmd import layout
+        from granmd.io import layout
 
         o = tr.obs
         e = o[:, _COL["total_energy"]].copy()

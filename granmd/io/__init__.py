@@ -1,0 +1,1 @@
+"""Files: where everything lives (layout), the H5MD writer, checkpoints, the reader, exports."""

@@ -1,0 +1,1 @@
+"""Studies built on runs: the accuracy study and parameter sweeps."""
