@@ -1,20 +1,24 @@
 """A simulation: the scene's kernel plus every array of its state, advanced chunk by chunk.
 
-The kernel owns the step loop; this object allocates the arrays, starts the state, asks the
-kernel to advance, and drains the buffers (observables, frames, event log) the kernel fills.
-Everything a step needs from one step to the next lives in these arrays, so saving them is a
-complete checkpoint.
+The kernel owns the step loop; this object allocates the arrays (in the groups the kernel takes,
+:mod:`granmd.engine.structure`), starts the state, asks the kernel to advance, and drains the
+buffers (observables, frames, event logs) the kernel fills. Everything a step needs from one
+step to the next lives in these arrays, so saving them is a complete checkpoint.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numba
 import numpy as np
 
 from granmd import engine, resolution, rng
+from granmd.engine import Books, Grains, Lists, Records, Scratch, Status
 from granmd.engine.neighbors import initial_capacity
+from granmd.engine.observe import CORE_COLUMNS
+from granmd.errors import GranmdError, InputFileError
 from granmd.scene import engine_numbers, histogram_bins, initial_state
 
 #: Target size of the frame buffer; frames are copied out of the kernel when it fills.
@@ -26,6 +30,21 @@ FRAME_BUFFER_BYTES = 8 << 20
 PARALLEL_FROM = 16384
 #: Rows of the observables buffer.
 OBS_BUFFER_ROWS = 8192
+#: Engine counters that are bookkeeping, not results (left out of the summary).
+_INTERNAL_COUNTERS = ("step", "since_build", "builds_interval", "builds_displacement",
+                      "builds_forced", "time_ref_step", "obs_pending", "frames_pending",
+                      "events_pending", "fault_particle", "pairs")
+
+
+@dataclass
+class Drained:
+    """What the buffers held: observation rows (columns as ``Simulation.observable_columns``),
+    frames (step, time, x, v; grains in original order) and event rows (step, grain, value,
+    log)."""
+
+    rows: np.ndarray
+    frames: tuple
+    events: np.ndarray
 
 
 class Simulation:
@@ -46,53 +65,54 @@ class Simulation:
         if parallel and threads > 1:
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
         s = scene.system
-        n = s.n_particles
-        self.n = n
-        self.rng = rng.new_state(scene.run.seed)
-        self.initial = initial if initial is not None else initial_state(scene, self.rng)
-        self.x = np.array(self.initial.x, dtype=np.float64, order="C")  # copies: the initial
-        self.v = np.array(self.initial.v, dtype=np.float64, order="C")  # state stays as it was
-        self.ids = np.arange(n, dtype=np.int64)  # original index of the grain in each slot
-        self.f = np.zeros((n, 2))
-        self.fd = np.zeros((n, 2))
-        self.xb = self.x.copy()
+        n = self.n = s.n_particles
+        state = rng.new_state(scene.run.seed)
+        self.initial = initial if initial is not None else initial_state(scene, state)
+        x = np.array(self.initial.x, dtype=np.float64, order="C")  # copies: the initial
+        v = np.array(self.initial.v, dtype=np.float64, order="C")  # state stays as it was
+        self.grains = Grains(x=x, v=v, ids=np.arange(n, dtype=np.int64), f=np.zeros((n, 2)),
+                             fd=np.zeros((n, 2)), xb=x.copy())
         r_list = scene.neighbors.radius_factor * scene.cutoff
-        self.nbr = np.zeros((n, initial_capacity(n, n / (s.lx * s.ly), r_list)), np.int32)
-        self.nnb = np.zeros(n, np.int32)
-        # derived from the rows at every build (not saved): the flat pair array, and for the
-        # parallel kernel each grain's pairs and the per-pair term buffer
-        self.pairs = np.zeros((0, 3), np.int32)
-        self.links = np.zeros((2, n + 1), np.int64)
-        self.terms = np.zeros((0, self.kernel.terms_width))
-        self.sc = np.zeros((4, n))
-        self.isc = np.zeros((2, n), np.int64)  # close-cutoff counts, boundary flags
-        numbers = engine_numbers(scene)
-        self.prm = self.kernel.pack_params(scene, numbers)
+        # pairs, links and terms are derived from the rows at every build (not saved)
+        self.lists = Lists(
+            nbr=np.zeros((n, initial_capacity(n, n / (s.lx * s.ly), r_list)), np.int32),
+            nnb=np.zeros(n, np.int32), pairs=np.zeros((0, 3), np.int32),
+            links=np.zeros((2, n + 1), np.int64), terms=np.zeros((0, self.kernel.terms_width)))
+        self.scratch = Scratch(pe=np.zeros(n), wd=np.zeros(n), dtl=np.zeros(n), d2=np.zeros(n),
+                               ncl=np.zeros(n, np.int64), flag=np.zeros(n, np.int64))
         sl = self.kernel.slots
-        self.icnt = np.zeros(len(sl.counter), np.int64)
-        self.facc = np.zeros(len(sl.accumulator))
         width, vmin, nbins = histogram_bins(scene)
         self.hist_edges = vmin + width * np.arange(nbins + 1)
         self.speed_edges = width * np.arange(nbins + 1)
-        self.hist = np.zeros((3, nbins + 2), np.int64)
-        self.events = np.zeros((max(4 * n, 1024), 3))
-        self.obs = np.zeros((OBS_BUFFER_ROWS, len(engine.OBS_COLUMNS)))
+        self.books = Books(prm=self.kernel.pack_params(scene, engine_numbers(scene)),
+                           icnt=np.zeros(len(sl.counter), np.int64),
+                           facc=np.zeros(len(sl.accumulator)), rng=state,
+                           hist=np.zeros((3, nbins + 2), np.int64),
+                           events=np.zeros((max(4 * n, 1024), 4)))
         frames = int(max(1, min(scene.output.flush_every, FRAME_BUFFER_BYTES // (32 * n))))
-        self.fstep = np.zeros(frames, np.int64)
-        self.ftime = np.zeros(frames)
-        self.fx = np.zeros((frames, n, 2))
-        self.fv = np.zeros((frames, n, 2))
+        self.records = Records(obs=np.zeros((OBS_BUFFER_ROWS, len(self.observable_columns))),
+                               fstep=np.zeros(frames, np.int64), ftime=np.zeros(frames),
+                               fx=np.zeros((frames, n, 2)), fv=np.zeros((frames, n, 2)))
         self.initial_temperature = None
 
-    # --- slots ------------------------------------------------------------------------------
+    # --- the arrays by name -----------------------------------------------------------------
+    x = property(lambda self: self.grains.x)
+    v = property(lambda self: self.grains.v)
+    ids = property(lambda self: self.grains.ids)
+    f = property(lambda self: self.grains.f)
+    nbr = property(lambda self: self.lists.nbr)
+    nnb = property(lambda self: self.lists.nnb)
+    prm = property(lambda self: self.books.prm)
+    hist = property(lambda self: self.books.hist)
+
     def counter(self, name: str) -> int:
-        return int(self.icnt[self.kernel.slots.counter[name]])
+        return int(self.books.icnt[self.kernel.slots.counter[name]])
 
     def accumulator(self, name: str) -> float:
-        return float(self.facc[self.kernel.slots.accumulator[name]])
+        return float(self.books.facc[self.kernel.slots.accumulator[name]])
 
     def set_param(self, name: str, value: float) -> None:
-        self.prm[self.kernel.slots.prm[name]] = value
+        self.books.prm[self.kernel.slots.prm[name]] = value
 
     @property
     def step(self) -> int:
@@ -108,124 +128,139 @@ class Simulation:
         """Check the step resolves the scene's collisions (granmd.resolution), build the list,
         compute F(0), record the step-0 observation and frame."""
         resolution.check_resolution(self.scene, self.v)
-        k = self.kernel
-        self.nbr, self.pairs, self.terms = k.init(
-            self.x, self.v, self.ids, self.f, self.fd, self.xb, self.nbr, self.nnb, self.pairs,
-            self.links, self.terms, self.sc, self.isc, self.prm, self.icnt, self.facc, self.hist,
-            self.obs, self.fstep, self.ftime, self.fx, self.fv)
+        self.lists = self.kernel.init(self.grains, self.lists, self.scratch, self.books,
+                                      self.records)
         self.advance(self.step)  # compiles (or loads) the step kernel now, not in the first chunk
-        self.initial_temperature = float(self.obs[0, 2])
+        self.initial_temperature = float(self.records.obs[0, CORE_COLUMNS.index("temperature")])
         frac = self.scene.run.stop_temperature_fraction
         if frac > 0.0:
             self.set_param("stop_temperature", frac * self.initial_temperature)
 
-    def advance(self, end_step: int) -> int:
-        """Run the kernel until ``end_step`` or an earlier status; returns the status code."""
-        status, self.nbr, self.pairs, self.terms = self.kernel.run_chunk(
-            self.x, self.v, self.ids, self.f, self.fd, self.xb, self.nbr, self.nnb, self.pairs,
-            self.links, self.terms, self.sc, self.isc, self.prm, self.icnt, self.facc, self.rng,
-            self.hist, self.events, self.obs, self.fstep, self.ftime, self.fx, self.fv, end_step)
-        return int(status)
+    def advance(self, end_step: int) -> Status:
+        """Run the kernel until ``end_step`` or an earlier status (a full buffer among them: then
+        drain and call again — or use :meth:`run_until`)."""
+        status, self.lists = self.kernel.run_chunk(self.grains, self.lists, self.scratch,
+                                                   self.books, self.records, end_step)
+        return Status(int(status))
 
-    def evaluate_forces(self) -> tuple[np.ndarray, float, float]:
+    def run_until(self, end_step: int, sink=None) -> Status:
+        """Advance to ``end_step`` with the buffers drained whenever they fill; each batch
+        (:class:`Drained`) goes to ``sink`` (dropped when None). Returns END, STOP_TEMPERATURE
+        or the fault that stopped it — never a full buffer."""
+        while True:
+            status = self.advance(end_step)
+            batch = self.drain()
+            if sink is not None:
+                sink(batch)
+            if not status.is_buffer_full:
+                return status
+
+    def drain(self) -> Drained:
+        """Take what the buffers hold (see :class:`Drained`)."""
+        return Drained(self.take_observables(), self.take_frames(), self.take_events())
+
+    def evaluate_forces(self) -> tuple[np.ndarray, float, np.ndarray]:
         """Rebuild the list at the current x and return (F, pair energy, dissipative part of F)
         as the kernel computes them (for tests and references; the step loop does this itself)."""
         k = self.kernel
-        p = self.kernel.slots.prm
-        self.nbr = k.build_list(self.x, self.prm[p["lx"]], self.prm[p["ly"]],
-                                self.prm[p["r_list"]], self.nbr, self.nnb)
-        self.xb[:] = self.x
-        self._lay_out_pairs()
-        k.compute_forces(self.x, self.v, self.f, self.fd, self.sc[0], self.sc[2], self.isc[0],
-                         self.pairs, self.counter("pairs"), self.links, self.terms, self.prm)
-        return self.f.copy(), float(self.sc[0].sum()), self.fd.copy()
+        prm = self.books.prm
+        p = k.slots.prm
+        nbr = k.build_list(self.x, prm[p["lx"]], prm[p["ly"]], prm[p["r_list"]], self.lists.nbr,
+                           self.lists.nnb)
+        self.grains.xb[:] = self.x
+        self.lists = k.lay_out(self.lists._replace(nbr=nbr), self.books.icnt)
+        k.compute_forces(self.grains, self.lists, self.scratch, prm, self.books.icnt)
+        return self.grains.f.copy(), float(self.scratch.pe.sum()), self.grains.fd.copy()
+
+    def _take(self, counter: str, buffer: np.ndarray) -> np.ndarray:
+        c = self.kernel.slots.counter[counter]
+        rows = buffer[: self.books.icnt[c]].copy()
+        self.books.icnt[c] = 0
+        return rows
 
     def take_observables(self) -> np.ndarray:
-        c = self.kernel.slots.counter["obs_pending"]
-        rows = self.obs[: self.icnt[c]].copy()
-        self.icnt[c] = 0
-        return rows
+        """The pending observation rows (columns: :attr:`observable_columns`)."""
+        return self._take("obs_pending", self.records.obs)
+
+    def take_events(self) -> np.ndarray:
+        """The pending event rows: step, grain (original index), value, log index."""
+        return self._take("events_pending", self.books.events)
 
     def take_frames(self):
         """The pending frames (step, time, x, v). The position and velocity buffers are handed
         over whole and replaced by fresh ones: no copy, and the caller may keep them while the
         kernel fills the new ones (the runner writes them in the background)."""
         c = self.kernel.slots.counter["frames_pending"]
-        k = self.icnt[c]
-        out = (self.fstep[:k].copy(), self.ftime[:k].copy(), self.fx[:k], self.fv[:k])
+        r = self.records
+        k = self.books.icnt[c]
+        out = (r.fstep[:k].copy(), r.ftime[:k].copy(), r.fx[:k], r.fv[:k])
         if k:
-            self.fx = np.empty_like(self.fx)
-            self.fv = np.empty_like(self.fv)
-        self.icnt[c] = 0
+            self.records = r._replace(fx=np.empty_like(r.fx), fv=np.empty_like(r.fv))
+        self.books.icnt[c] = 0
         return out
 
-    def take_events(self) -> np.ndarray:
-        c = self.kernel.slots.counter.get("events_pending")
-        if c is None:
-            return np.zeros((0, 3))
-        rows = self.events[: self.icnt[c]].copy()
-        self.icnt[c] = 0
-        return rows
-
     # --- checkpoints ------------------------------------------------------------------------
-    #: Arrays saved whole in a checkpoint (``nbr`` is saved compactly, see :meth:`state`).
-    STATE_ARRAYS = ("x", "v", "ids", "f", "fd", "xb", "nnb", "sc", "isc", "prm", "icnt", "facc", "rng",
-                    "hist")
+    #: Arrays saved whole in a checkpoint, by group (``nbr`` is saved compactly, see
+    #: :meth:`state`). Of the scratch arrays only ``pe`` is read before it is written in a step
+    #: (:meth:`energies` reports it), so only it is saved.
+    STATE_ARRAYS = {"grains": ("x", "v", "ids", "f", "fd", "xb"), "lists": ("nnb",),
+                    "scratch": ("pe",), "books": ("prm", "icnt", "facc", "rng", "hist")}
     #: Counters of the buffers that must be empty when a checkpoint is taken.
     PENDING = ("obs_pending", "frames_pending", "events_pending")
+
+    @classmethod
+    def state_names(cls) -> list[str]:
+        return [name for names in cls.STATE_ARRAYS.values() for name in names]
 
     def state(self) -> dict:
         """Everything the next step depends on, as arrays (views, not copies).
 
         The buffers must have been drained (take_*). The neighbour list is saved as its valid
         entries, row after row (``nbr_flat``), plus the capacity; entries past ``nnb[i]`` are
-        never read by the kernel. The scratch arrays are saved too: the per-grain pair energy in
-        ``sc[0]`` is what :meth:`energies` reports until the next step."""
-        from granmd.errors import GranmdError
-
+        never read by the kernel."""
         for name in self.PENDING:
-            c = self.kernel.slots.counter.get(name)
-            if c is not None and self.icnt[c] != 0:
-                raise GranmdError(f"internal: checkpoint with {self.icnt[c]} {name} rows not written")
-        out = {name: getattr(self, name) for name in self.STATE_ARRAYS}
-        out["nbr_flat"] = self.nbr[self._nbr_mask(self.nbr.shape[1])]
-        out["nbr_capacity"] = np.int64(self.nbr.shape[1])
+            if self.counter(name) != 0:
+                raise GranmdError(f"internal: checkpoint with {self.counter(name)} {name} rows "
+                                  f"not written")
+        out = {name: getattr(getattr(self, group), name)
+               for group, names in self.STATE_ARRAYS.items() for name in names}
+        out["nbr_flat"] = self.lists.nbr[self._nbr_mask(self.lists.nbr.shape[1])]
+        out["nbr_capacity"] = np.int64(self.lists.nbr.shape[1])
         out["step"] = np.int64(self.step)
         out["initial_temperature"] = np.float64(self.initial_temperature)
         return out
 
     def _nbr_mask(self, capacity: int) -> np.ndarray:
         """True at the valid entries of the neighbour list (row-major: row after row)."""
-        return np.arange(capacity)[None, :] < self.nnb[:, None]
+        return np.arange(capacity)[None, :] < self.lists.nnb[:, None]
 
     def restore(self, state: dict) -> None:
         """Put a :meth:`state` back; the next :meth:`advance` continues bit for bit."""
-        from granmd.errors import InputFileError
-
-        for name in self.STATE_ARRAYS:
-            have = getattr(self, name)
-            if name == "ids" and name not in state:  # written before grains were ever reordered
-                continue
-            new = np.asarray(state[name])
-            if new.shape != have.shape or new.dtype != have.dtype:
-                raise InputFileError(f"checkpoint array {name} is {new.dtype}{list(new.shape)}, "
-                                     f"this scene needs {have.dtype}{list(have.shape)}")
-            setattr(self, name, np.ascontiguousarray(new).copy())
+        for group, names in self.STATE_ARRAYS.items():
+            arrays = getattr(self, group)
+            new = {}
+            for name in names:
+                have = getattr(arrays, name)
+                if name not in state:
+                    raise InputFileError(f"checkpoint lacks the array {name}; it was written by "
+                                         f"another version of granmd")
+                value = np.asarray(state[name])
+                if value.shape != have.shape or value.dtype != have.dtype:
+                    raise InputFileError(f"checkpoint array {name} is {value.dtype}"
+                                         f"{list(value.shape)}, this scene needs {have.dtype}"
+                                         f"{list(have.shape)}")
+                new[name] = np.ascontiguousarray(value).copy()
+            setattr(self, group, arrays._replace(**new))
         cap = int(state["nbr_capacity"])
         flat = np.asarray(state["nbr_flat"], dtype=np.int32)
-        if int(self.nnb.sum()) != len(flat) or (self.n and int(self.nnb.max()) > cap):
+        nnb = self.lists.nnb
+        if int(nnb.sum()) != len(flat) or (self.n and int(nnb.max()) > cap):
             raise InputFileError("checkpoint neighbour list does not match its row lengths")
-        self.nbr = np.zeros((self.n, cap), np.int32)
-        self.nbr[self._nbr_mask(cap)] = flat
-        self._lay_out_pairs()
+        nbr = np.zeros((self.n, cap), np.int32)
+        nbr[self._nbr_mask(cap)] = flat
+        self.lists = self.kernel.lay_out(self.lists._replace(nbr=nbr), self.books.icnt)
         self.initial_temperature = float(state["initial_temperature"])
         self.advance(self.step)  # compiles (or loads) the step kernel; advances no step
-
-    def _lay_out_pairs(self) -> None:
-        """The pair array (and for the parallel kernel the grains' pairs and the term buffer)
-        from the rows; they are derived, not saved."""
-        self.pairs, self.terms = self.kernel.lay_out(self.nbr, self.nnb, self.pairs, self.links,
-                                                     self.terms, self.icnt)
 
     def positions(self) -> np.ndarray:
         """Positions in the grains' original order (memory order differs once they are sorted)."""
@@ -240,48 +275,67 @@ class Simulation:
         return out
 
     # --- what is reported -------------------------------------------------------------------
-    def observable_names(self) -> list[str]:
-        from granmd.io import layout
+    @property
+    def observable_columns(self) -> tuple[str, ...]:
+        """Names of the columns of an observation row."""
+        return self.kernel.observable_columns
 
-        names = list(layout.CORE_OBSERVABLES)
-        have = {e.name for e in self.kernel.effects}
-        if "gravity" in have:
-            names.append("gravitational_energy")
-        if "damping" in have:
-            names.append("dissipated_work")
-        if "kicks" in have:
-            names.append("kick_energy")
-        if "temperature_reduction" in have:
-            names.append("safeguard_energy")
-        if "refeed" in have:
-            names += ["refeed_energy", "silo_count", "exited"]
-        return names
+    def observables(self) -> tuple:
+        """The scene's observables beyond the core ones (:class:`granmd.effects.Observable`)."""
+        return self.kernel.columns
+
+    def observable_names(self) -> list[str]:
+        """The time series the output file holds: the core ones and the scene's observables."""
+        return [c for c in self.observable_columns if c not in ("step", "time")]
+
+    def event_logs(self) -> list:
+        """The enabled effects' event logs, in log-index order."""
+        return [e.events for e in self.kernel.effects if e.events is not None]
 
     def counters(self) -> dict[str, int]:
-        skip = {"step", "since_build", "builds_interval", "builds_displacement", "builds_forced",
-                "time_ref_step", "obs_pending", "frames_pending", "fault_particle",
-                "events_pending", "pairs"}
+        """The counters worth reporting: every effect's, and ``slowed_steps`` where dt varies."""
+        skip = set(_INTERNAL_COUNTERS)
         if not any(hasattr(e, "pair_dt_limit") or hasattr(e, "particle_dt_limit")
                    for e in self.kernel.effects):
             skip.add("slowed_steps")
         return {k: self.counter(k) for k in self.kernel.slots.counter if k not in skip}
 
     def neighbor_builds(self) -> dict[str, int]:
-        return {"builds_interval": self.counter("builds_interval"),
-                "builds_displacement": self.counter("builds_displacement"),
-                "builds_forced": self.counter("builds_forced")}
+        return {k: self.counter(k) for k in ("builds_interval", "builds_displacement",
+                                             "builds_forced")}
 
     def energies(self) -> dict[str, float]:
+        """The present energies: kinetic, pair, total, temperature, and each observable of the
+        one-body potential (e.g. gravitational_energy) by its name."""
         ke = 0.5 * float(np.sum(self.v * self.v))
-        u = float(np.sum(self.sc[0]))
-        return {"kinetic_energy": ke, "potential_energy": u, "total_energy": ke + u,
-                "temperature": ke / self.n}
+        u = float(np.sum(self.scratch.pe))
+        out = {"kinetic_energy": ke, "potential_energy": u, "total_energy": ke + u,
+               "temperature": ke / self.n}
+        for o in self.kernel.columns:
+            if o.source == "external_potential":
+                per_grain = np.empty(self.n)
+                self.kernel.one_body_potentials(self.x, self.books.prm, per_grain)
+                out[o.name] = float(np.sum(per_grain))
+        return out
+
+    def series(self) -> list[tuple]:
+        """The output's time series: (name, dtype, attrs) — unit, description and, for a term
+        of the energy budget, its sign."""
+        core = {"temperature": ("ε", "mean kinetic energy per grain"),
+                "kinetic_energy": ("ε", "Σ ½ m|v|²"), "potential_energy": ("ε", "Σ pair energy"),
+                "total_energy": ("ε", "kinetic + pair energy")}
+        out = [(name, np.float64, {"unit": unit, "description": text})
+               for name, (unit, text) in core.items()]
+        for o in self.kernel.columns:
+            attrs = {"unit": o.unit, "description": o.description}
+            if o.budget_sign is not None:
+                attrs["budget_sign"] = o.budget_sign
+            out.append((o.name, o.dtype, attrs))
+        return out
 
     def memory_bytes(self) -> int:
-        arrays = [self.x, self.v, self.ids, self.f, self.fd, self.xb, self.nbr, self.nnb,
-                  self.pairs, self.links, self.terms, self.sc, self.isc, self.hist, self.events,
-                  self.obs, self.fstep, self.ftime, self.fx, self.fv]
-        return int(sum(a.nbytes for a in arrays))
+        groups = (self.grains, self.lists, self.scratch, self.books, self.records)
+        return int(sum(a.nbytes for g in groups for a in g))
 
 
 def steps_per_second_guess(n: int) -> float:

@@ -44,7 +44,7 @@ the steps shorter than the scene's dt (``slowed_steps``). Measurements: docs/har
 import numpy as np
 from granmd.jit import jit
 
-from granmd.effects import Effect
+from granmd.effects.base import Effect
 
 #: ω·dt of a touching pair; velocity Verlet's energy excursion is ≈ 0.6·ETA² of the pair's energy.
 ETA = 0.02
@@ -53,6 +53,10 @@ ETA = 0.02
 class AdaptiveStep(Effect):
     name = "adaptive_step"
     params = ("max_move", "adaptive_eta")
+
+    @staticmethod
+    def enabled(scene):
+        return scene.dynamics.adaptive
 
     def parameter_values(self, scene):
         return {"max_move": scene.dynamics.max_move, "adaptive_eta": ETA}

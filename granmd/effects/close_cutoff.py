@@ -7,13 +7,18 @@ force, energy or damping. Each filtered pair evaluation is counted (once per pai
 
 from granmd.jit import jit
 
-from granmd.effects import Effect
+from granmd.effects.base import Effect
 
 
 class CloseCutoff(Effect):
     name = "close_cutoff"
     params = ("close_distance",)
     counters = ("close_cutoff",)
+    filter_counter = "close_cutoff"
+
+    @staticmethod
+    def enabled(scene):
+        return scene.safeguards.close_cutoff
 
     def parameter_values(self, scene):
         return {"close_distance": scene.safeguards.close_distance}

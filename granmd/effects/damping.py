@@ -8,13 +8,17 @@ order of LAMMPS ``fix nve`` with ``pair_style dpd/ext/tstat`` at T = 0 (which is
 import numpy as np
 from granmd.jit import jit
 
-from granmd.effects import Effect
+from granmd.effects.base import Effect
 
 
 class PairDamping(Effect):
     name = "damping"
     params = ("gamma",)
     dissipative = True
+
+    @staticmethod
+    def enabled(scene):
+        return scene.dynamics.damping > 0.0
 
     def parameter_values(self, scene):
         return {"gamma": scene.dynamics.damping}

@@ -2,12 +2,18 @@
 
 from granmd.jit import jit
 
-from granmd.effects import Effect
+from granmd.effects.base import Effect, Observable
 
 
 class Gravity(Effect):
     name = "gravity"
     params = ("g",)
+    observables = (Observable("gravitational_energy", "ε", "Σ g·y_i", "external_potential",
+                              budget_sign=+1.0),)
+
+    @staticmethod
+    def enabled(scene):
+        return scene.silo.enabled
 
     def parameter_values(self, scene):
         return {"g": scene.silo.gravity}

@@ -11,7 +11,7 @@ import numpy as np
 from granmd.jit import jit
 
 from granmd import rng as _rng
-from granmd.effects import Effect
+from granmd.effects.base import Effect, Observable
 
 
 class RandomKicks(Effect):
@@ -19,6 +19,12 @@ class RandomKicks(Effect):
     params = ("kick_sigma",)
     counters = ("kicks",)
     accumulators = ("kick_energy",)
+    observables = (Observable("kick_energy", "ε", "energy injected by the kicks",
+                              "accumulator", budget_sign=-1.0),)
+
+    @staticmethod
+    def enabled(scene):
+        return scene.kicks.enabled
 
     def parameter_values(self, scene):
         return {"kick_sigma": np.sqrt(scene.kicks.desired_ke)}

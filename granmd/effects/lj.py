@@ -10,7 +10,7 @@ compiled without the linear term and without a square root.
 import numpy as np
 from granmd.jit import jit
 
-from granmd.effects import Effect
+from granmd.effects.base import Effect
 
 
 def lj_energy(r):
@@ -38,6 +38,10 @@ def shifted_force_force(r, rc):
 class ShiftedForceLJ(Effect):
     name = "lj"
     params = ("rc", "u_rc", "f_rc")
+
+    @staticmethod
+    def enabled(scene):
+        return True
 
     def parameter_values(self, scene):
         rc = scene.cutoff

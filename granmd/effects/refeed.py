@@ -4,37 +4,50 @@ Random x in a band of height r_c below the ceiling, up to ``tries`` attempts a b
 is full, the next band down. A spot is free when no other grain is within r_c (checked against
 every grain, so the new grain never overlaps). The grain keeps its velocity, as the seed moved
 it "as it would have with periodic boundaries". The energy the move adds,
-ΔU = g·(y_new − y_old) − Σ_j U_ij(old), is returned for the energy budget (the new spot has no
-pair energy). The silo count drops by one per exit, as in the seed; its slope is the flow rate.
+ΔU = g·(y_new − y_old) − Σ_j U_ij(old), is booked as ``refeed_energy`` (the new spot has no
+pair energy); ``exited`` counts the exits. The silo count drops by one per exit, as in the seed; its slope is the flow rate.
 """
 
 import numpy as np
 from granmd.jit import jit
 
 from granmd import rng as _rng
-from granmd.effects import Effect
+from granmd.effects.base import Effect, Observable
 
 TRIES_PER_BAND = 64
 
 
 class Refeed(Effect):
     name = "refeed"
-    params = ("rc2", "g")
+    params = ("rc", "rc2", "g")
     counters = ("exited", "silo_count")
     accumulators = ("refeed_energy",)
+    observables = (
+        Observable("refeed_energy", "ε", "energy the re-feeds added", "accumulator",
+                   budget_sign=-1.0),
+        Observable("silo_count", "grains", "grains in the silo minus the initial number",
+                   "counter"),
+        Observable("exited", "grains", "grains that left through the aperture", "counter"),
+    )
+
+    @staticmethod
+    def enabled(scene):
+        return scene.silo.enabled
 
     def parameter_values(self, scene):
-        return {"rc2": scene.cutoff**2, "g": scene.silo.gravity}
+        return {"rc": scene.cutoff, "rc2": scene.cutoff**2, "g": scene.silo.gravity}
 
     def relocate(self, s, scene, pair_energy):
-        I_RC2, I_G = s.prm["rc2"], s.prm["g"]
-        rc = scene.cutoff
-        margin = 0.5 * rc
+        I_RC, I_RC2, I_G = s.prm["rc"], s.prm["rc2"], s.prm["g"]
+        C_EXIT, C_SILO = s.counter["exited"], s.counter["silo_count"]
+        A_E = s.accumulator["refeed_energy"]
 
         @jit
-        def relocate(i, x, prm, state, lx, ly):
+        def relocate(i, x, prm, state, lx, ly, facc, icnt):
             n = x.shape[0]
+            rc = prm[I_RC]
             rc2 = prm[I_RC2]
+            margin = 0.5 * rc
             xi, yi = x[i, 0], x[i, 1]
             u_old = 0.0
             for j in range(n):
@@ -63,8 +76,11 @@ class Refeed(Effect):
                     if free:
                         x[i, 0] = nx
                         x[i, 1] = ny
-                        return True, prm[I_G] * (ny - yi) - u_old
+                        facc[A_E] += prm[I_G] * (ny - yi) - u_old
+                        icnt[C_EXIT] += 1
+                        icnt[C_SILO] -= 1
+                        return True
                 band += 1
-            return False, 0.0
+            return False
 
         return relocate

@@ -9,12 +9,16 @@ the steps taken, so it advances non-uniformly in steps. The engine counts the st
 import numpy as np
 from granmd.jit import jit
 
-from granmd.effects import Effect
+from granmd.effects.base import Effect
 
 
 class SlowTimeDown(Effect):
     name = "slow_time_down"
     params = ("close_distance", "slow_dt")
+
+    @staticmethod
+    def enabled(scene):
+        return scene.safeguards.slow_time_down
 
     def parameter_values(self, scene):
         sg = scene.safeguards

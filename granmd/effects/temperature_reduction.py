@@ -9,14 +9,21 @@ energy budget.
 import numpy as np
 from granmd.jit import jit
 
-from granmd.effects import Effect
+from granmd.effects.base import Effect, EventLog, Observable, log_event
 
 
 class TemperatureReduction(Effect):
     name = "temperature_reduction"
     params = ("ke_limit", "ke_target")
-    counters = ("temperature_reductions", "events_pending")
+    counters = ("temperature_reductions",)
     accumulators = ("safeguard_energy",)
+    observables = (Observable("safeguard_energy", "ε", "kinetic energy removed by the reductions",
+                              "accumulator", budget_sign=+1.0),)
+    events = EventLog("temperature_reduction", "ke_before", "a grain slowed: its KE before (ε)")
+
+    @staticmethod
+    def enabled(scene):
+        return scene.safeguards.temperature_reduction
 
     def parameter_values(self, scene):
         ke0 = scene.system.initial_ke
@@ -26,6 +33,7 @@ class TemperatureReduction(Effect):
         I_LIM, I_TGT = s.prm["ke_limit"], s.prm["ke_target"]
         C_N = s.counter["temperature_reductions"]
         C_PENDING = s.counter["events_pending"]
+        LOG = s.event_log[self.events.name]
         A_E = s.accumulator["safeguard_energy"]
 
         @jit(inline="always")
@@ -39,11 +47,7 @@ class TemperatureReduction(Effect):
                     v[i, 0] *= scale
                     v[i, 1] *= scale
                     facc[A_E] += ke - tgt
-                    k = icnt[C_PENDING]  # the engine drains the log before it can overflow
-                    events[k, 0] = step
-                    events[k, 1] = i
-                    events[k, 2] = ke
-                    icnt[C_PENDING] += 1
+                    log_event(events, icnt, C_PENDING, LOG, step, i, ke)
                     icnt[C_N] += 1
 
         return reduce

@@ -24,12 +24,16 @@ import numpy as np
 
 from granmd.jit import jit
 
-from granmd.effects import Effect
+from granmd.effects.base import Effect
 
 
 class SiloWalls(Effect):
     name = "walls"
     params = ("aperture_half_width",)
+
+    @staticmethod
+    def enabled(scene):
+        return scene.silo.enabled
 
     def parameter_values(self, scene):
         return {"aperture_half_width": 0.5 * scene.silo.aperture * scene.cutoff}

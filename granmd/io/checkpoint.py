@@ -8,7 +8,7 @@ Layout (``layout.CHECKPOINT``)::
         a/, b/                  two slots, written alternately; each holds
             valid               int8: 1 once the slot is completely written and flushed
             step                int64: the step of the saved state
-            sizes               int64[3]: rows of frames, observables and events at that step
+            sizes               int64[2 + L]: rows of frames, observables and each event log
             x v ids f fd xb nnb sc isc prm icnt facc rng hist   the Simulation's arrays
             nbr_flat            int32: the valid neighbour-list entries, row after row
             nbr_capacity        int64: columns of the neighbour list
@@ -41,7 +41,8 @@ from granmd.io import layout
 
 FORMAT = 1
 SLOTS = ("a", "b")
-#: Columns of ``sizes``: rows of the frame series, the observable series and the event log.
+#: Columns of ``sizes``: rows of the frame series, the observable series, then of each event
+#: log (in the scene's log order).
 SIZE_NAMES = ("frames", "observables", "events")
 #: Scene keys a resumed run may change: the output's name, the run's length (extend it) and
 #: the wall-clock controls. Every other key must equal the file's ``/parameters``.
@@ -110,7 +111,8 @@ class CheckpointWriter:
             g.create_dataset("valid", data=np.int8(0))
         self.file.flush()
         values = dict(state)
-        values["sizes"] = np.array([sizes[k] for k in SIZE_NAMES], dtype=np.int64)
+        values["sizes"] = np.array([sizes["frames"], sizes["observables"], *sizes["events"]],
+                                   dtype=np.int64)
         for key, value in values.items():
             value = np.asarray(value)
             if key == "nbr_flat":
@@ -175,10 +177,11 @@ def _read_slot(g, name: str) -> Checkpoint | None:
 
     if int(g["valid"][()]) != 1:
         raise ValueError("slot not whole")
-    keys = list(Simulation.STATE_ARRAYS) + ["step", "nbr_flat", "nbr_capacity",
+    keys = Simulation.state_names() + ["step", "nbr_flat", "nbr_capacity",
                                             "initial_temperature"]
     state = {k: g[k][()] for k in keys if k in g}
-    sizes = dict(zip(SIZE_NAMES, (int(s) for s in g["sizes"][()])))
+    rows = [int(s) for s in g["sizes"][()]]
+    sizes = {"frames": rows[0], "observables": rows[1], "events": rows[2:]}
     return Checkpoint(slot=name, step=int(g["step"][()]), sizes=sizes, state=state)
 
 

@@ -79,3 +79,8 @@ HISTOGRAM_NAMES = ("vx", "vy", "speed")
 def observable(name: str) -> str:
     """Path of the group of observable ``name``."""
     return f"{OBSERVABLES}/{name}"
+
+
+def event_log(name: str) -> str:
+    """Path of the group of event log ``name``."""
+    return f"{EVENTS}/{name}"

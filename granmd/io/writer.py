@@ -105,8 +105,11 @@ def _set_attrs(obj, values: dict) -> None:
 class H5MDWriter:
     """Create an output file for a scene and append to it as the run goes."""
 
-    def __init__(self, path: str, scene, observables: list[str], silo: bool, n: int,
-                 hist_edges: np.ndarray, speed_edges: np.ndarray, mode: str = "w-"):
+    def __init__(self, path: str, scene, series: list, silo: bool, n: int,
+                 hist_edges: np.ndarray, speed_edges: np.ndarray, event_logs=(),
+                 mode: str = "w-"):
+        """``series``: the observables' (name, dtype, attrs) — attrs (unit, description,
+        budget_sign) go on the series' group; ``event_logs``: the scene's EventLogs."""
         self.path = path
         self.file = h5py.File(path, mode, libver="earliest", track_order=True)
         f = self.file
@@ -126,10 +129,10 @@ class H5MDWriter:
         # always list the grains in this order, whatever their order in the engine's memory
         self.frames = _Clocked(f, {"position": (layout.POSITION, (n, 2), np.float64),
                                    "velocity": (layout.VELOCITY, (n, 2), np.float64)})
-        self.observables = _Clocked(f, {
-            name: (layout.observable(name), (),
-                   np.int64 if name in layout.SILO_OBSERVABLES else np.float64)
-            for name in observables})
+        self.observables = _Clocked(f, {name: (layout.observable(name), (), dtype)
+                                        for name, dtype, _ in series})
+        for name, _, attrs in series:
+            _set_attrs(f[layout.observable(name)], attrs)
         params = f.create_group(layout.PARAMETERS)
         _set_attrs(params, scene.flat())
         params.create_dataset("scene_toml", data=scene.to_toml(), dtype=h5py.string_dtype())
@@ -143,12 +146,16 @@ class H5MDWriter:
         f.create_group(layout.SUMMARY).attrs["status"] = "running"
         f.create_group(layout.NEIGHBORS)
         f.create_group(layout.COUNTERS)
-        events = f.create_group(layout.EVENTS + "/temperature_reduction")
-        for name, dt in (("step", np.int64), ("particle", np.int64), ("ke_before", np.float64)):
-            events.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dt, chunks=(1024,))
+        f.create_group(layout.EVENTS)
+        for log in event_logs:
+            g = f.create_group(layout.event_log(log.name))
+            g.attrs["description"] = log.description
+            for name, dt in (("step", np.int64), ("particle", np.int64), (log.value, np.float64)):
+                g.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dt, chunks=(1024,))
+        self.event_logs = [(layout.event_log(log.name), log.value) for log in event_logs]
 
     @classmethod
-    def reopen(cls, path: str, observables: list[str]) -> H5MDWriter:
+    def reopen(cls, path: str, observables: list[str], event_logs=()) -> H5MDWriter:
         """Open an existing output file to continue it (``granmd run --resume``)."""
         self = cls.__new__(cls)
         self.path = path
@@ -158,21 +165,23 @@ class H5MDWriter:
                                             "velocity": layout.VELOCITY})
         self.observables = _Clocked.existing(f, {name: layout.observable(name)
                                                  for name in observables})
+        self.event_logs = [(layout.event_log(log.name), log.value) for log in event_logs]
         return self
 
     def sizes(self) -> dict[str, int]:
-        """Rows of the frame series, the observable series and the event log."""
+        """Rows of the frame series, the observable series and each event log."""
         return {"frames": len(self.frames), "observables": len(self.observables),
-                "events": self.file[layout.EVENTS + "/temperature_reduction/step"].shape[0]}
+                "events": [self.file[path]["step"].shape[0] for path, _ in self.event_logs]}
 
     def truncate(self, sizes: dict[str, int]) -> None:
         """Cut every time series back to ``sizes`` (see :meth:`sizes`)."""
         self.frames.truncate(sizes["frames"])
         self.observables.truncate(sizes["observables"])
-        g = self.file[layout.EVENTS + "/temperature_reduction"]
-        for name in g:
-            if g[name].shape[0] > sizes["events"]:
-                g[name].resize(sizes["events"], axis=0)
+        for (path, _), rows in zip(self.event_logs, sizes["events"]):
+            g = self.file[path]
+            for name in g:
+                if g[name].shape[0] > rows:
+                    g[name].resize(rows, axis=0)
 
     def write_parameters(self, scene) -> None:
         """Rewrite ``/parameters`` for ``scene`` (a resumed run that changed a run-control key),
@@ -192,13 +201,18 @@ class H5MDWriter:
             name: columns[name].astype(ds.dtype) for name, ds in self.observables.values.items()})
 
     def append_events(self, events: np.ndarray) -> None:
-        g = self.file[layout.EVENTS + "/temperature_reduction"]
-        cols = {"step": events[:, 0].astype(np.int64), "particle": events[:, 1].astype(np.int64),
-                "ke_before": events[:, 2]}
-        n0 = g["step"].shape[0]
-        for name, data in cols.items():
-            g[name].resize(n0 + len(data), axis=0)
-            g[name][n0:] = data
+        """Event rows (step, grain, value, log index) to their logs."""
+        for log, (path, value) in enumerate(self.event_logs):
+            rows = events[events[:, 3] == log]
+            if not len(rows):
+                continue
+            g = self.file[path]
+            cols = {"step": rows[:, 0].astype(np.int64), "particle": rows[:, 1].astype(np.int64),
+                    value: rows[:, 2]}
+            n0 = g["step"].shape[0]
+            for name, data in cols.items():
+                g[name].resize(n0 + len(data), axis=0)
+                g[name][n0:] = data
 
     def write_histograms(self, hist: np.ndarray) -> None:
         """``hist[a]`` holds underflow, the bins, overflow for a = vx, vy, speed."""

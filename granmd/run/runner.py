@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import h5py
 import numpy as np
 
-from granmd import engine
+from granmd.engine import Status
 from granmd.io import checkpoint
 from granmd.io import layout
 from granmd.errors import GranmdError, InputFileError, RunFault
@@ -53,13 +53,6 @@ MIN_WALL_MARGIN, MAX_WALL_MARGIN = 1.0, 60.0
 #: Exit codes of a run stopped by a signal: 128 + the signal number, as a shell reports it.
 SIGNAL_EXIT = {signal.SIGTERM: 128 + signal.SIGTERM, signal.SIGINT: 128 + signal.SIGINT}
 
-FAULT_ADVICE = {
-    engine.FAULT_NONFINITE: "lower dynamics.dt or turn on dynamics.adaptive",
-    engine.FAULT_OUTSIDE: "lower dynamics.dt (a grain crossed the box in one step)",
-    engine.FAULT_KE_JUMP: "lower dynamics.dt, turn on dynamics.adaptive, or raise "
-                          "guards.ke_jump_factor if the heating is physical",
-    engine.FAULT_REFEED: "the silo is full to the top; lower system.n_particles",
-}
 
 
 @dataclass
@@ -272,9 +265,9 @@ def summary_of(sim: Simulation, status: str) -> dict:
         "final_total_energy": e["total_energy"],
         "placement": sim.initial.placement,
     }
-    if "gravity" in {x.name for x in sim.kernel.effects}:
-        g = sim.scene.silo.gravity
-        out["final_gravitational_energy"] = float(g * np.sum(sim.x[:, 1]))
+    for o in sim.observables():
+        if o.source == "external_potential":
+            out["final_" + o.name] = e[o.name]
     return out
 
 
@@ -464,7 +457,7 @@ class Run:
     def _open_writer(self) -> None:
         sim = self.sim
         if self.resume:
-            self.writer = H5MDWriter.reopen(self.path, sim.observable_names())
+            self.writer = H5MDWriter.reopen(self.path, sim.observable_names(), sim.event_logs())
             self.writer.truncate(self.resume_from.sizes)
             if checkpoint.run_control_changed(self.stored_parameters, self.scene):
                 self.writer.write_parameters(self.scene)
@@ -473,8 +466,8 @@ class Run:
         # A new file is written as PATH.new up to its step-0 checkpoint, then renamed: PATH
         # is always either absent (or the file --force replaces) or a file that can be resumed.
         new = self.path + ".new"
-        self.writer = H5MDWriter(new, self.scene, sim.observable_names(), self.scene.silo.enabled,
-                                 sim.n, sim.hist_edges, sim.speed_edges, mode="w")
+        self.writer = H5MDWriter(new, self.scene, sim.series(), self.scene.silo.enabled,
+                                 sim.n, sim.hist_edges, sim.speed_edges, sim.event_logs(), mode="w")
         self.checkpoints = checkpoint.CheckpointWriter(self.writer.file, sim.kernel)
         self._drain()
         self._checkpoint()  # step 0: from here on the file can be resumed
@@ -491,7 +484,7 @@ class Run:
 
         def append():
             if len(rows):
-                cols = {name: rows[:, i] for i, name in enumerate(engine.OBS_COLUMNS)}
+                cols = {name: rows[:, i] for i, name in enumerate(sim.observable_columns)}
                 w.append_observables(cols, rows[:, 0].astype(np.int64), rows[:, 1])
             if len(frames[0]):
                 w.append_frames(*frames)
@@ -610,7 +603,7 @@ class Run:
         rate = steps_per_second_guess(sim.n)
         measured = False
         stepping = 0.0
-        status = engine.END
+        status = Status.END
         stop = None
         while sim.step < total:
             if self.signals.received is not None:
@@ -635,7 +628,7 @@ class Run:
                 measured = True
             self._drain()
             reporter.update(sim, rate)
-            if status == engine.STOP_TEMPERATURE or status >= engine.FAULT_NONFINITE:
+            if status == Status.STOP_TEMPERATURE or status.is_fault:
                 break
             if self._checkpoint_due():
                 self._checkpoint()
@@ -643,9 +636,9 @@ class Run:
 
     def _finish(self, status: int, stop, stepping: float, wall: float) -> RunResult:
         sim = self.sim
-        if status >= engine.FAULT_NONFINITE:
+        if status.is_fault:
             name = "fault"
-        elif status == engine.STOP_TEMPERATURE:
+        elif status == Status.STOP_TEMPERATURE:
             name = "stopped"
         elif stop is not None:
             name = "paused"
@@ -663,9 +656,9 @@ class Run:
             i = sim.counter("fault_particle")
             who = f", grain {i}" if i >= 0 else ""
             message = (f"run stopped at step {sim.step}, t = {sim.time:.6g}{who}: "
-                       f"{engine.STATUS_NAMES[status]}; the file keeps every state before it "
+                       f"{status.description}; the file keeps every state before it "
                        f"(last observation at step {summary['final_step']}); "
-                       f"{FAULT_ADVICE[status]}")
+                       f"{status.advice}")
             self.writer.file[layout.SUMMARY].attrs["fault"] = message
             code = RunFault.exit_code
         elif name == "paused":

@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 import click
 import numpy as np
 
-from granmd import engine
+
 from granmd.errors import ConfigError, GranmdError
 
 #: Time steps of the sweep, in units of the scene's dt; and the reference's.
@@ -75,8 +75,20 @@ POSITION_SAMPLES = 80
 MISSED_PAIR_SAMPLES = 1000
 #: Most observation rows per run (the cadence is a whole number of coarsest steps).
 OBSERVATION_ROWS = 2000
-_COL = {name: k for k, name in enumerate(engine.OBS_COLUMNS)}
-_BUFFER_FULL = (engine.OBS_FULL, engine.FRAMES_FULL, engine.EVENTS_FULL)
+#: The columns the study reads (a scene lacks some: they read as zero).
+_COLUMNS = ("step", "time", "temperature", "kinetic_energy", "potential_energy", "total_energy",
+            "gravitational_energy", "dissipated_work", "kick_energy", "safeguard_energy",
+            "refeed_energy", "silo_count", "exited")
+_COL = {name: k for k, name in enumerate(_COLUMNS)}
+
+
+def _study_rows(rows: np.ndarray, columns) -> np.ndarray:
+    """A simulation's observation rows in the study's columns (``_COLUMNS``)."""
+    out = np.zeros((len(rows), len(_COLUMNS)))
+    for k, name in enumerate(columns):
+        if name in _COL:
+            out[:, _COL[name]] = rows[:, k]
+    return out
 
 
 @dataclass(frozen=True)
@@ -101,7 +113,7 @@ class Trajectory:
 
     status: str = "ok"
     fault_time: float = math.nan
-    obs: np.ndarray = field(default_factory=lambda: np.zeros((0, len(engine.OBS_COLUMNS))))
+    obs: np.ndarray = field(default_factory=lambda: np.zeros((0, len(_COLUMNS))))
     positions: list = field(default_factory=list)
     kick_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     kick_energy: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -285,12 +297,9 @@ class AccuracyStudy:
         for _ in range(self.repeats):
             sim = self._simulation(scene, s, self.initial)
             t0 = time.perf_counter()
-            status = sim.advance(steps)
-            while status in _BUFFER_FULL:
-                sim.take_observables(), sim.take_frames(), sim.take_events()
-                status = sim.advance(steps)
+            status = sim.run_until(steps)
             wall = time.perf_counter() - t0
-            if status >= 10:
+            if status.is_fault:
                 return math.nan
             walls.append(wall)
         return float(np.median(walls)) / self.horizon
@@ -325,19 +334,16 @@ class AccuracyStudy:
                 at(step, "missed")
         tr = Trajectory(kick_steps=kick_steps, kick_energy=np.zeros(len(kick_steps)))
         rows = [sim.take_observables()]
+        keep = lambda batch: rows.append(batch.rows)  # noqa: E731
         fresh = np.zeros_like(sim.nbr)
         nfresh = np.zeros(sim.n, np.int32)
         p = sim.kernel.slots.prm
         lx, ly, rc = sim.prm[p["lx"]], sim.prm[p["ly"]], math.sqrt(sim.prm[p["rc2"]])
         kick = 0
         for step in sorted(events):
-            status = sim.advance(step)
-            while status in _BUFFER_FULL:
-                rows.append(sim.take_observables())
-                sim.take_frames(), sim.take_events()
-                status = sim.advance(step)
-            if status >= 10:
-                tr.status = engine.STATUS_NAMES.get(status, f"status {status}")
+            status = sim.run_until(step, keep)
+            if status.is_fault:
+                tr.status = status.description
                 tr.fault_time = sim.time
                 break
             for what in events[step]:
@@ -362,7 +368,7 @@ class AccuracyStudy:
                     tr.worst_missed = max(tr.worst_missed, m)
                     tr.missed_samples += 1
         rows.append(sim.take_observables())
-        tr.obs = np.concatenate(rows)
+        tr.obs = _study_rows(np.concatenate(rows), sim.observable_columns)
         tr.hist = sim.hist[0, 1:-1].copy()
         self.hist_edges = sim.hist_edges
         return tr

@@ -1,0 +1,226 @@
+"""Forces F(n+1) from x(n+1) and v(n+½): the pair terms over the flat pair array, the one-body
+force, the per-grain dt limits and filtered-pair counts.
+
+Serial: each pair once, Newton's third law; grain i receives its pairs (k, i), k < i, in
+ascending pair index, then its row (``neighbors.pair_array``). Parallel: each pair's term once
+into a per-pair buffer (threads write only their own pairs), then each grain sums its terms in
+the serial order, so the sums equal the serial kernel's bit for bit whatever the number of
+threads. ``f`` holds the total force, ``fd`` its dissipative part (the engine books its work).
+
+Candidates beyond r_c: where no hook branches on the pair (no dt limit, no filter), the pair term
+is evaluated anyway and multiplied by m = 0 (no branch to mispredict: about half the candidates
+of a 0.3·r_c skin are outside r_c; −25 % of the force time at N = 16 384, ρ = 0.7); ×1 and +0
+are exact, so the sums equal the branching ones.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import prange
+
+from granmd.jit import jit
+
+
+def terms_width(hooks) -> int:
+    """Columns of the per-pair buffer: the pair term (F_x, F_y, U, F_d,x, F_d,y) on the lower
+    grain, then the pair's dt limit and whether the filter dropped it, where those exist."""
+    return 5 + hooks.has_pair_dt + hooks.has_filter
+
+
+def make_forces(hooks, displacement, slots, parallel: bool):
+    """Return ``(compute_forces, reduce_forces)``:
+    ``compute_forces(grains, lists, scratch, prm, icnt)`` fills f, fd, pe, dtl, ncl;
+    ``reduce_forces(scratch, prm, icnt) -> dt limit`` reduces them in a fixed order (the
+    filtered pairs go to the counter the filtering effect names)."""
+    pair, pair_filter, pair_dt_limit, external = (hooks.pair, hooks.pair_filter,
+                                                  hooks.pair_dt_limit, hooks.external)
+    HAS_DISSIPATION, HAS_FILTER, HAS_PAIR_DT = hooks.dissipative, hooks.has_filter, hooks.has_pair_dt
+    HAS_EXTERNAL = hooks.has_external
+    HAS_DT_LIMIT = hooks.has_pair_dt or hooks.has_particle_dt
+    BRANCHY = HAS_PAIR_DT or HAS_FILTER
+    P, C = slots.prm, slots.counter
+    P_LX, P_LY, P_RC2 = P["lx"], P["ly"], P["rc2"]
+    C_PAIRS = C["pairs"]
+    C_FILTERED = hooks.filtered_counter
+    T_LIM = 5
+    T_FILT = 5 + HAS_PAIR_DT
+
+    @jit(inline="always")
+    def store_grain(i, xi, yi, fx, fy, gx, gy, u, f, fd, pe, prm):
+        """Add the one-body force and store grain i's force, its dissipative part and ½ΣU."""
+        if HAS_EXTERNAL:
+            ex, ey, eu = external(xi, yi, prm)
+            fx += ex
+            fy += ey
+        if HAS_DISSIPATION:
+            f[i, 0] = fx + gx
+            f[i, 1] = fy + gy
+            fd[i, 0] = gx
+            fd[i, 1] = gy
+        else:
+            f[i, 0] = fx
+            f[i, 1] = fy
+        pe[i] = 0.5 * u
+
+    @jit(inline="always")
+    def pair_term_at(p, pairs, x, v, lx, ly, rc2, prm):
+        """Pair p of the pair array: its grains i < j, the pair term on i masked beyond r_c
+        (F_x, F_y, U, F_d,x, F_d,y; ×1 inside, ×0 outside), the pair's dt limit, and its state:
+        0 evaluated, 1 beyond r_c in a branching kernel (nothing evaluated), 2 dropped by the
+        pair filter (dt limit evaluated, no term)."""
+        i = pairs[p, 0]
+        j = pairs[p, 1]
+        dx, dy = displacement(x[i, 0], x[i, 1], x[j, 0], x[j, 1], lx, ly)
+        r2 = dx * dx + dy * dy
+        inside = r2 < rc2
+        m = 1.0 if inside else 0.0
+        ax = 0.0
+        ay = 0.0
+        au = 0.0
+        adx = 0.0
+        ady = 0.0
+        lp = np.inf
+        state = 0
+        if BRANCHY and not inside:
+            state = 1
+        else:
+            dvx = v[i, 0] - v[j, 0]
+            dvy = v[i, 1] - v[j, 1]
+            if HAS_PAIR_DT:
+                lp = pair_dt_limit(dx, dy, r2, dvx, dvy, prm)
+            if HAS_FILTER and pair_filter(dx, dy, prm):
+                state = 2
+            else:
+                ax, ay, au, adx, ady = pair(dx, dy, r2, dvx, dvy, prm)
+                ax *= m
+                ay *= m
+                au *= m
+                adx *= m
+                ady *= m
+        return i, j, ax, ay, au, adx, ady, lp, state
+
+    @jit(parallel=True)
+    def forces_parallel(grains, lists, scratch, prm, icnt):
+        x, v, f, fd = grains.x, grains.v, grains.f, grains.fd
+        pairs, links, terms = lists.pairs, lists.links, lists.terms
+        pe, dtl, ncl = scratch.pe, scratch.dtl, scratch.ncl
+        n = x.shape[0]
+        npairs = icnt[C_PAIRS]
+        lx = prm[P_LX]
+        ly = prm[P_LY]
+        rc2 = prm[P_RC2]
+        for p in prange(npairs):
+            i, j, ax, ay, au, adx, ady, lp, state = pair_term_at(p, pairs, x, v, lx, ly, rc2, prm)
+            terms[p, 0] = ax
+            terms[p, 1] = ay
+            terms[p, 2] = au
+            terms[p, 3] = adx
+            terms[p, 4] = ady
+            if HAS_PAIR_DT:
+                terms[p, T_LIM] = lp
+            if HAS_FILTER:
+                terms[p, T_FILT] = 1.0 if state == 2 else 0.0
+        for g in prange(n):
+            fx = 0.0
+            fy = 0.0
+            gx = 0.0
+            gy = 0.0
+            u = 0.0
+            lim = np.inf
+            nc = 0
+            for q in range(links[1, g], links[1, g + 1]):
+                p = pairs[q, 2]
+                fx += -terms[p, 0]
+                fy += -terms[p, 1]
+                u += terms[p, 2]
+                if HAS_DISSIPATION:
+                    gx += -terms[p, 3]
+                    gy += -terms[p, 4]
+                if HAS_PAIR_DT:
+                    lim = min(lim, terms[p, T_LIM])
+                if HAS_FILTER:
+                    nc += int(terms[p, T_FILT])
+            for p in range(links[0, g], links[0, g + 1]):
+                fx += terms[p, 0]
+                fy += terms[p, 1]
+                u += terms[p, 2]
+                if HAS_DISSIPATION:
+                    gx += terms[p, 3]
+                    gy += terms[p, 4]
+                if HAS_PAIR_DT:
+                    lim = min(lim, terms[p, T_LIM])
+                if HAS_FILTER:
+                    nc += int(terms[p, T_FILT])
+            store_grain(g, x[g, 0], x[g, 1], fx, fy, gx, gy, u, f, fd, pe, prm)
+            if HAS_PAIR_DT:
+                dtl[g] = lim
+            if HAS_FILTER:
+                ncl[g] = nc
+
+    @jit
+    def forces_serial(grains, lists, scratch, prm, icnt):
+        x, v, f, fd = grains.x, grains.v, grains.f, grains.fd
+        pairs = lists.pairs
+        pe, dtl, ncl = scratch.pe, scratch.dtl, scratch.ncl
+        n = x.shape[0]
+        npairs = icnt[C_PAIRS]
+        lx = prm[P_LX]
+        ly = prm[P_LY]
+        rc2 = prm[P_RC2]
+        for i in range(n):
+            f[i, 0] = 0.0
+            f[i, 1] = 0.0
+            pe[i] = 0.0
+            if HAS_DISSIPATION:
+                fd[i, 0] = 0.0
+                fd[i, 1] = 0.0
+            if HAS_PAIR_DT:
+                dtl[i] = np.inf
+            if HAS_FILTER:
+                ncl[i] = 0
+        for p in range(npairs):
+            i, j, ax, ay, au, adx, ady, lp, state = pair_term_at(p, pairs, x, v, lx, ly, rc2, prm)
+            if state == 1:
+                continue
+            if HAS_PAIR_DT:
+                dtl[i] = min(dtl[i], lp)
+                dtl[j] = min(dtl[j], lp)
+            if state == 2:
+                ncl[i] += 1
+                ncl[j] += 1
+                continue
+            f[i, 0] += ax
+            f[i, 1] += ay
+            pe[i] += au
+            f[j, 0] += -ax
+            f[j, 1] += -ay
+            pe[j] += au
+            if HAS_DISSIPATION:
+                fd[i, 0] += adx
+                fd[i, 1] += ady
+                fd[j, 0] += -adx
+                fd[j, 1] += -ady
+        for i in range(n):
+            store_grain(i, x[i, 0], x[i, 1], f[i, 0], f[i, 1],
+                        fd[i, 0] if HAS_DISSIPATION else 0.0,
+                        fd[i, 1] if HAS_DISSIPATION else 0.0, pe[i], f, fd, pe, prm)
+
+    compute_forces = forces_parallel if parallel else forces_serial
+
+    @jit
+    def reduce_forces(scratch, prm, icnt):
+        """Serial reductions (fixed order, independent of threads): dt limit, filtered pairs."""
+        dtl, ncl = scratch.dtl, scratch.ncl
+        n = dtl.shape[0]
+        lim = np.inf
+        if HAS_DT_LIMIT:
+            for i in range(n):
+                lim = min(lim, dtl[i])
+        if HAS_FILTER and C_FILTERED >= 0:
+            nc = 0
+            for i in range(n):
+                nc += ncl[i]
+            icnt[C_FILTERED] += nc // 2
+        return lim
+
+    return compute_forces, reduce_forces

@@ -1,0 +1,193 @@
+"""The effects' hooks, assembled: each hook kind chained over the effects that provide it.
+
+Pair terms are summed, pair filters or-ed, dt limits min-ed, one-body forces summed, end-of-step
+actions run in order; ``wall`` and ``relocate`` have one provider at most (two is an error, not
+a silent first-wins). A hook no effect provides gets a null function and a ``False`` flag, so
+the engine's guard on it is a compile-time constant and its branch is pruned: a disabled effect
+leaves no code in the kernel. The chains are closures inlined into one another (``literal_unroll``
+over a tuple of functions was measured 2.4× slower), so a chain costs what the hand-written sum
+would.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from granmd.errors import GranmdError
+from granmd.jit import jit
+
+
+@jit(inline="always")
+def _no_pair_filter(dx, dy, prm):
+    return False
+
+
+@jit(inline="always")
+def _no_dt_limit_pair(dx, dy, r2, dvx, dvy, prm):
+    return np.inf
+
+
+@jit(inline="always")
+def _no_dt_limit_particle(vx, vy, prm):
+    return np.inf
+
+
+@jit(inline="always")
+def _no_external(x, y, prm):
+    return 0.0, 0.0, 0.0
+
+
+@jit(inline="always")
+def _no_wall(x, y, vx, vy, prm, lx, ly, dt, fy):
+    return x, y, vx, vy, False
+
+
+@jit
+def _no_relocate(i, x, prm, state, lx, ly, facc, icnt):
+    return False
+
+
+@jit(inline="always")
+def _no_end_of_step(step, x, v, prm, state, facc, icnt, events):
+    pass
+
+
+def _sum_pair(a, b):
+    @jit(inline="always")
+    def both(dx, dy, r2, dvx, dvy, prm):
+        ax, ay, au, adx, ady = a(dx, dy, r2, dvx, dvy, prm)
+        bx, by, bu, bdx, bdy = b(dx, dy, r2, dvx, dvy, prm)
+        return ax + bx, ay + by, au + bu, adx + bdx, ady + bdy
+
+    return both
+
+
+def _either(a, b):
+    @jit(inline="always")
+    def any_(dx, dy, prm):
+        return a(dx, dy, prm) or b(dx, dy, prm)
+
+    return any_
+
+
+def _min_pair(a, b):
+    @jit(inline="always")
+    def smallest(dx, dy, r2, dvx, dvy, prm):
+        return min(a(dx, dy, r2, dvx, dvy, prm), b(dx, dy, r2, dvx, dvy, prm))
+
+    return smallest
+
+
+def _min_particle(a, b):
+    @jit(inline="always")
+    def smallest(vx, vy, prm):
+        return min(a(vx, vy, prm), b(vx, vy, prm))
+
+    return smallest
+
+
+def _sum_external(a, b):
+    @jit(inline="always")
+    def both(x, y, prm):
+        ax, ay, au = a(x, y, prm)
+        bx, by, bu = b(x, y, prm)
+        return ax + bx, ay + by, au + bu
+
+    return both
+
+
+def _then(a, b):
+    @jit(inline="always")
+    def both(step, x, v, prm, state, facc, icnt, events):
+        a(step, x, v, prm, state, facc, icnt, events)
+        b(step, x, v, prm, state, facc, icnt, events)
+
+    return both
+
+
+def _chain(fns, combine, null):
+    out = fns[0] if fns else null
+    for fn in fns[1:]:
+        out = combine(out, fn)
+    return out
+
+
+@dataclass(frozen=True)
+class Hooks:
+    """The assembled hooks (jitted functions) and which of them any effect provides."""
+
+    pair: object
+    pair_filter: object
+    pair_dt_limit: object
+    particle_dt_limit: object
+    external: object
+    wall: object
+    relocate: object
+    end_of_step: object
+    pair_energy: object
+    has_filter: bool
+    has_pair_dt: bool
+    has_particle_dt: bool
+    has_external: bool
+    has_walls: bool
+    has_refeed: bool
+    has_end: bool
+    dissipative: bool
+    filtered_counter: int
+
+
+def _provided(effects, name, slots, scene, *args) -> list:
+    return [getattr(e, name)(slots, scene, *args) for e in effects if hasattr(e, name)]
+
+
+def _single(effects, name, slots, scene, *args):
+    providers = [e for e in effects if hasattr(e, name)]
+    if len(providers) > 1:
+        raise GranmdError(f"effects {', '.join(e.name for e in providers)} all provide the "
+                          f"{name!r} hook, which takes one provider")
+    return [getattr(providers[0], name)(slots, scene, *args)] if providers else []
+
+
+def assemble(effects, slots, scene) -> Hooks:
+    """Chain each hook kind over the effects that provide it (see the module docstring)."""
+    pairs = _provided(effects, "pair_term", slots, scene)
+    if not pairs:
+        raise GranmdError("no effect provides a pair term")
+    pair = _chain(pairs, _sum_pair, None)
+    filters = _provided(effects, "pair_filter", slots, scene)
+    pair_filter = _chain(filters, _either, _no_pair_filter)
+    has_filter = bool(filters)
+
+    @jit(inline="always")
+    def pair_energy(dx, dy, r2, prm):
+        """U_ij of one pair at rest (the energy a relocation removes)."""
+        if has_filter and pair_filter(dx, dy, prm):
+            return 0.0
+        return pair(dx, dy, r2, 0.0, 0.0, prm)[2]
+
+    pair_dt = _provided(effects, "pair_dt_limit", slots, scene)
+    particle_dt = _provided(effects, "particle_dt_limit", slots, scene)
+    externals = _provided(effects, "external", slots, scene)
+    walls = _single(effects, "wall", slots, scene)
+    relocators = _single(effects, "relocate", slots, scene, pair_energy)
+    ends = _provided(effects, "end_of_step", slots, scene)
+    counting = [e.filter_counter for e in effects
+                if hasattr(e, "pair_filter") and getattr(e, "filter_counter", "")]
+    if len(counting) > 1:
+        raise GranmdError(f"filtered pairs can be counted by one effect, not {counting}")
+    return Hooks(
+        pair=pair, pair_filter=pair_filter,
+        pair_dt_limit=_chain(pair_dt, _min_pair, _no_dt_limit_pair),
+        particle_dt_limit=_chain(particle_dt, _min_particle, _no_dt_limit_particle),
+        external=_chain(externals, _sum_external, _no_external),
+        wall=walls[0] if walls else _no_wall,
+        relocate=relocators[0] if relocators else _no_relocate,
+        end_of_step=_chain(ends, _then, _no_end_of_step),
+        pair_energy=pair_energy,
+        has_filter=has_filter, has_pair_dt=bool(pair_dt), has_particle_dt=bool(particle_dt),
+        has_external=bool(externals), has_walls=bool(walls), has_refeed=bool(relocators),
+        has_end=bool(ends), dissipative=any(getattr(e, "dissipative", False) for e in effects),
+        filtered_counter=slots.counter[counting[0]] if counting else -1,
+    )

@@ -1,0 +1,155 @@
+"""The velocity-Verlet passes over the grains (the order of LAMMPS ``fix nve``).
+
+``first_half``: half kick v(n+½) = v(n) + ½dt·F(n), drift x(n+1) = x(n) + dt·v(n+½), the
+boundary (periodic wrap, or the wall hook with the half-step velocity and the conservative
+F_y(n)); it returns the largest squared displacement since the last list build, the first bad
+grain (not finite, or outside the box) and the work of the dissipative force in this half kick.
+``second_half``: v(n+1) = v(n+½) + ½dt·F(n+1), its dissipative work, and the grains' dt limits.
+
+The work of the dissipative force F_d over a half kick is booked exactly as the kick applies it:
+W = −(dt/2)·F_d·(v_before + v_after)/2 per grain (the trapezoid of the linear velocity change),
+so the energy budget closes to the integrator's own error. Serial passes reduce in the same
+loop; parallel ones store per-grain values that are then summed in grain order, so both give the
+same sums.
+"""
+
+from __future__ import annotations
+
+from numba import prange
+
+from granmd.engine.status import FAULT_NONFINITE, FAULT_OUTSIDE
+from granmd.jit import jit
+
+
+def make_passes(hooks, displacement, wrap, slots, parallel: bool):
+    """Return ``(first_half, second_half)`` (see the module docstring)."""
+    wall, particle_dt_limit = hooks.wall, hooks.particle_dt_limit
+    HAS_DISSIPATION, HAS_WALLS = hooks.dissipative, hooks.has_walls
+    HAS_PAIR_DT, HAS_PARTICLE_DT = hooks.has_pair_dt, hooks.has_particle_dt
+    P_LX, P_LY = slots.prm["lx"], slots.prm["ly"]
+
+    @jit(inline="always")
+    def half_kick_work(vx0, vy0, vx1, vy1, fdx, fdy, h):
+        """Work of the dissipative force over one half kick from (vx0, vy0) to (vx1, vy1)."""
+        return -h * (fdx * 0.5 * (vx0 + vx1) + fdy * 0.5 * (vy0 + vy1))
+
+    @jit(inline="always")
+    def kick_drift_grain(i, x, v, f, fd, xb, prm, lx, ly, dt):
+        """Half kick and drift of grain i, boundary; returns its squared displacement since the
+        last build, its boundary flag (0 inside, 1 left through an opening, 2 outside) and its
+        dissipated work."""
+        h = 0.5 * dt
+        vx = v[i, 0] + h * f[i, 0]
+        vy = v[i, 1] + h * f[i, 1]
+        w = 0.0
+        if HAS_DISSIPATION:
+            w = half_kick_work(v[i, 0], v[i, 1], vx, vy, fd[i, 0], fd[i, 1], h)
+        px = x[i, 0] + dt * vx
+        py = x[i, 1] + dt * vy
+        px, py = wrap(px, py, lx, ly)
+        out = 0
+        if HAS_WALLS:
+            fc = f[i, 1] - fd[i, 1] if HAS_DISSIPATION else f[i, 1]
+            px, py, vx, vy, gone = wall(px, py, vx, vy, prm, lx, ly, dt, fc)
+            if gone:
+                out = 1
+        if out == 0 and not (0.0 <= px <= lx and 0.0 <= py <= ly):
+            out = 2
+        x[i, 0] = px
+        x[i, 1] = py
+        v[i, 0] = vx
+        v[i, 1] = vy
+        ddx, ddy = displacement(px, py, xb[i, 0], xb[i, 1], lx, ly)
+        return ddx * ddx + ddy * ddy, out, w
+
+    @jit(inline="always")
+    def half_kick_grain(i, v, f, fd, dtl, prm, h):
+        """Second half kick of grain i (returns its dissipated work) and its dt limit."""
+        vx = v[i, 0] + h * f[i, 0]
+        vy = v[i, 1] + h * f[i, 1]
+        w = 0.0
+        if HAS_DISSIPATION:
+            w = half_kick_work(v[i, 0], v[i, 1], vx, vy, fd[i, 0], fd[i, 1], h)
+        v[i, 0] = vx
+        v[i, 1] = vy
+        if HAS_PARTICLE_DT:
+            lim = particle_dt_limit(vx, vy, prm)
+            dtl[i] = min(dtl[i], lim) if HAS_PAIR_DT else lim
+        return w
+
+    @jit
+    def total(a):
+        s = 0.0
+        for i in range(a.shape[0]):
+            s += a[i]
+        return s
+
+    @jit(parallel=True)
+    def first_half_parallel(grains, scratch, prm, dt):
+        x, v, f, fd, xb = grains.x, grains.v, grains.f, grains.fd, grains.xb
+        d2, wd, flag = scratch.d2, scratch.wd, scratch.flag
+        lx = prm[P_LX]
+        ly = prm[P_LY]
+        for i in prange(x.shape[0]):
+            d2[i], flag[i], wd[i] = kick_drift_grain(i, x, v, f, fd, xb, prm, lx, ly, dt)
+        most = 0.0
+        bad = -1
+        kind = 0
+        for i in range(d2.shape[0]):
+            if not (d2[i] < 1e300):
+                bad = i
+                kind = FAULT_NONFINITE
+                break
+            if flag[i] == 2:
+                bad = i
+                kind = FAULT_OUTSIDE
+                break
+            most = max(most, d2[i])
+        return most, bad, kind, total(wd) if HAS_DISSIPATION else 0.0
+
+    @jit
+    def first_half_serial(grains, scratch, prm, dt):
+        x, v, f, fd, xb = grains.x, grains.v, grains.f, grains.fd, grains.xb
+        flag = scratch.flag
+        lx = prm[P_LX]
+        ly = prm[P_LY]
+        most = 0.0
+        bad = -1
+        kind = 0
+        wsum = 0.0
+        for i in range(x.shape[0]):
+            d, out, w = kick_drift_grain(i, x, v, f, fd, xb, prm, lx, ly, dt)
+            if HAS_WALLS:
+                flag[i] = out
+            wsum += w
+            if bad < 0:
+                if not (d < 1e300):
+                    bad = i
+                    kind = FAULT_NONFINITE
+                elif out == 2:
+                    bad = i
+                    kind = FAULT_OUTSIDE
+                else:
+                    most = max(most, d)
+        return most, bad, kind, wsum
+
+    @jit(parallel=True)
+    def second_half_parallel(grains, scratch, prm, dt):
+        v, f, fd = grains.v, grains.f, grains.fd
+        wd, dtl = scratch.wd, scratch.dtl
+        for i in prange(v.shape[0]):
+            wd[i] = half_kick_grain(i, v, f, fd, dtl, prm, 0.5 * dt)
+        return total(wd) if HAS_DISSIPATION else 0.0
+
+    @jit
+    def second_half_serial(grains, scratch, prm, dt):
+        v, f, fd = grains.v, grains.f, grains.fd
+        dtl = scratch.dtl
+        wsum = 0.0
+        for i in range(v.shape[0]):
+            wsum += half_kick_grain(i, v, f, fd, dtl, prm, 0.5 * dt)
+        return wsum
+
+    if parallel:
+        return first_half_parallel, second_half_parallel
+    return first_half_serial, second_half_serial

@@ -1,0 +1,200 @@
+"""The step loop: the only place the order of a step is written.
+
+One step n → n+1 (velocity Verlet; the order of LAMMPS ``fix nve``):
+
+1. half kick v(n+½) = v(n) + ½dt·F(n); drift x(n+1) = x(n) + dt·v(n+½) (``integrate``);
+2. boundary: periodic wrap, or the wall hook (silo: reflection, exit through the aperture);
+3. grains that left are relocated by the relocate hook (silo: re-fed at the top);
+4. neighbour list rebuilt when due — every ``interval`` steps, when a grain moved more than half
+   the skin, or after a relocation — the grains first reordered in memory by cell from
+   ``neighbors.sort_from`` grains on (``neighbors``);
+5. forces F(n+1) from x(n+1) and v(n+½): pair terms behind the pair filter, one-body forces;
+   pair and grain dt limits (``forces``);
+6. half kick v(n+1) = v(n+½) + ½dt·F(n+1) (``integrate``);
+7. end-of-step hooks (kicks, temperature reduction), in effect order;
+8. step and time advance; the next dt is the scene's or the smallest limit of 5–6;
+9. at every step that records something, first the kinetic-energy-jump guard (so no exploded
+   row or frame is ever recorded); every ``observables_every`` steps a row of observables and
+   the histograms, with the stop condition; every ``steps_per_display`` steps a frame
+   (``observe``).
+
+A chunk returns to Python with a :class:`~granmd.engine.status.Status` when the requested step
+is reached, a buffer is full, a stop condition is met, or a guard fires (non-finite state, grain
+outside the box, KE jump, nowhere to relocate a grain).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from granmd.engine.neighbors import pair_array
+from granmd.engine.observe import kinetic_energy
+from granmd.engine.structure import Lists
+from granmd.engine.status import (END, EVENTS_FULL, FAULT_KE_JUMP, FAULT_REFEED, FRAMES_FULL,
+                                  OBS_FULL, STOP_TEMPERATURE)
+from granmd.jit import jit
+
+
+def make_relist(build_list, sort_and_build, slots, width: int, parallel: bool, sort: bool):
+    """Return ``(relist, lay_out)``: build the list (sorting first where the scene sorts) and lay
+    it out as the pair array; both return the Lists, with arrays widened where they outgrew."""
+    P, C = slots.prm, slots.counter
+    P_LX, P_LY, P_RL = P["lx"], P["ly"], P["r_list"]
+    C_PAIRS = C["pairs"]
+
+    @jit
+    def lay_out(lists, icnt):
+        pairs, icnt[C_PAIRS] = pair_array(lists.nbr, lists.nnb, lists.pairs, lists.links, parallel)
+        terms = lists.terms
+        if parallel and terms.shape[0] < pairs.shape[0]:
+            terms = np.empty((pairs.shape[0], width))
+        return Lists(lists.nbr, lists.nnb, pairs, lists.links, terms)
+
+    @jit
+    def relist(grains, lists, prm, icnt):
+        if sort:
+            nbr = sort_and_build(grains.x, grains.v, grains.ids, prm[P_LX], prm[P_LY], prm[P_RL],
+                                 lists.nbr, lists.nnb)
+        else:
+            nbr = build_list(grains.x, prm[P_LX], prm[P_LY], prm[P_RL], lists.nbr, lists.nnb)
+        return lay_out(Lists(nbr, lists.nnb, lists.pairs, lists.links, lists.terms), icnt)
+
+    return relist, lay_out
+
+
+def make_loop(hooks, slots, parts, parallel: bool, sort: bool):
+    """Return ``(init, run_chunk)`` from the pieces the other factories made (``parts``: relist,
+    compute_forces, reduce_forces, first_half, second_half, observe, store_frame, time_now).
+
+    ``init(grains, lists, scratch, books, records) -> lists``: the list, F(0), the step-0 row
+    and frame. ``run_chunk(grains, lists, scratch, books, records, end_step) -> (status,
+    lists)``: steps until ``end_step`` or an earlier status (see the module docstring)."""
+    relist, compute_forces, reduce_forces = parts["relist"], parts["compute_forces"], parts["reduce_forces"]
+    first_half, second_half = parts["first_half"], parts["second_half"]
+    observe, store_frame = parts["observe"], parts["store_frame"]
+    relocate, end_of_step = hooks.relocate, hooks.end_of_step
+    HAS_DISSIPATION, HAS_REFEED, HAS_END = hooks.dissipative, hooks.has_refeed, hooks.has_end
+    HAS_DT_LIMIT = hooks.has_pair_dt or hooks.has_particle_dt
+    P, C, A = slots.prm, slots.counter, slots.accumulator
+    P_LX, P_LY, P_DT = P["lx"], P["ly"], P["dt"]
+    P_HS2, P_INT, P_OBS, P_FRAME = P["half_skin2"], P["interval"], P["obs_every"], P["frame_every"]
+    P_STOP, P_JUMP, P_FLOOR = P["stop_temperature"], P["ke_jump_factor"], P["ke_floor"]
+    C_STEP, C_SINCE, C_BI, C_BD, C_BF = (C["step"], C["since_build"], C["builds_interval"],
+                                         C["builds_displacement"], C["builds_forced"])
+    C_SLOW, C_TREF, C_OBS, C_FRAMES = C["slowed_steps"], C["time_ref_step"], C["obs_pending"], C["frames_pending"]
+    C_EVENTS, C_FAULT = C["events_pending"], C["fault_particle"]
+    A_TREF, A_DT, A_DISS, A_LASTKE = A["time_ref"], A["dt_current"], A["dissipated_work"], A["last_ke"]
+
+    @jit
+    def init(grains, lists, scratch, books, records):
+        prm, icnt, facc = books.prm, books.icnt, books.facc
+        lists = relist(grains, lists, prm, icnt)
+        grains.xb[:] = grains.x
+        compute_forces(grains, lists, scratch, prm, icnt)
+        second_half(grains, scratch, prm, 0.0)  # v unchanged; fills the grains' dt limits
+        lim = reduce_forces(scratch, prm, icnt)
+        facc[A_DT] = min(prm[P_DT], lim)
+        facc[A_LASTKE] = observe(grains, scratch, books, records)
+        store_frame(grains, books, records)
+        return lists
+
+    @jit(nogil=True)  # the runner's appender writes the previous chunk meanwhile
+    def run_chunk(grains, lists, scratch, books, records, end_step):
+        x, v, ids = grains.x, grains.v, grains.ids
+        prm, icnt, facc, rng, events = books.prm, books.icnt, books.facc, books.rng, books.events
+        flag = scratch.flag
+        n = x.shape[0]
+        lx = prm[P_LX]
+        ly = prm[P_LY]
+        interval = int(prm[P_INT])
+        obs_every = int(prm[P_OBS])
+        frame_every = int(prm[P_FRAME])
+        dt0 = prm[P_DT]
+        while icnt[C_STEP] < end_step:
+            if icnt[C_EVENTS] + n > events.shape[0]:
+                return EVENTS_FULL, lists
+            if icnt[C_FRAMES] >= records.fx.shape[0]:  # not drained since it filled
+                return FRAMES_FULL, lists
+            if icnt[C_OBS] >= records.obs.shape[0]:
+                return OBS_FULL, lists
+            dt = facc[A_DT]
+            # 1-2. half kick, drift, boundary
+            most, bad, kind, wsum = first_half(grains, scratch, prm, dt)
+            if HAS_DISSIPATION:
+                facc[A_DISS] += wsum
+            if bad >= 0:
+                icnt[C_FAULT] = ids[bad]
+                return kind, lists
+            # 3. relocate grains that left through an opening
+            moved = False
+            if HAS_REFEED:
+                for i in range(n):
+                    if flag[i] == 1:
+                        if not relocate(i, x, prm, rng, lx, ly, facc, icnt):
+                            icnt[C_FAULT] = ids[i]
+                            return FAULT_REFEED, lists
+                        moved = True
+            # 4. neighbour list
+            icnt[C_SINCE] += 1
+            rebuild = True
+            if icnt[C_SINCE] >= interval:
+                icnt[C_BI] += 1
+            elif most > prm[P_HS2]:
+                icnt[C_BD] += 1
+            elif moved:
+                icnt[C_BF] += 1
+            else:
+                rebuild = False
+            if rebuild:
+                lists = relist(grains, lists, prm, icnt)
+                grains.xb[:] = x
+                icnt[C_SINCE] = 0
+            # 5-6. forces at x(n+1), v(n+1/2); second half kick
+            compute_forces(grains, lists, scratch, prm, icnt)
+            wsum = second_half(grains, scratch, prm, dt)
+            if HAS_DISSIPATION:
+                facc[A_DISS] += wsum
+            lim = reduce_forces(scratch, prm, icnt)
+            # 7. end-of-step hooks; events name grains by their original index
+            step = icnt[C_STEP] + 1
+            if HAS_END:
+                first_event = icnt[C_EVENTS]
+                end_of_step(step, x, v, prm, rng, facc, icnt, events)
+                if sort:
+                    for e in range(first_event, icnt[C_EVENTS]):
+                        events[e, 1] = ids[int(events[e, 1])]
+            # 8. step, time, next dt
+            icnt[C_STEP] = step
+            if dt < dt0:
+                icnt[C_SLOW] += 1
+            if HAS_DT_LIMIT:
+                new_dt = min(dt0, lim)
+                if new_dt != dt:
+                    facc[A_TREF] = facc[A_TREF] + (step - icnt[C_TREF]) * dt
+                    icnt[C_TREF] = step
+                    facc[A_DT] = new_dt
+            # 9. KE-jump guard before anything of this step is recorded, then row and frame
+            status = -1
+            do_obs = step % obs_every == 0
+            do_frame = step % frame_every == 0
+            if prm[P_JUMP] > 0.0 and (do_obs or do_frame):
+                ke = kinetic_energy(v)
+                if ke > prm[P_JUMP] * max(facc[A_LASTKE], prm[P_FLOOR]):
+                    icnt[C_FAULT] = -1
+                    return FAULT_KE_JUMP, lists
+                facc[A_LASTKE] = ke
+            if do_obs:
+                ke = observe(grains, scratch, books, records)
+                if ke / n <= prm[P_STOP]:
+                    status = STOP_TEMPERATURE
+                elif icnt[C_OBS] == records.obs.shape[0]:
+                    status = OBS_FULL
+            if do_frame:
+                store_frame(grains, books, records)
+                if status < 0 and icnt[C_FRAMES] == records.fx.shape[0]:
+                    status = FRAMES_FULL
+            if status >= 0:
+                return status, lists
+        return END, lists
+
+    return init, run_chunk

@@ -1,0 +1,146 @@
+"""What a step records: a row of observables (and the velocity histograms), a frame.
+
+A row's columns are ``CORE_COLUMNS`` then the scene's own observables, in the order of
+:func:`columns` — the engine's dissipated work where an effect dissipates, then each enabled
+effect's declared observables. Each of those reads an accumulator, a counter, or the sum of the
+one-body potentials (``Observable.source``), so the engine never names an effect's observable.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from granmd.effects import Observable
+from granmd.jit import jit
+
+#: The columns every row starts with.
+CORE_COLUMNS = ("step", "time", "temperature", "kinetic_energy", "potential_energy",
+                "total_energy")
+#: The engine's own observable where a pair term dissipates (booked per half kick).
+DISSIPATED_WORK = Observable("dissipated_work", "ε", "work done by the dissipative pair forces",
+                             "accumulator", budget_sign=+1.0)
+_SOURCES = {"accumulator": 0, "counter": 1, "external_potential": 2}
+
+
+def columns(effects, dissipative: bool) -> tuple[Observable, ...]:
+    """The observables after the core columns, in row order."""
+    out = [DISSIPATED_WORK] if dissipative else []
+    for e in effects:
+        out += list(e.observables)
+    names = [o.name for o in out]
+    if len(set(names)) != len(names) or set(names) & set(CORE_COLUMNS):
+        raise ValueError(f"observable names repeat: {names}")
+    return tuple(out)
+
+
+@jit(inline="always")
+def _bin(b, nb):
+    """Histogram slot of a value b in bin widths: 0 below, nb + 1 above, else ⌊b⌋ + 1."""
+    if b < 0.0:
+        return 0
+    if b >= nb:
+        return nb + 1
+    return int(b) + 1
+
+
+@jit
+def kinetic_energy(v):
+    """Σ ½|v_i|² (m = 1), summed in grain order."""
+    ke = 0.0
+    for i in range(v.shape[0]):
+        ke += 0.5 * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
+    return ke
+
+
+def make_observers(hooks, slots, extra: tuple, sort: bool):
+    """Return ``(observe, store_frame, time_now, one_body_potentials)``:
+    ``observe(grains, scratch, books, records) -> KE`` appends a row and fills the histograms;
+    ``store_frame(grains, books, records)`` appends a frame, grains in their original order;
+    ``time_now(icnt, facc)`` is the simulated time at the current step."""
+    external = hooks.external
+    HAS_EXTERNAL = hooks.has_external
+    P, C, A = slots.prm, slots.counter, slots.accumulator
+    P_HW, P_HV = P["hist_width"], P["hist_vmin"]
+    C_OBS, C_STEP, C_TREF, C_FRAMES = C["obs_pending"], C["step"], C["time_ref_step"], C["frames_pending"]
+    A_TREF, A_DT = A["time_ref"], A["dt_current"]
+    NCORE = len(CORE_COLUMNS)
+    NX = len(extra)
+    KIND = np.array([_SOURCES[o.source] for o in extra], np.int64)
+    SLOT = np.array([A[o.slot or o.name] if o.source == "accumulator" else
+                     C[o.slot or o.name] if o.source == "counter" else -1 for o in extra], np.int64)
+
+    @jit(inline="always")
+    def time_now(icnt, facc):
+        """t = t_ref + (step − step_ref)·dt: exact while dt is constant, re-anchored at each
+        change of dt."""
+        return facc[A_TREF] + (icnt[C_STEP] - icnt[C_TREF]) * facc[A_DT]
+
+    @jit
+    def observe(grains, scratch, books, records):
+        x, v = grains.x, grains.v
+        pe = scratch.pe
+        prm, icnt, facc, hist = books.prm, books.icnt, books.facc, books.hist
+        obs = records.obs
+        n = x.shape[0]
+        ke = kinetic_energy(v)
+        u = 0.0
+        for i in range(n):
+            u += pe[i]
+        ug = 0.0
+        if HAS_EXTERNAL:
+            for i in range(n):
+                ug += external(x[i, 0], x[i, 1], prm)[2]
+        inv_w = 1.0 / prm[P_HW]
+        vmin = prm[P_HV]
+        nb = hist.shape[1] - 2
+        for i in range(n):  # bin k + 1 holds [vmin + k·w, vmin + (k + 1)·w); 0 and nb + 1 the tails
+            vx = v[i, 0]
+            vy = v[i, 1]
+            hist[0, _bin((vx - vmin) * inv_w, nb)] += 1
+            hist[1, _bin((vy - vmin) * inv_w, nb)] += 1
+            hist[2, _bin(np.sqrt(vx * vx + vy * vy) * inv_w, nb)] += 1
+        row = icnt[C_OBS]
+        obs[row, 0] = icnt[C_STEP]
+        obs[row, 1] = time_now(icnt, facc)
+        obs[row, 2] = ke / n
+        obs[row, 3] = ke
+        obs[row, 4] = u
+        obs[row, 5] = ke + u
+        for k in range(NX):
+            kind = KIND[k]
+            if kind == 0:
+                obs[row, NCORE + k] = facc[SLOT[k]]
+            elif kind == 1:
+                obs[row, NCORE + k] = icnt[SLOT[k]]
+            else:
+                obs[row, NCORE + k] = ug
+        icnt[C_OBS] = row + 1
+        return ke
+
+    @jit
+    def store_frame(grains, books, records):
+        x, v, ids = grains.x, grains.v, grains.ids
+        icnt, facc = books.icnt, books.facc
+        fstep, ftime, fx, fv = records.fstep, records.ftime, records.fx, records.fv
+        k = icnt[C_FRAMES]
+        fstep[k] = icnt[C_STEP]
+        ftime[k] = time_now(icnt, facc)
+        if sort:
+            for i in range(x.shape[0]):
+                g = ids[i]
+                fx[k, g, 0] = x[i, 0]
+                fx[k, g, 1] = x[i, 1]
+                fv[k, g, 0] = v[i, 0]
+                fv[k, g, 1] = v[i, 1]
+        else:
+            fx[k, :, :] = x
+            fv[k, :, :] = v
+        icnt[C_FRAMES] = k + 1
+
+    @jit
+    def one_body_potentials(x, prm, out):
+        """Each grain's one-body potential energy into ``out``."""
+        for i in range(x.shape[0]):
+            out[i] = external(x[i, 0], x[i, 1], prm)[2] if HAS_EXTERNAL else 0.0
+
+    return observe, store_frame, time_now, one_body_potentials

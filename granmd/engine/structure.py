@@ -1,0 +1,79 @@
+"""The compile-time structure of a scene, the slot tables of its run-time arrays, and the groups
+in which the kernel receives its state.
+
+Structure is the kernel's cache key: which effects run (each effect's ``key``), the boundary,
+serial or parallel, sorting by cell. Everything else is a number in ``prm`` or a slot of a
+counter (``icnt``) or accumulator (``facc``) array, named by the engine and by the effects.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+from typing import NamedTuple
+
+from granmd.effects import Slots, enabled_effects
+
+#: Run-time numbers every kernel reads.
+ENGINE_PARAMS = ("lx", "ly", "dt", "rc2", "r_list", "half_skin2", "interval", "obs_every",
+                 "frame_every", "stop_temperature", "ke_jump_factor", "ke_floor", "hist_width",
+                 "hist_vmin")
+#: Integer counters and float accumulators the engine keeps.
+ENGINE_COUNTERS = ("step", "since_build", "builds_interval", "builds_displacement",
+                   "builds_forced", "slowed_steps", "time_ref_step", "obs_pending",
+                   "frames_pending", "events_pending", "fault_particle", "pairs")
+ENGINE_ACCUMULATORS = ("time_ref", "dt_current", "dissipated_work", "last_ke")
+
+
+class Structure(NamedTuple):
+    """What is fixed when a kernel compiles."""
+
+    effects: tuple
+    periodic: bool
+    parallel: bool
+    sort: bool
+
+
+def sorts(scene) -> bool:
+    """Whether the grains are reordered by cell at list builds (``neighbors.sort_from``)."""
+    return 0 < scene.neighbors.sort_from <= scene.system.n_particles
+
+
+def structure_of(scene, parallel: bool) -> Structure:
+    """The compile-time structure of a scene: its kernel's cache key."""
+    return Structure(tuple(e.key(scene) for e in enabled_effects(scene)), not scene.silo.enabled,
+                     parallel, sorts(scene))
+
+
+def _assign(names) -> dict:
+    out: dict = {}
+    for name in names:
+        out.setdefault(name, len(out))
+    return out
+
+
+def slot_tables(effects) -> Slots:
+    """Indices of the engine's and the effects' numbers, counters, accumulators and event logs
+    (a name two effects declare is one shared slot, e.g. ``rc2``)."""
+    return Slots(
+        prm=_assign(list(ENGINE_PARAMS) + [p for e in effects for p in e.params]),
+        counter=_assign(list(ENGINE_COUNTERS) + [c for e in effects for c in e.counters]),
+        accumulator=_assign(list(ENGINE_ACCUMULATORS) + [a for e in effects for a in e.accumulators]),
+        event_log=_assign(e.events.name for e in effects if e.events is not None),
+    )
+
+
+# --- the state, in the groups the kernel takes -----------------------------------------------
+#: Per grain, in memory order: positions, velocities, original ids, forces (all and the
+#: dissipative part), positions at the last list build.
+Grains = namedtuple("Grains", ["x", "v", "ids", "f", "fd", "xb"])
+#: The neighbour list (rows ``nbr[i, :nnb[i]]``) and what is derived from it at each build: the
+#: flat pair array, each grain's pairs and the per-pair term buffer (parallel kernel).
+Lists = namedtuple("Lists", ["nbr", "nnb", "pairs", "links", "terms"])
+#: Per-grain work arrays of one step: pair energy ½ΣU (read by the observation), dissipated
+#: work, dt limit, squared displacement, filtered-pair count, boundary flag.
+Scratch = namedtuple("Scratch", ["pe", "wd", "dtl", "d2", "ncl", "flag"])
+#: The run's books: numbers, counters, accumulators, generator state, velocity histograms, the
+#: effects' event log.
+Books = namedtuple("Books", ["prm", "icnt", "facc", "rng", "hist", "events"])
+#: What the kernel records for Python to drain: observation rows and frames.
+Records = namedtuple("Records", ["obs", "fstep", "ftime", "fx", "fv"])
