@@ -36,15 +36,9 @@ def scene_for(n: int, density: float, gamma: float, extra=()):
 def advance_drained(sim, end: int) -> None:
     """Advance ``sim`` to step ``end``, emptying its buffers after each chunk (nothing is
     written); a fault raises."""
-    from granmd.engine import STATUS_NAMES
-
-    while sim.step < end:
-        status = sim.advance(end)
-        if status >= 10:
-            raise RuntimeError(f"granmd fault at step {sim.step}: {STATUS_NAMES[status]}")
-        sim.take_observables()
-        sim.take_frames()
-        sim.take_events()
+    status = sim.run_until(end)
+    if status.is_fault:
+        raise RuntimeError(f"granmd fault at step {sim.step}: {status.description}")
 
 
 def time_stepping(sc, steps: int, repeats: int, threads: int, warmup: int = 200) -> list[float]:
@@ -228,7 +222,7 @@ def hand_written(n, density, steps, repeats) -> float:
                 v[i, 1] += 0.5 * dt * f[i, 1]
         return nbr
 
-    args = (sim.x, sim.v, sim.f, sim.xb, sim.nbr, sim.nnb)
+    args = (sim.x, sim.v, sim.f, sim.grains.xb, sim.nbr, sim.nnb)
     run(*args, 10, 0.001, 100.0, rc2, lx, ly, r_list, half_skin2)
     times = []
     for _ in range(repeats):

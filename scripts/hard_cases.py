@@ -24,12 +24,12 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 from hard import cases  # noqa: E402
 
-from granmd import engine  # noqa: E402
+from granmd.engine import Status  # noqa: E402
 from granmd.simulation import Simulation  # noqa: E402
 
 
 def _status(code) -> str:
-    return engine.STATUS_NAMES.get(code, str(code)) if isinstance(code, (int, np.integer)) else code
+    return Status(int(code)).description if isinstance(code, (int, np.integer)) else code
 
 
 def _quote(message: str, limit: int = 240) -> str:
@@ -94,7 +94,7 @@ def run_cases(quick: bool, workdir: str) -> list[tuple[cases.Outcome, str, bool]
            f"the named dt is {'accepted' if d['named_accepted'] else '**itself refused** (bug)'}; "
            f"at dt = 1/(6γ) on the 0.8 lattice stable, energy monotone; forced γ·dt = 1 → "
            f"{_status(d['forced_status'])} stop at step {d['forced_step']}",
-        d["refusal"] and d["status"] == 0 and d["forced_status"] == engine.FAULT_KE_JUMP)
+        d["refusal"] and d["status"] == 0 and d["forced_status"] == Status.FAULT_KE_JUMP)
 
     steps = 20_000 if quick else 100_000
     for aperture, lx in ((1.0, 20.0), (20.0, 40.0)):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from granmd import config
-
+from rows import COLUMNS, wide  # noqa: F401  (re-exported for the tests)
 
 def scene(*overrides, path=None):
     """A validated scene from the defaults and ``section.key=value`` overrides."""

@@ -10,17 +10,14 @@ import pytest
 from granmd.io import layout
 from granmd.restitution import restitution, restitution_reference
 from granmd.simulation import Simulation
-from conftest import scene
+from conftest import scene, wide
 
 
 def _run(sim, steps):
     sim.start()
     rows = [sim.take_observables()]
-    while sim.step < steps:
-        assert sim.advance(steps) < 10, "the run faulted"
-        rows.append(sim.take_observables())
-        sim.take_frames()
-    return np.concatenate(rows)
+    assert not sim.run_until(steps, lambda batch: rows.append(batch.rows)).is_fault
+    return wide(sim, np.concatenate(rows))
 
 
 def test_energy_conserved_without_damping():
@@ -163,7 +160,7 @@ def test_results_do_not_depend_on_the_thread_count(extra):
     runs = []
     for threads in (1, 2):
         sim = Simulation(scene(*common), threads=threads, parallel=threads > 1)
-        assert sim.kernel.structure[2] == (threads > 1)  # the parallel kernel really runs
+        assert sim.kernel.structure.parallel == (threads > 1)  # the parallel kernel really runs
         obs = _run(sim, 1500)
         runs.append((sim.x.copy(), sim.v.copy(), obs))
     np.testing.assert_array_equal(runs[0][0], runs[1][0])

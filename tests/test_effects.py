@@ -9,18 +9,23 @@ from granmd.io import layout
 from granmd.effects import enabled_effects
 from granmd.engine import structure_of
 from granmd.simulation import Simulation
-from conftest import scene
+from conftest import scene, wide
 
 
-def _run(sim, steps):
+def _run(sim, steps, events=None):
+    """Rows (``wide`` columns) and frames of a run to ``steps``; event rows into ``events``."""
     sim.start()
     rows, frames = [sim.take_observables()], [sim.take_frames()]
-    while sim.step < steps:
-        assert sim.advance(steps) < 10, "the run faulted"
-        rows.append(sim.take_observables())
-        frames.append(sim.take_frames())
+
+    def keep(batch):
+        rows.append(batch.rows)
+        frames.append(batch.frames)
+        if events is not None:
+            events.append(batch.events)
+
+    assert not sim.run_until(steps, keep).is_fault, "the run faulted"
     fr = [np.concatenate([f[k] for f in frames]) for k in range(4)]
-    return np.concatenate(rows), fr
+    return wide(sim, np.concatenate(rows)), fr
 
 
 def test_free_fall_is_the_parabola():
@@ -151,8 +156,9 @@ def test_temperature_reduction_fires_and_books_energy():
     sc = scene("safeguards.temperature_reduction=true", "safeguards.ke_factor=1.5",
                "dynamics.damping=0", "run.steps=3000", "output.steps_per_display=1000")
     sim = Simulation(sc, threads=1)
-    obs, _ = _run(sim, 3000)
-    events = sim.take_events()
+    logged = []
+    obs, _ = _run(sim, 3000, logged)
+    events = np.concatenate(logged)
     n = sim.counter("temperature_reductions")
     assert n > 10 and len(events) == n
     assert (events[:, 2] > 15.0).all()  # KE before > 1.5 × initial_ke

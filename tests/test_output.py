@@ -100,15 +100,15 @@ def test_overlapping_initial_file_refused(tmp_path):
 def test_advancing_without_draining_stops_at_a_full_buffer():
     """A caller that does not take the frames gets FRAMES_FULL again, without a step and
     without writing past the buffer."""
-    from granmd import engine
+    from granmd.engine import Status
     from granmd.simulation import Simulation
 
     sim = Simulation(scene("output.steps_per_display=1", "system.n_particles=64"), threads=1)
     sim.start()
     sim.take_frames()
-    cap = sim.fx.shape[0]
-    assert sim.advance(10 * cap) == engine.FRAMES_FULL and sim.step == cap
-    assert sim.advance(10 * cap) == engine.FRAMES_FULL and sim.step == cap  # no step taken
+    cap = sim.records.fx.shape[0]
+    assert sim.advance(10 * cap) == Status.FRAMES_FULL and sim.step == cap
+    assert sim.advance(10 * cap) == Status.FRAMES_FULL and sim.step == cap  # no step taken
     step, _, x, _ = sim.take_frames()
     assert len(step) == cap and step[-1] == cap
-    assert sim.advance(sim.step + 5) == engine.END and sim.step == cap + 5
+    assert sim.advance(sim.step + 5) == Status.END and sim.step == cap + 5

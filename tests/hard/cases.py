@@ -23,14 +23,16 @@ import h5py
 import numpy as np
 from scipy.spatial import cKDTree
 
-from granmd import config, engine
+from granmd import config
+from granmd.engine import Status
 from granmd.io import layout
 from granmd.effects.lj import shifted_force_energy, shifted_force_force
 from granmd.errors import GranmdError
 from granmd.simulation import Simulation
+from rows import COLUMNS, wide
 
-#: Columns of ``engine.OBS_COLUMNS`` by name.
-COL = {name: i for i, name in enumerate(engine.OBS_COLUMNS)}
+#: Columns of the rows a Tally reads (``conftest.COLUMNS``) by name.
+COL = {name: i for i, name in enumerate(COLUMNS)}
 #: Budget terms and their signs, as columns of the observables rows.
 BUDGET = [(COL[name], sign) for name, sign in layout.BUDGET_SIGNS.items()]
 
@@ -113,24 +115,24 @@ def run(sim: Simulation, end: int, every: int = 0, visit=None, tally: Tally | No
     tally = tally if tally is not None else Tally()
     if sim.initial_temperature is None:
         sim.start()
-        tally.add(sim.take_observables())
+        tally.add(wide(sim, sim.take_observables()))
         if frames is not None:
             frames(*sim.take_frames())
         else:
             sim.take_frames()
         if visit is not None:
             visit(sim)
-    status = engine.END
+
+    def drained(batch):
+        tally.add(wide(sim, batch.rows))
+        if frames is not None:
+            frames(*batch.frames)
+
+    status = Status.END
     while sim.step < end:
         target = end if every <= 0 else min(end, (sim.step // every + 1) * every)
-        status = sim.advance(target)
-        tally.add(sim.take_observables())
-        if frames is not None:
-            frames(*sim.take_frames())
-        else:
-            sim.take_frames()
-        sim.take_events()
-        if status == engine.STOP_TEMPERATURE or status >= engine.FAULT_NONFINITE:
+        status = sim.run_until(target, drained)
+        if status == Status.STOP_TEMPERATURE or status.is_fault:
             return status
         if visit is not None and every > 0 and sim.step % every == 0:
             visit(sim)
@@ -277,13 +279,13 @@ def head_on(adaptive: bool, dt: float = 0.001, ke: float = 1000.0) -> Outcome:
     sim.x[:] = [[15.0 - 1.5, 15.0], [15.0 + 1.5, 15.0]]
     sim.v[:] = [[v0, 0.0], [-v0, 0.0]]
     tally = Tally()
-    status = engine.END
+    status = Status.END
     step_cap = 10_000_000
     # the pair is apart again when the gap is back to 3σ and opening (velocities exchanged)
     while True:
         status = run(sim, sim.step + 50, tally=tally, frames=frames)
         gap = abs(sim.x[1, 0] - sim.x[0, 0])
-        if status >= engine.FAULT_NONFINITE or sim.step > step_cap:
+        if status.is_fault or sim.step > step_cap:
             break
         if sim.v[0, 0] < 0.0 and gap >= 3.0:
             break

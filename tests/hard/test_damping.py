@@ -3,7 +3,8 @@
 
 import pytest
 
-from granmd import config, engine
+from granmd import config
+from granmd.engine import Status
 
 from . import cases
 
@@ -30,7 +31,7 @@ def test_largest_accepted_dt_is_stable_on_a_dense_packing(gamma_1000):
     to the next by more than rounding (a pure dashpot only removes energy; 1e-9 of E), the
     budget constant to 1e-6 of E (measured 4e-7) and most of the energy gone."""
     d = gamma_1000.data
-    assert d["status"] == engine.END and d["steps"] == 5_000 and d["finite"]
+    assert d["status"] == Status.END and d["steps"] == 5_000 and d["finite"]
     assert d["largest_rise"] <= 1e-9 * d["e0"]
     assert gamma_1000.energy_error < 1e-6
     assert d["e_final"] < 0.01 * d["e0"]
@@ -41,6 +42,6 @@ def test_the_refused_scene_really_is_unstable(gamma_1000):
     the bound) blows up on the same packing within a few hundred steps and the KE-jump guard
     stops it."""
     d = gamma_1000.data
-    assert d["forced_status"] == engine.FAULT_KE_JUMP
+    assert d["forced_status"] == Status.FAULT_KE_JUMP
     assert d["forced_step"] < 1000
     assert d["forced_e_max"] > 100 * d["e0"]

@@ -3,7 +3,7 @@ default step and collides with ω·dt far beyond Verlet's stability."""
 
 import pytest
 
-from granmd import engine
+from granmd.engine import Status
 
 from . import cases
 

@@ -5,7 +5,7 @@ versions run by default; the full lengths are marked slow."""
 
 import pytest
 
-from granmd import engine
+from granmd.engine import Status
 
 from . import cases
 
@@ -15,7 +15,7 @@ def _check_default(out, steps):
     budget E + W_damping is constant to 1e-3 of E (measured ≈ 2e-5); the kernel's forces equal
     the list-free ones to rounding (1e-12 of the largest force)."""
     d = out.data
-    assert d["status"] == engine.END and d["steps"] == steps
+    assert d["status"] == Status.END and d["steps"] == steps
     assert d["finite"] and d["non_finite_state"] == 0 and d["rows"] == steps + 1
     assert d["e_max"] <= d["e0"] * (1 + 1e-3)
     assert out.energy_error < 1e-3
@@ -45,7 +45,7 @@ def test_stale_list_under_hot_kicks_never_misses_a_pair():
         "neighbors.interval=1000000",
         "guards.collision_resolution=0"))
     d = out.data
-    assert d["status"] == engine.END and d["checks"] == 3_001
+    assert d["status"] == Status.END and d["checks"] == 3_001
     assert d["missed"] == 0
     assert d["force_dev"] < 1e-12
 
@@ -54,7 +54,7 @@ def _check_dense(out, steps):
     """No fault, nothing non-finite, E never above E(0) by more than 1e-3 of it, the budget to
     1e-3 (measured 2e-5), the list complete at every check."""
     d = out.data
-    assert d["status"] == engine.END and d["steps"] == steps and d["finite"]
+    assert d["status"] == Status.END and d["steps"] == steps and d["finite"]
     assert d["placement"] == "lattice" and abs(d["area_fraction"] - 0.7) < 1e-3
     assert d["e_max"] <= d["e0"] * (1 + 1e-3)
     assert out.energy_error < 1e-3

@@ -5,7 +5,7 @@ growth of ``exited`` in that step."""
 
 import pytest
 
-from granmd import engine
+from granmd.engine import Status
 
 from . import cases
 
@@ -15,7 +15,7 @@ CASES = {"clog": (1.0, 20.0), "flood": (20.0, 40.0)}
 
 def _check_bookkeeping(out, budget_tolerance=1e-3):
     d = out.data
-    assert d["status"] == engine.END and d["finite"] and d["non_finite"] == 0
+    assert d["status"] == Status.END and d["finite"] and d["non_finite"] == 0
     assert d["frames"] == d["steps"] + 1
     assert d["outside"] == 0  # no grain lost
     assert d["overlaps"] == 0 and d["closest_refeed"] >= d["cutoff"]
