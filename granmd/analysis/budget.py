@@ -1,10 +1,11 @@
-"""The energy budget of a run, from the budget terms stored beside ``total_energy``.
+"""The energy budget of a run, from the budget terms stored beside ``total_energy``::
 
     E_conserved(t) = total_energy + Σ_term sign·term          (signs: ``layout.BUDGET_SIGNS``)
 
-equals its initial value to integration accuracy (layout.py; the ASE-style thermostat budget of
-STYLE.md). Reported: the final value of each term, the conserved sum at the start and end, its
-drift, and the drift relative to the largest energy that moved (max |term| or |total_energy|).
+equals its initial value to integration accuracy (``granmd.io.layout``; an ASE-style thermostat
+budget). Reported: the final value of each term, the conserved sum at the start and end, its
+drift, and the drift relative to the largest energy that moved (max ``|term|`` or
+``|total_energy|``).
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ class EnergyBudget:
 
     @property
     def scale(self) -> float:
-        """The largest energy that moved: max |term| or |total_energy| over the window."""
+        """The largest energy that moved: max ``|term|`` or ``|total_energy|`` over the window."""
         values = [np.abs(self.total_energy)] + [np.abs(np.asarray(s.value, float))
                                                  for s in self.terms.values()]
         return float(max(v.max() for v in values)) if self.conserved.size else float("nan")

@@ -4,7 +4,7 @@ The histograms in ``/granmd/histograms`` accumulate every observable sample of t
 temperature they belong to is the mean of the ``temperature`` observable. For a window
 ``t_from ≤ t ≤ t_to`` they are recomputed from the stored velocity frames in that window (one frame
 in memory at a time) with the stored bin edges, and T is the mean over those frames of
-½⟨|v|²⟩ (m = 1). Without stored edges the bins have the seed's width 2·initial_ke/N.
+``½⟨|v|²⟩`` (m = 1). Without stored edges the bins have the seed's width 2·initial_ke/N.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Comparison of a speed histogram with the 2D Maxwell–Boltzmann distribution at temperature T.
 
-In 2D with m = 1 and T the mean kinetic energy per particle (DEVELOPERS.md), each velocity
-component is normal with variance T and the speed s = |v| is Rayleigh distributed:
+In 2D with m = 1 and T the mean kinetic energy per particle (docs/physics.md), each velocity
+component is normal with variance T and the speed s = ``|v|`` is Rayleigh distributed::
 
     p(s) = (s/T)·exp(−s²/(2T)),     F(s) = 1 − exp(−s²/(2T)),     ⟨s⟩ = √(πT/2)
 

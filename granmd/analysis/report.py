@@ -1,4 +1,4 @@
-"""Everything ``granmd analyze`` computes for one file, as one JSON-ready dict with stable keys.
+"""Everything ``granmd analyze`` computes for one file, as one JSON-ready dict with stable keys::
 
     file, status, partial, notes,
     summary     {status, density, steps, time, final_temperature, final_total_energy, n_particles,
