@@ -1,7 +1,7 @@
 """The scene file: a TOML document validated by pydantic models, one model per section.
 
 Every key carries its seed name (the 2005 program's input label), its unit and its allowed
-range in the field metadata; ``granmd config`` and the README key table are printed from here.
+range in the field metadata; ``granmd config`` and the key table of the docs are printed from here.
 Errors become one :class:`~granmd.errors.ConfigError` line naming file, key, value and range.
 """
 
@@ -345,7 +345,7 @@ def default_scene_toml() -> str:
 
 
 def keys_markdown() -> str:
-    """The README table of every key."""
+    """The table of every key (``granmd config --markdown``; docs/generated/keys.md)."""
     rows = ["| key | seed input | default | unit | allowed | meaning |", "|---|---|---|---|---|---|"]
     for key in all_keys():
         i = key_info(key)

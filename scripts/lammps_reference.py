@@ -1,7 +1,7 @@
 """LAMMPS side of the granmd-vs-LAMMPS benchmark and cross-check (issue 9).
 
 Independent of the granmd engine: builds the 2D WCA / shifted-force-LJ scenes of
-DEVELOPERS.md in LAMMPS through its Python module (``pip install "lammps[mpi]"``) and runs them.
+docs/physics.md in LAMMPS through its Python module (``pip install "lammps[mpi]"``) and runs them.
 
 API (importable from ``scripts/`` and, via ``sys.path``, from tests):
 
@@ -13,7 +13,7 @@ API (importable from ``scripts/`` and, via ``sys.path``, from tests):
   wires ``granmd_runner``);
 * ``python scripts/lammps_reference.py check|bench`` — run the checks / the timing grid.
 
-LAMMPS setup (DEVELOPERS.md is the reference): units lj, dimension 2, atom_style atomic, mass 1,
+LAMMPS setup (the reference of docs/physics.md): units lj, dimension 2, atom_style atomic, mass 1,
 ``fix nve`` + ``fix enforce2d``; conservative part ``lj/cut rc`` with ``pair_modify shift yes`` at
 cutoff_factor 1 (r_c = 2^(1/6) is the LJ minimum, U'(r_c) = 0, so that *is* shifted-force WCA) and
 ``lj/smooth/linear`` otherwise (LAMMPS's shifted-force LJ, U − U(r_c) − (r − r_c)U'(r_c), verified
@@ -75,7 +75,7 @@ def lammps_version() -> str:
 
 
 def lj_sf(r, cutoff_factor=1.0):
-    """Shifted-force LJ (ε = σ = 1) of DEVELOPERS.md: returns ``(U_sf(r), F(r) = −dU_sf/dr)``."""
+    """Shifted-force LJ (ε = σ = 1) of docs/physics.md: returns ``(U_sf(r), F(r) = −dU_sf/dr)``."""
     r = np.asarray(r, dtype=float)
     rc = cutoff_factor * TWO_SIXTH
 
@@ -480,7 +480,7 @@ def pair_forces(r, cutoff_factor=1.0, dv=None, gamma=0.0, lj_style=None):
 
 def check_pair_forces(cutoff_factors=(1.0, 1.5, 2.5 / TWO_SIXTH), lj_styles=(None,)):
     """Max relative deviation of LAMMPS's pair energy and force from U_sf and −U_sf' of
-    DEVELOPERS.md, per (cutoff_factor, style); r sampled from 0.85 to past r_c."""
+    docs/physics.md, per (cutoff_factor, style); r sampled from 0.85 to past r_c."""
     out = {}
     for cf in cutoff_factors:
         rc = cf * TWO_SIXTH
@@ -499,7 +499,7 @@ def check_pair_forces(cutoff_factors=(1.0, 1.5, 2.5 / TWO_SIXTH), lj_styles=(Non
 
 def check_damping_force(gamma=100.0, cutoff_factor=1.0):
     """Max relative deviation of the LAMMPS pair force with damping from
-    F_sf(r) − γ·(v_1 − v_2)·r̂ (r < r_c) — the damping law of DEVELOPERS.md."""
+    F_sf(r) − γ·(v_1 − v_2)·r̂ (r < r_c) — the damping law of docs/physics.md."""
     rc = cutoff_factor * TWO_SIXTH
     r = np.linspace(0.9, rc * 1.1, 200)
     r = r[np.abs(r - rc) > 1e-9]

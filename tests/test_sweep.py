@@ -3,7 +3,7 @@ worker, failing points, idempotent re-runs, and the Beverloo fit across aperture
 
 The scenes are tiny (64 grains, 300 steps, one frame): the tests check what the sweep does with
 points and files, not physics. A point's file must equal, dataset for dataset, the file of a
-direct run of the same scene (granmd is deterministic on one machine, DEVELOPERS.md), which
+direct run of the same scene (granmd is deterministic on one machine, docs/physics.md), which
 shows the grid and [set] values reached the scene and nothing else did.
 """
 

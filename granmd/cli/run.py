@@ -142,7 +142,7 @@ def run(scene_file, overrides, output, force, resume, max_wall, log_file, quiet,
 
 
 @click.command()
-@click.option("--markdown", is_flag=True, help="Print the table of keys (as in the README).")
+@click.option("--markdown", is_flag=True, help="Print the table of keys (as in the docs).")
 def config(markdown):
     """Print the complete default scene, one comment per key (granmd config > my.toml)."""
     click.echo(_config.keys_markdown() if markdown else _config.default_scene_toml())

@@ -166,7 +166,7 @@ class RunFile:
 
     @property
     def diameter(self) -> float:
-        """Grain diameter r_c = cutoff_factor·2^(1/6)σ (DEVELOPERS.md)."""
+        """Grain diameter r_c = cutoff_factor·2^(1/6)σ (docs/physics.md)."""
         return float(self.parameter("system.cutoff_factor", 1.0)) * TWO_SIXTH
 
     @property
