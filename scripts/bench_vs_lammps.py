@@ -249,7 +249,7 @@ def table(cases, args):
 def notes(args):
     g_wide, l_wide, e_wide = SKINS["wide"]
     g_def, l_def, e_def = SKINS["default"]
-    return [
+    lines = [
         (f"- Medians of {args.repeats} alternating runs; s = wall seconds of the timed steps "
          f"(after {WARMUP} untimed steps from the start; compilation and setup excluded); "
          "ns/p-step = median / (N · steps); ratios = granmd median / LAMMPS median; builds = "
@@ -268,6 +268,9 @@ def notes(args):
          "no pair inside r_c), default_scene(1) for the default scene; LAMMPS serial unless "
          "marked omp (OPENMP styles, -sf omp)."),
     ]
+    # the skin notes only for the skins that ran
+    return [ln for ln in lines if not any(ln.startswith(f"- {skin}:") and skin not in args.skins
+                                          for skin in SKINS)]
 
 
 # ---------------------------------------------------------------------------- report: targets
