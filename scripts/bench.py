@@ -8,6 +8,7 @@ Timings exclude compilation (each kernel is compiled or loaded, then warmed up) 
     python scripts/bench.py --quick         # N ≤ 65 536, fewer repeats
     python scripts/bench.py --threads 2     # the parallel kernel
     python scripts/bench.py --only output   # what writing the file costs
+    python scripts/bench.py --docs docs/generated/bench.md   # also as the manual's page part
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import time
 
 import numba
 import numpy as np
+from docs_output import Recorder
 
 from granmd import config
 from granmd.simulation import Simulation
@@ -280,15 +282,8 @@ def table_output(args):
                       flush=True)
 
 
-def main():
-    ap = argparse.ArgumentParser(description="granmd benchmarks")
-    ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--only", choices=["scaling", "default", "effects", "output"], default=None)
-    args = ap.parse_args()
-    if args.quick:
-        args.repeats = min(args.repeats, 3)
+def tables(args):
+    """Print the tables ``--only`` selects (all by default) as Markdown."""
     print(f"machine: {platform.processor() or platform.machine()}, {numba.config.NUMBA_NUM_THREADS} "
           f"cores; numba {numba.__version__}; threads {args.threads}; medians of {args.repeats}\n")
     if args.only in (None, "default"):
@@ -307,6 +302,22 @@ def main():
         print("| N | frames every | observables every | steps | file MB | step loop | without "
               "output | output cost | outside the kernel |\n|---|---|---|---|---|---|---|---|---|")
         table_output(args)
+
+
+def main():
+    ap = argparse.ArgumentParser(description="granmd benchmarks")
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--only", choices=["scaling", "default", "effects", "output"], default=None)
+    ap.add_argument("--docs", metavar="FILE",
+                    help="also write the tables to FILE (Markdown, under a line naming the "
+                         "command, date, commit and machine), e.g. docs/generated/bench.md")
+    args = ap.parse_args()
+    if args.quick:
+        args.repeats = min(args.repeats, 3)
+    with Recorder(args.docs):
+        tables(args)
 
 
 if __name__ == "__main__":

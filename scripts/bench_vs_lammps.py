@@ -5,6 +5,7 @@ medians and ratios granmd/LAMMPS, the performance targets, a cross-check and a p
     python scripts/bench_vs_lammps.py --cross-check --plot bench.png --json bench.json
     python scripts/bench_vs_lammps.py --quick                          # smoke test
     python scripts/bench_vs_lammps.py --cross-check --no-timing        # correctness only
+    python scripts/bench_vs_lammps.py --docs docs/generated/bench_vs_lammps.md   # for the manual
 
 Cases: (a) the default scene, N = 64 in a 20 × 20 box (ρ = 0.16), 68 000 steps, γ = 0 and 100,
 granmd as the scene says (neighbour radius 1.3·r_c, the seed's forced rebuild every 10 steps
@@ -46,6 +47,7 @@ import numpy as np
 SCRIPTS = Path(__file__).resolve().parent
 sys.path.insert(0, str(SCRIPTS))
 import lammps_reference as lref
+from docs_output import Recorder
 
 RC = lref.TWO_SIXTH
 DT = 0.001
@@ -438,6 +440,10 @@ def parse_args(argv=None):
                    help="granmd vs LAMMPS from a shared state, 1 000 steps")
     p.add_argument("--plot", metavar="PATH", help="PNG of ns/particle-step against N")
     p.add_argument("--json", metavar="PATH", help="all raw timings")
+    p.add_argument("--docs", metavar="FILE",
+                   help="also write what is printed on stdout to FILE (Markdown, under a line "
+                        "naming the command, date, commit and machine), e.g. "
+                        "docs/generated/bench_vs_lammps.md")
     p.add_argument("--default-steps", type=int, default=DEFAULT_STEPS, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     quick = {"sizes": [4096, 16384], "repeats": 1, "target": 0.3}
@@ -458,6 +464,12 @@ def main(argv=None):
     args = parse_args(argv)
     if not lref.lammps_available():
         sys.exit("lammps is not installed: pip install 'lammps[mpi]'")
+    with Recorder(args.docs):
+        report(args)
+
+
+def report(args):
+    """Cross-check, timings, table, notes and targets, printed as Markdown; plot and JSON."""
     out = [machine_line(), "command: " + shlex.join([sys.executable, *sys.argv]), ""]
     print("\n".join(out), flush=True)
     record = {"machine": out[0], "command": sys.argv, "args": vars(args)}

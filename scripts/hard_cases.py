@@ -2,6 +2,7 @@
 
     python scripts/hard_cases.py            # every case at full length (several minutes)
     python scripts/hard_cases.py --quick    # the short lengths the default pytest run uses
+    python scripts/hard_cases.py --docs docs/generated/hard_cases.md   # also for the manual
 
 The cases are the functions of ``tests/hard/cases.py`` — the same runs the tests assert on. The
 table has: case, what granmd does, energy error (γ = 0: max |E − E0|/E0; otherwise the energy
@@ -22,6 +23,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))
 
+from docs_output import Recorder  # noqa: E402
 from hard import cases  # noqa: E402
 
 from granmd import engine  # noqa: E402
@@ -209,11 +211,21 @@ def adaptive_cost(steps: int, repeats: int = 3) -> list[dict]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="the short lengths of the default pytest run")
+    ap.add_argument("--docs", metavar="FILE",
+                    help="also write the tables to FILE (Markdown, under a line naming the "
+                         "command, date, commit and machine), e.g. docs/generated/hard_cases.md")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as workdir:
         rows = run_cases(args.quick, workdir)
     cost = adaptive_cost(20_000 if args.quick else 200_000)
+    with Recorder(args.docs, [sys.argv[0], *(sys.argv[1:] if argv is None else argv)]):
+        print_tables(rows, cost, t0)
+    return 0 if all(ok for _, _, ok in rows) else 1
+
+
+def print_tables(rows, cost, t0) -> None:
+    """The table of the cases and the adaptive step's cost, as Markdown."""
     print("| case | what granmd does | energy error | wall |")
     print("|---|---|---|---|")
     for o, what, ok in rows:
@@ -231,7 +243,6 @@ def main(argv=None) -> int:
               f"{c['wall_per_tau']:.3g} s | {_sci(c['error'])} |")
     print()
     print(f"total {time.perf_counter() - t0:.0f} s")
-    return 0 if all(ok for _, _, ok in rows) else 1
 
 
 if __name__ == "__main__":
