@@ -63,14 +63,20 @@ def test_granmd_config_round_trips():
     assert text.count("\n# ") >= len(config.all_keys()) - 1  # a comment per key
 
 
-def test_shipped_default_scene_and_readme_table_are_current():
-    """configs/default.toml is `granmd config`'s output, and the README's key table is
-    `granmd config --markdown`'s: a changed default must reach both."""
+def test_shipped_default_scene_and_docs_key_table_are_current():
+    """configs/default.toml is `granmd config`'s output, docs/generated/keys.md is
+    `granmd config --markdown`'s and the scene-keys page includes it: a changed default must reach
+    all of them (`granmd config > configs/default.toml`,
+    `granmd config --markdown > docs/generated/keys.md`)."""
     root = os.path.join(os.path.dirname(__file__), "..")
     with open(os.path.join(root, "configs", "default.toml"), encoding="utf-8") as fh:
         assert fh.read().strip() == config.default_scene_toml().strip()
-    with open(os.path.join(root, "README.md"), encoding="utf-8") as fh:
-        assert config.keys_markdown() in fh.read()
+    r = _cli("config", "--markdown")
+    assert r.returncode == 0, r.stderr
+    with open(os.path.join(root, "docs", "generated", "keys.md"), encoding="utf-8") as fh:
+        assert fh.read() == r.stdout, "regenerate: granmd config --markdown > docs/generated/keys.md"
+    with open(os.path.join(root, "docs", "keys.md"), encoding="utf-8") as fh:
+        assert "```{include} generated/keys.md\n```" in fh.read()
 
 
 def test_cli_config_error_is_one_line_exit_2_and_no_file(tmp_path):
