@@ -8,7 +8,7 @@ returns self, results as attributes.
 - :class:`Cooling` (``cooling``): 50 % and 10 % times and Haff's law T0/(1 + t/τ)².
 - :class:`SiloFlow` (``flow``): flow rate, −slope of the silo count after the transient.
 - :class:`BeverlooFit` (``beverloo``): W = C(D − k)^(3/2) and W = C(D − k)^β over apertures.
-- :class:`EnergyBudget` (``budget``): the conserved sum of ``layout.BUDGET_SIGNS``.
+- :class:`EnergyBudget` (``budget``): the conserved sum of the budget terms the file declares.
 - ``report.analyse_file``: all of the above for one file, as ``granmd analyze`` prints it.
 
 The classes are imported on first use, so ``granmd --help`` does not load scipy.

@@ -1,9 +1,10 @@
 """The energy budget of a run, from the budget terms stored beside ``total_energy``::
 
-    E_conserved(t) = total_energy + Σ_term sign·term          (signs: ``layout.BUDGET_SIGNS``)
+    E_conserved(t) = total_energy + Σ_term sign·term
 
-equals its initial value to integration accuracy (``granmd.io.layout``; an ASE-style thermostat
-budget). Reported: the final value of each term, the conserved sum at the start and end, its
+equals its initial value to integration accuracy (an ASE-style thermostat budget). The terms and
+their signs are the ones the file declares (each effect's observables with a ``budget_sign``,
+:meth:`RunFile.budget_signs`). Reported: the final value of each term, the conserved sum at the start and end, its
 drift, and the drift relative to the largest energy that moved (max ``|term|`` or
 ``|total_energy|``).
 """
@@ -12,7 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from granmd.io import layout
 from granmd.io.reader import RunFile, Series
 
 
@@ -22,19 +22,21 @@ class EnergyBudget:
     def __init__(self, t_from: float | None = None, t_to: float | None = None):
         self.t_from, self.t_to = t_from, t_to
         self.terms: dict[str, Series] = {}
+        self.signs: dict[str, float] = {}
         self.time = self.total_energy = self.conserved = np.empty(0)
 
     def compute(self, run: RunFile) -> "EnergyBudget":
         """Read ``total_energy`` and the budget terms present in ``run``; returns self."""
         total = run.observable("total_energy").window(self.t_from, self.t_to)
+        self.signs = run.budget_signs()
         self.terms = {name: run.observable(name).window(self.t_from, self.t_to)
-                      for name in layout.BUDGET_SIGNS if run.has_observable(name)}
+                      for name in self.signs}
         n = min([len(total)] + [len(s) for s in self.terms.values()])
         self.time = total.time[:n]
         self.total_energy = np.asarray(total.value[:n], float)
         self.conserved = self.total_energy.copy()
         for name, series in self.terms.items():
-            self.conserved += layout.BUDGET_SIGNS[name] * np.asarray(series.value[:n], float)
+            self.conserved += self.signs[name] * np.asarray(series.value[:n], float)
         return self
 
     @property

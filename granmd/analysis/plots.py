@@ -105,7 +105,7 @@ def draw_budget(ax, analysis: FileAnalysis) -> None:
     budget = analysis.budget
     ax.plot(budget.time, budget.total_energy, lw=1, label="total_energy (KE + U)")
     for name, series in budget.terms.items():
-        sign = layout.BUDGET_SIGNS[name]
+        sign = budget.signs[name]
         ax.plot(series.time, sign * np.asarray(series.value, float), lw=1,
                 label=f"{'+' if sign > 0 else '−'} {name}")
     ax.plot(budget.time, budget.conserved, "k--", lw=1.5, label="conserved sum")

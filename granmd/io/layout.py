@@ -61,7 +61,8 @@ CHECKPOINT = "/granmd/checkpoint"
 CORE_OBSERVABLES = ("temperature", "kinetic_energy", "potential_energy", "total_energy")
 
 #: Energy-budget terms and the sign with which each enters the conserved sum
-#: ``total_energy + sum(sign * term)``.
+#: ``total_energy + sum(sign * term)``, for files of granmd 0.1.0, whose observables do not
+#: carry their ``budget_sign`` attribute (newer files: each effect declares its terms).
 BUDGET_SIGNS = {
     "gravitational_energy": +1.0,
     "dissipated_work": +1.0,

@@ -206,6 +206,19 @@ class RunFile:
         return self._read(layout.OBSERVABLES, lambda: sorted(self._h5[layout.OBSERVABLES])
                           if layout.OBSERVABLES in self._h5 else [])
 
+    def budget_signs(self) -> dict[str, float]:
+        """The energy-budget terms the file holds and their signs: each observable's
+        ``budget_sign`` attribute (files of granmd 0.1.0 carry none: their terms are
+        ``layout.BUDGET_SIGNS``)."""
+        out = {}
+        for name in self.observable_names():
+            sign = self.group_attrs(layout.observable(name)).get("budget_sign")
+            if sign is not None:
+                out[name] = float(sign)
+        if not out:
+            out = {k: v for k, v in layout.BUDGET_SIGNS.items() if self.has_observable(k)}
+        return out
+
     def observable(self, name: str) -> Series:
         """Observable ``name`` as a :class:`Series` (InputFileError when absent)."""
         path = layout.observable(name)
