@@ -22,7 +22,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from granmd.io import layout  # noqa: E402
 from granmd.analysis.beverloo import beverloo  # noqa: E402
 from granmd.analysis.frame_picture import FramePicture, speed_scale  # noqa: E402
 from granmd.analysis.maxwell import speed_density  # noqa: E402

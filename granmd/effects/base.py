@@ -11,24 +11,24 @@ An effect is one module with one :class:`Effect` subclass, listed once in
   value is read from, its sign in the energy budget);
 - ``events``: an event log it writes (:class:`EventLog`), one row per event;
 - ``key(scene)``: what of the scene changes its compiled code (part of the kernel's cache key);
-- one or more hooks, each a factory ``hook(slots, scene)`` returning a jitted function:
+- one or more hooks, each a factory ``hook(slots, scene)`` returning a jitted function::
 
-``pair_term``         → f(dx, dy, r2, dvx, dvy, prm) -> (fx, fy, u, fdx, fdy) on i from j
-                        (r_ij = (dx, dy), v_ij = (dvx, dvy), r < r_c): conservative force, pair
-                        energy U_ij, dissipative force (an effect with ``dissipative = True``;
-                        the engine books its work as ``dissipated_work``).
-``pair_filter``       → f(dx, dy, prm) -> bool: True means the pair feels no force; the
-                        filtered pairs are counted in the counter ``filter_counter`` names.
-``pair_dt_limit``     → f(dx, dy, r2, dvx, dvy, prm) -> largest dt this pair allows.
-``particle_dt_limit`` → f(vx, vy, prm) -> largest dt this grain allows.
-``external``          → f(x, y, prm) -> (fx, fy, u): a one-body force and its potential.
-``wall``              → f(x, y, vx, vy, prm, lx, ly, dt, fy) -> (x, y, vx, vy, exited), after
-                        the drift, with the half-step velocity and the conservative F_y(n)
-                        (one provider at most).
-``relocate(s, scene, pair_energy)`` → f(i, x, prm, rng, lx, ly, facc, icnt) -> ok: move grain
-                        i, which left through an opening, and book what that changes (one
-                        provider at most).
-``end_of_step``       → f(step, x, v, prm, rng, facc, icnt, events) after the final half kick.
+    ``pair_term``         → f(dx, dy, r2, dvx, dvy, prm) -> (fx, fy, u, fdx, fdy) on i from j
+                            (r_ij = (dx, dy), v_ij = (dvx, dvy), r < r_c): conservative force, pair
+                            energy U_ij, dissipative force (an effect with ``dissipative = True``;
+                            the engine books its work as ``dissipated_work``).
+    ``pair_filter``       → f(dx, dy, prm) -> bool: True means the pair feels no force; the
+                            filtered pairs are counted in the counter ``filter_counter`` names.
+    ``pair_dt_limit``     → f(dx, dy, r2, dvx, dvy, prm) -> largest dt this pair allows.
+    ``particle_dt_limit`` → f(vx, vy, prm) -> largest dt this grain allows.
+    ``external``          → f(x, y, prm) -> (fx, fy, u): a one-body force and its potential.
+    ``wall``              → f(x, y, vx, vy, prm, lx, ly, dt, fy) -> (x, y, vx, vy, exited), after
+                            the drift, with the half-step velocity and the conservative F_y(n)
+                            (one provider at most).
+    ``relocate(s, scene, pair_energy)`` → f(i, x, prm, rng, lx, ly, facc, icnt) -> ok: move grain
+                            i, which left through an opening, and book what that changes (one
+                            provider at most).
+    ``end_of_step``       → f(step, x, v, prm, rng, facc, icnt, events) after the final half kick.
 
 Every hook receives the :class:`Slots` that index the arrays. How to write one:
 docs/write_an_effect.md.
