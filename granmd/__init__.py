@@ -1,9 +1,86 @@
 """granmd: a batch simulator of two-dimensional granular matter.
 
-The flow of a run, one module a stage: ``config`` (TOML scene → validated model) →
-``scene`` (numbers the kernel needs, initial state) → ``engine`` (the enabled ``effects``
-assembled into one jitted step kernel, with ``neighbors``) → ``writer`` (H5MD file, paths in
-``layout``) → ``analysis``.
+The public Python API, for notebooks and scripts (the command line is a thin layer over it)::
+
+    import granmd
+
+    scene = granmd.load_scene("configs/silo.toml", {"silo.aperture": 4.0, "run.steps": 5000})
+    result = granmd.run(scene, "silo4.h5")           # the same runner as `granmd run`
+
+    sim = granmd.Simulation(scene)                    # or step it in memory
+    sim.start()
+    sim.advance(1000)                                 # to step 1000, buffers kept
+    x, v = sim.positions(), sim.velocities()          # grains in their original order
+    rows = sim.take_observables()                     # columns: sim.observable_columns
+    saved = sim.state()                               # a checkpoint, restored with
+    sim.restore(saved)                                # sim.restore(...) bit for bit
+
+The flow of a run, one package a stage: ``config`` (TOML scene → validated model) → ``scene``
+(numbers the kernel needs, initial state) → ``engine`` (the enabled ``effects`` assembled into one
+jitted step kernel) → ``simulation`` → ``run`` (the run loop) → ``io`` (H5MD file) →
+``analysis``.
 """
 
+from __future__ import annotations
+
 __version__ = "0.1.0"
+
+__all__ = ["Simulation", "Status", "load_scene", "run", "__version__"]
+
+
+def load_scene(source=None, overrides=None):
+    """A validated scene from a TOML file path, a dict of sections (``{"silo": {"enabled":
+    True}}``) or None (the defaults), with ``overrides``: a dict ``{"section.key": value}`` or a
+    list of ``"section.key=value"`` strings, as ``granmd run --set``. Bad input raises
+    :class:`granmd.errors.ConfigError` with the one-line message the command line prints."""
+    import copy
+
+    from granmd import config
+
+    if isinstance(overrides, dict):
+        items = []
+        for key, value in overrides.items():
+            section, _, name = key.partition(".")
+            items.append((section, name, value))
+    else:
+        items = None
+    if isinstance(source, dict):
+        data, where = copy.deepcopy(source), "scene dict"
+    elif source is None:
+        data, where = {}, "defaults"
+    else:
+        data, where = config.read_toml(source, "scene file", config.ConfigError), str(source)
+    if items is None:
+        config.apply_overrides(data, list(overrides or ()))
+    else:
+        for section, name, value in items:
+            if not name or not isinstance(data.setdefault(section, {}), dict):
+                raise config.ConfigError(f"override {section}.{name}: expected section.key")
+            data[section][name] = value
+    return config.validate(data, where)
+
+
+def run(scene, output=None, *, force: bool = False, resume: bool = False, quiet: bool = True):
+    """Run ``scene`` to its H5MD file (``output`` overrides ``output.path``) with the runner of
+    ``granmd run``: lock, checkpoints, resume, summary. Returns the
+    :class:`granmd.run.runner.RunResult` (status, summary, exit code, message)."""
+    from granmd import config
+    from granmd.run.runner import Run
+
+    if output is not None:
+        data = scene.model_dump()
+        data["output"]["path"] = str(output)
+        scene = config.validate(data, "granmd.run")
+    return Run(scene, force=force, resume=resume, quiet=quiet).execute()
+
+
+def __getattr__(name):
+    if name == "Simulation":
+        from granmd.simulation import Simulation
+
+        return Simulation
+    if name == "Status":
+        from granmd.engine.status import Status
+
+        return Status
+    raise AttributeError(f"module 'granmd' has no attribute {name!r}")
