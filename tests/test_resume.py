@@ -360,7 +360,7 @@ def test_a_torn_checkpoint_write_leaves_the_previous_one(reference, tmp_path):
 
 def test_parse_duration():
     from granmd.errors import GranmdError
-    from granmd.cli.run import parse_duration
+    from granmd.run.schedule import parse_duration
 
     assert parse_duration("3h") == 10800.0
     assert parse_duration("1h30m") == 5400.0

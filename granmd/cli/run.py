@@ -1,69 +1,13 @@
-"""``granmd run`` and ``granmd config``."""
+"""``granmd run`` (a thin layer over :class:`granmd.run.runner.Run`) and ``granmd config``."""
 
 from __future__ import annotations
 
-import datetime
-import re
-import shlex
 import sys
 
 import click
 
 from granmd import config as _config
 from granmd.errors import GranmdError
-
-
-_DURATION = re.compile(r"(\d+(?:\.\d*)?|\.\d+)([dhms])")
-_UNIT_SECONDS = {"d": 86400.0, "h": 3600.0, "m": 60.0, "s": 1.0}
-
-
-def parse_duration(text: str, what: str = "--max-wall") -> float:
-    """Seconds in ``3h``, ``90m``, ``1h30m``, ``2.5h``, ``45s``, ``2d`` or a plain number of
-    seconds."""
-    t = text.strip().lower()
-    try:
-        seconds = float(t)
-    except ValueError:
-        parts = _DURATION.findall(t)
-        if not parts or "".join(a + u for a, u in parts) != t:
-            raise GranmdError(f"{what} {text!r}: expected a wall time such as 3h, 90m, 1h30m, "
-                              f"45s or a number of seconds") from None
-        seconds = sum(float(a) * _UNIT_SECONDS[u] for a, u in parts)
-    if not (seconds >= 0.0 and seconds < float("inf")):
-        raise GranmdError(f"{what} {text!r}: must be a finite wall time ≥ 0")
-    return seconds
-
-
-class _Log:
-    """``--log FILE``: every line the run prints, appended with an ISO timestamp."""
-
-    def __init__(self, path: str | None):
-        self.fh = None
-        if path:
-            try:
-                self.fh = open(path, "a", encoding="utf-8", buffering=1)
-            except OSError as err:
-                raise GranmdError(f"--log {path!r}: {err.strerror}") from None
-
-    def __call__(self, line: str) -> None:
-        if self.fh is not None:
-            stamp = datetime.datetime.now().astimezone().isoformat(timespec="seconds")
-            for part in str(line).splitlines() or [""]:
-                self.fh.write(f"{stamp} {part}\n")
-
-    def close(self) -> None:
-        if self.fh is not None:
-            self.fh.close()
-            self.fh = None
-
-
-def _resume_command(scene_file: str, overrides, output) -> str:
-    words = ["granmd", "run", scene_file]
-    for item in overrides:
-        words += ["--set", item]
-    if output:
-        words += ["-o", output]
-    return shlex.join(words + ["--resume"])
 
 
 @click.command()
@@ -91,10 +35,13 @@ def run(scene_file, overrides, output, force, resume, max_wall, log_file, quiet,
     Exit codes: 0 complete, stopped or paused (--max-wall); 2 bad input (scene, file, lock);
     3 a runtime fault; 130 SIGINT and 143 SIGTERM (checkpointed: --resume continues).
     """
-    from granmd.run.runner import Run, format_summary, process_start, status_line
+    from granmd.run.progress import LogFile, closing_lines
+    from granmd.run.resume import resume_command
+    from granmd.run.runner import Run
+    from granmd.run.schedule import parse_duration, process_start
 
     started = process_start()
-    log = _Log(log_file)
+    log = LogFile(log_file)
     result = None
 
     def say(line=""):
@@ -107,25 +54,19 @@ def run(scene_file, overrides, output, force, resume, max_wall, log_file, quiet,
         scene = _config.load_scene(scene_file, items)
         runner = Run(scene, force=force, quiet=quiet, tty=sys.stdout.isatty(), echo=say,
                      status_every=status_every, resume=resume, max_wall=limit, started=started,
-                     resume_hint=_resume_command(scene_file, overrides, output), log=log)
+                     resume_hint=resume_command(scene_file, overrides, output), log=log)
         if verbose and runner.sim is not None:
             say("effects: " + ", ".join(e.name for e in runner.sim.kernel.effects))
         result = runner.execute()
         if verbose and runner.sim is not None:  # after the run: the pair array has its size
             say(f"memory: {runner.sim.memory_bytes() / runner.sim.n:.0f} bytes per particle")
-        path = scene.output.path
         show = say if not quiet else log
-        if result.extra.get("already_complete"):
-            show(f"granmd: {result.message}")
-        else:
-            show(format_summary(result, path))
-        if result.exit_code:  # a fault, or a pause by a signal: on stderr, even with --quiet
-            line = ("granmd: " if result.status == "paused" else "granmd: error: ") + result.message
-            click.echo(line, err=True)
-            log(line)
-        elif result.status == "paused":
-            show(f"granmd: {result.message}")
-        show(status_line(result, path))  # the last line, for scripts and cron
+        for line, to_stderr in closing_lines(result, scene.output.path):
+            if to_stderr:  # a fault, or a pause by a signal: even with --quiet
+                click.echo(line, err=True)
+                log(line)
+            else:
+                show(line)
         if result.exit_code:
             sys.exit(result.exit_code)
     except GranmdError as err:

@@ -1,0 +1,147 @@
+"""The run's side of its output file: create or reopen it, append what the kernel's buffers
+hold, write the state and the checkpoints.
+
+A new file is written as ``PATH.new`` up to its step-0 checkpoint and then renamed, so PATH is
+always either absent (or the file ``--force`` replaces) or a file that can be resumed. Appends
+go through the :class:`~granmd.run.appender.Appender` once the file is open; everything else
+waits for the appends posted before it, so a checkpoint counts exactly the rows on disk.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from granmd import engine
+from granmd.errors import GranmdError
+from granmd.io import checkpoint
+from granmd.io import layout
+from granmd.io.writer import H5MDWriter
+from granmd.run.appender import Appender
+from granmd.run.result import fault_message, last_recorded, summary_of
+
+
+def check_output_path(path: str, force: bool, resume: bool = False) -> None:
+    if force and resume:
+        raise GranmdError("--force and --resume exclude each other: --force starts the run "
+                          "again, --resume continues it")
+    if os.path.isdir(path):
+        raise GranmdError(f"output.path {path!r} is a directory")
+    parent = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(parent):
+        raise GranmdError(f"output.path {path!r}: directory {parent!r} does not exist")
+    if os.path.exists(path) and not (force or resume):
+        raise GranmdError(f"output.path {path!r} exists; use --force to overwrite it "
+                          f"(or --resume to continue it)")
+
+
+class RunOutput:
+    """The writer, the checkpoint writer and the appender of one run's output file."""
+
+    def __init__(self, scene):
+        self.scene = scene
+        self.path = scene.output.path
+        self.writer: H5MDWriter | None = None
+        self.checkpoints: checkpoint.CheckpointWriter | None = None
+        self.appender: Appender | None = None
+        self.frames_posted = 0  # frames handed to the writer since its last flush
+
+    @property
+    def file(self):
+        return self.writer.file
+
+    def create(self, sim) -> None:
+        """``PATH.new`` with the step-0 rows drained into it (:meth:`publish` renames it)."""
+        self.writer = H5MDWriter(self.path + ".new", self.scene, sim.observable_names(),
+                                 self.scene.silo.enabled, sim.n, sim.hist_edges, sim.speed_edges,
+                                 mode="w")
+        self.checkpoints = checkpoint.CheckpointWriter(self.writer.file, sim.kernel)
+        self.drain(sim)
+
+    def publish(self) -> None:
+        """``PATH.new`` → PATH, once it holds its step-0 checkpoint."""
+        os.replace(self.path + ".new", self.path)
+        self.writer.path = self.path
+
+    def reopen(self, sim, ck: checkpoint.Checkpoint, stored_parameters: dict) -> None:
+        """Continue PATH from ``ck``: every time series cut back to the rows it counts, the
+        parameters rewritten when a run-control key changed, the state of ``sim`` written."""
+        self.writer = H5MDWriter.reopen(self.path, sim.observable_names())
+        self.writer.truncate(ck.sizes)
+        if checkpoint.run_control_changed(stored_parameters, self.scene):
+            self.writer.write_parameters(self.scene)
+        self.checkpoints = checkpoint.CheckpointWriter(self.writer.file, sim.kernel)
+        self.write_state(sim, "running")
+        self.writer.flush()
+
+    def start_appending(self) -> None:
+        """From here on appends run in the background thread."""
+        self.appender = Appender()
+
+    def drain(self, sim, final: bool = False) -> None:
+        """Hand what the kernel's buffers hold to the appender; flush every ``flush_every``
+        frames and at the end, after the appends before it are written."""
+        w = self.writer
+        rows = sim.take_observables()
+        frames = sim.take_frames()
+        ev = sim.take_events()
+
+        def append():
+            if len(rows):
+                cols = {name: rows[:, i] for i, name in enumerate(engine.OBS_COLUMNS)}
+                w.append_observables(cols, rows[:, 0].astype(np.int64), rows[:, 1])
+            if len(frames[0]):
+                w.append_frames(*frames)
+            if len(ev):
+                w.append_events(ev)
+
+        if self.appender is None:
+            append()
+        else:
+            self.appender.post(append)
+        self.frames_posted += len(frames[0])
+        if final or self.frames_posted >= self.scene.output.flush_every:
+            self.write_state(sim, "running")  # after every posted append (it syncs)
+            w.flush()
+            self.frames_posted = 0
+
+    def write_state(self, sim, status: str, summary: dict | None = None) -> None:
+        """Histograms, summary (``summary_of(sim, status)`` unless given), neighbour builds
+        and counters, after every posted append."""
+        if self.appender is not None:
+            self.appender.sync()
+        if summary is None:
+            summary = summary_of(sim, status)
+        self.writer.write_histograms(sim.hist)
+        self.writer.write_state(summary, sim.neighbor_builds(), sim.counters())
+
+    def checkpoint(self, sim, status: str = "running", final: bool = False) -> None:
+        """Write the state (summary with ``status``), flush, and save a checkpoint."""
+        self.write_state(sim, status)  # after the pending appends: the checkpoint counts their rows
+        self.writer.flush()
+        self.checkpoints.write(sim.state(), self.writer.sizes(), final=final)
+
+    def finish(self, sim, name: str, status: int) -> tuple[dict, str]:
+        """Write how the run ended (``name``, see :func:`granmd.run.result.ending`; ``status``:
+        the kernel's); returns the run's summary and, after a fault, its message."""
+        self.drain(sim, final=True)  # every row on disk before the file says how the run ended
+        if name == "fault":
+            # the state in memory is the faulty one: the summary describes the last recorded one
+            summary = {**summary_of(sim, name), **last_recorded(self.file)}
+            message = fault_message(sim, status, summary)
+            self.write_state(sim, name, summary)
+            self.file[layout.SUMMARY].attrs["fault"] = message
+            return summary, message
+        if name == "paused":
+            self.checkpoint(sim, name)
+        else:  # the final checkpoint first: a file that says complete has it whole
+            self.checkpoint(sim, "running", final=True)
+            self.write_state(sim, name)
+        return summary_of(sim, name), ""
+
+    def close(self) -> None:
+        if self.appender is not None:
+            self.appender.close()
+        if self.writer is not None:
+            self.writer.close()

@@ -1,0 +1,124 @@
+"""What a run tells the user: progress while it steps, the ``--log`` file, the summary."""
+
+from __future__ import annotations
+
+import datetime
+import shlex
+import time
+from typing import TYPE_CHECKING
+
+from granmd.errors import GranmdError
+
+if TYPE_CHECKING:
+    from granmd.run.result import RunResult
+    from granmd.simulation import Simulation
+
+
+class Reporter:
+    """Progress on a terminal (tqdm) or a status line every ``every`` seconds (cron, logs).
+
+    ``log`` (a callable taking a line) receives the status lines even on a terminal."""
+
+    def __init__(self, total: int, quiet: bool, tty: bool, every: float = 10.0, echo=print,
+                 log=None):
+        self.total, self.quiet, self.tty, self.every, self.echo = total, quiet, tty, every, echo
+        self.log = log
+        self.bar = None
+        self.last = time.monotonic() - every  # the first update prints at once
+        if tty and not quiet:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, unit="step", unit_scale=True, leave=False)
+
+    def update(self, sim: Simulation, rate: float) -> None:
+        if self.bar is not None:
+            self.bar.n = sim.step
+            e = sim.energies()
+            self.bar.set_postfix_str(f"t={sim.time:.4g} T={e['temperature']:.4g}", refresh=False)
+            self.bar.refresh()
+        sinks = [s for s in (None if self.quiet or self.tty else self.echo, self.log) if s]
+        now = time.monotonic()
+        if sinks and now - self.last >= self.every:
+            self.last = now
+            e = sim.energies()
+            line = (f"step {sim.step}/{self.total} t={sim.time:.6g} T={e['temperature']:.6g} "
+                    f"E={e['total_energy']:.8g} {rate:.4g} steps/s")
+            for sink in sinks:
+                sink(line)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+class LogFile:
+    """``--log FILE``: every line the run prints, appended with an ISO timestamp."""
+
+    def __init__(self, path: str | None):
+        self.fh = None
+        if path:
+            try:
+                self.fh = open(path, "a", encoding="utf-8", buffering=1)
+            except OSError as err:
+                raise GranmdError(f"--log {path!r}: {err.strerror}") from None
+
+    def __call__(self, line: str) -> None:
+        if self.fh is not None:
+            stamp = datetime.datetime.now().astimezone().isoformat(timespec="seconds")
+            for part in str(line).splitlines() or [""]:
+                self.fh.write(f"{stamp} {part}\n")
+
+    def close(self) -> None:
+        if self.fh is not None:
+            self.fh.close()
+            self.fh = None
+
+
+def status_line(result: RunResult, path: str) -> str:
+    """The last line of a run, for scripts: ``granmd: status=complete steps=68000 time=68
+    file=out.h5`` (the file name quoted as a shell would need it)."""
+    s = result.summary
+    return (f"granmd: status={result.status} steps={s.get('steps', 0)} "
+            f"time={float(s.get('time', 0.0)):.6g} file={shlex.quote(path)}")
+
+
+def format_summary(result: RunResult, path: str) -> str:
+    s = result.summary
+    lines = [
+        f"status      {result.status}",
+        f"file        {path}",
+        f"particles   {s['n_particles']}  density N/(Lx·Ly) = {s['density']:.6g}  "
+        f"area fraction = {s['area_fraction']:.4f}",
+        f"steps       {s['steps']}  time = {s['time']:.6g}",
+        f"final T     {s['final_temperature']:.8g}  (initial {s['initial_temperature']:.8g})",
+        f"final E     {s['final_total_energy']:.10g}  (kinetic {s['final_kinetic_energy']:.8g}, "
+        f"pair {s['final_potential_energy']:.8g})",
+    ]
+    b = result.extra.get("builds", {})
+    lines.append(f"neighbours  {b.get('builds_interval', 0)} scheduled, "
+                 f"{b.get('builds_displacement', 0)} by displacement, "
+                 f"{b.get('builds_forced', 0)} after re-feeds")
+    counters = {k: v for k, v in result.extra.get("counters", {}).items()}
+    if counters:
+        lines.append("counters    " + ", ".join(f"{k} = {v}" for k, v in counters.items()))
+    steps = result.extra.get("steps_run", s["steps"])
+    if result.stepping_seconds > 0 and steps > 0:
+        ns = 1e9 * result.stepping_seconds / (steps * s["n_particles"])
+        lines.append(f"speed       {steps / result.stepping_seconds:.4g} steps/s, "
+                     f"{ns:.3g} ns/particle-step; stepping {result.stepping_seconds:.3g} s of "
+                     f"{result.wall_seconds:.3g} s wall")
+    return "\n".join(lines)
+
+
+def closing_lines(result: RunResult, path: str) -> list[tuple[str, bool]]:
+    """The lines printed after a run, each with True where it goes to stderr (a fault, or a
+    pause by a signal: shown even with ``--quiet``); the status line comes last, for scripts."""
+    lines = [(f"granmd: {result.message}" if result.extra.get("already_complete")
+              else format_summary(result, path), False)]
+    if result.exit_code:
+        prefix = "granmd: " if result.status == "paused" else "granmd: error: "
+        lines.append((prefix + result.message, True))
+    elif result.status == "paused":
+        lines.append((f"granmd: {result.message}", False))
+    lines.append((status_line(result, path), False))
+    return lines
