@@ -9,7 +9,9 @@ returns self, results as attributes.
 - :class:`SiloFlow` (``flow``): flow rate, −slope of the silo count after the transient.
 - :class:`BeverlooFit` (``beverloo``): W = C(D − k)^(3/2) and W = C(D − k)^β over apertures.
 - :class:`EnergyBudget` (``budget``): the conserved sum of ``layout.BUDGET_SIGNS``.
-- ``report.analyse_file``: all of the above for one file, as ``granmd analyze`` prints it.
+- ``report.analyse_file``: all of the above for one file, as ``granmd analyze`` prints it;
+  ``batch.analyse_files``: several files, with the Beverloo fits across silo files.
+- ``render.render_file``: a film or the dashboard PNG of a file (``granmd render``).
 
 The classes are imported on first use, so ``granmd --help`` does not load scipy.
 """

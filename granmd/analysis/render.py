@@ -1,4 +1,4 @@
-"""``granmd render``: watch a run from its output file, after the run or while it still writes.
+"""Watch a run from its output file, after the run or while it still writes (``granmd render``).
 
 ``granmd render FILE OUT.gif|OUT.mp4 [--every K] [--fps F] [--from T] [--to T]`` animates the
 stored frames: disks of diameter r_c coloured by speed (colour bar), the box or the silo walls and
@@ -19,9 +19,8 @@ what it has flushed is drawn. A partial file from a killed run is drawn with a n
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
-
-import click
 
 from granmd.errors import InputFileError
 
@@ -140,20 +139,14 @@ def render_dashboard(path: Path, out: Path, t_from: float | None = None,
     return out
 
 
-@click.command("render")
-@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
-@click.argument("out", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--dashboard", is_flag=True, help="Write the six-panel dashboard to OUT.png.")
-@click.option("--every", metavar="K", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Use every K-th stored frame.")
-@click.option("--fps", metavar="F", type=click.FloatRange(min=0.1, max=100.0), default=20.0, show_default=True,
-              help="Frames per second of the film.")
-@click.option("--from", "t_from", metavar="T", type=float, default=None, help="Start at time T.")
-@click.option("--to", "t_to", metavar="T", type=float, default=None, help="End at time T.")
-@click.option("--force", is_flag=True, help="Overwrite OUT if it exists.")
-@click.option("--no-progress", is_flag=True, help="No progress bar.")
-def render(file, out, dashboard, every, fps, t_from, t_to, force, no_progress):
-    """Animate FILE into OUT.gif or OUT.mp4, or draw its dashboard into OUT.png (--dashboard)."""
+def render_file(file: Path, out: Path, *, dashboard: bool = False, every: int = 1,
+                fps: float = 20.0, t_from: float | None = None, t_to: float | None = None,
+                force: bool = False, progress: bool = True, warn=None) -> tuple[Path, int | None]:
+    """The film (OUT.gif or OUT.mp4) or, with ``dashboard``, the dashboard (OUT.png) of
+    ``file``; returns the file written and its frame count (None for the dashboard). Without
+    ffmpeg an MP4 becomes a GIF beside it, which ``warn`` (a callable taking a line; default:
+    stderr) is told."""
+    file, out = Path(file), Path(out)
     suffix = out.suffix.lower()
     if t_from is not None and t_to is not None and t_to <= t_from:
         raise InputFileError(f"--to {t_to:g} must be later than --from {t_from:g}")
@@ -161,9 +154,7 @@ def render(file, out, dashboard, every, fps, t_from, t_to, force, no_progress):
         if suffix != ".png":
             raise InputFileError(f"{out}: the dashboard is a PNG; name the output *.png")
         _check_out(out, force)
-        render_dashboard(file, out, t_from, t_to)
-        click.echo(f"wrote {out}")
-        return
+        return render_dashboard(file, out, t_from, t_to), None
     if suffix not in (".gif", ".mp4"):
         hint = " (add --dashboard for the PNG dashboard)" if suffix == ".png" else ""
         raise InputFileError(f"{out}: a film is OUT.gif or OUT.mp4{hint}")
@@ -172,8 +163,12 @@ def render(file, out, dashboard, every, fps, t_from, t_to, force, no_progress):
 
         if ffmpeg_path() is None:
             out = out.with_suffix(".gif")
-            click.echo("granmd: ffmpeg not found (install it with `apt-get install ffmpeg` or "
-                       f"`conda install -c conda-forge ffmpeg`); writing {out} instead", err=True)
+            (warn or _stderr)("granmd: ffmpeg not found (install it with `apt-get install "
+                              f"ffmpeg` or `conda install -c conda-forge ffmpeg`); writing {out} "
+                              f"instead")
     _check_out(out, force)
-    written, frames = render_film(file, out, every, fps, t_from, t_to, progress=not no_progress)
-    click.echo(f"wrote {frames} frames to {written}")
+    return render_film(file, out, every, fps, t_from, t_to, progress=progress)
+
+
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr)

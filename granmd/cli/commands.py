@@ -1,20 +1,14 @@
-"""Registry of sub-commands: each module that provides one is listed here, in help order."""
+"""Registry of sub-commands, in help order: one module of ``granmd.cli`` per command."""
 
 
 def register_all(group):
-    from granmd.cli import run as run_command
+    from granmd.cli.accuracy import accuracy
+    from granmd.cli.analyze import analyze
+    from granmd.cli.config import config
+    from granmd.cli.export import export
+    from granmd.cli.render import render
+    from granmd.cli.run import run
+    from granmd.cli.sweep import sweep
 
-    group.add_command(run_command.run)
-    group.add_command(run_command.config)
-
-    from granmd.analysis import render
-    from granmd.analysis.command import analyze
-    from granmd.io import export
-    from granmd.studies.accuracy import accuracy
-    from granmd.studies.sweep import sweep
-
-    group.add_command(analyze)
-    group.add_command(export.export)
-    group.add_command(render.render)
-    group.add_command(accuracy)
-    group.add_command(sweep)
+    for command in (run, config, analyze, export, render, accuracy, sweep):
+        group.add_command(command)

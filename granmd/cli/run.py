@@ -1,4 +1,4 @@
-"""``granmd run`` (a thin layer over :class:`granmd.run.runner.Run`) and ``granmd config``."""
+"""``granmd run``: a thin layer over :class:`granmd.run.runner.Run`."""
 
 from __future__ import annotations
 
@@ -80,10 +80,3 @@ def run(scene_file, overrides, output, force, resume, max_wall, log_file, quiet,
         sys.exit(130)
     finally:
         log.close()
-
-
-@click.command()
-@click.option("--markdown", is_flag=True, help="Print the table of keys (as in the README).")
-def config(markdown):
-    """Print the complete default scene, one comment per key (granmd config > my.toml)."""
-    click.echo(_config.keys_markdown() if markdown else _config.default_scene_toml())

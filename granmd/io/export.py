@@ -1,4 +1,4 @@
-"""``granmd export FILE OUT.gsd`` and ``granmd export FILE OUT.h5md --mdanalysis``.
+"""Exports for other tools (``granmd export FILE OUT.gsd``, ``... OUT.h5md --mdanalysis``).
 
 **GSD** (HOOMD-blue's format, https://gsd.readthedocs.io): one frame per stored position frame,
 a true 2D box ``configuration.box = [Lx, Ly, 0, 0, 0, 0]``, ``configuration.dimensions = 2``,
@@ -22,7 +22,6 @@ import os
 import tempfile
 from pathlib import Path
 
-import click
 import h5py
 import numpy as np
 
@@ -106,15 +105,11 @@ def write_mdanalysis_h5md(run: RunFile, out: Path) -> int:
     return int(f)
 
 
-@click.command("export")
-@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
-@click.argument("out", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--mdanalysis", is_flag=True,
-              help="Write OUT.h5md in the H5MD variant MDAnalysis reads (3D box, z = 0).")
-@click.option("--force", is_flag=True, help="Overwrite OUT if it exists.")
-def export(file, out, mdanalysis, force):
-    """Export the frames of a granmd output FILE to OUT.gsd (OVITO, freud, HOOMD) or, with
-    --mdanalysis, to OUT.h5md (MDAnalysis)."""
+def export_file(file: Path, out: Path, mdanalysis: bool = False, force: bool = False
+                ) -> tuple[int, bool]:
+    """Export the frames of the granmd output ``file`` to ``out`` (GSD, or with ``mdanalysis``
+    the MDAnalysis H5MD variant); returns the frame count and whether ``file`` is partial."""
+    file, out = Path(file), Path(out)
     suffix = out.suffix.lower()
     if mdanalysis and suffix not in (".h5md", ".h5", ".hdf5"):
         raise InputFileError(f"{out}: --mdanalysis writes H5MD; name the output *.h5md")
@@ -132,5 +127,4 @@ def export(file, out, mdanalysis, force):
         finally:
             if part.exists():
                 part.unlink()
-        note = " (partial file: the run did not finish)" if run.partial else ""
-    click.echo(f"wrote {frames} frames to {out}{note}")
+        return frames, run.partial

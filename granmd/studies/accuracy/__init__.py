@@ -48,7 +48,6 @@ import math
 import time
 from dataclasses import dataclass, field
 
-import click
 import numpy as np
 
 from granmd import engine
@@ -779,38 +778,3 @@ def write_plot(study: AccuracyStudy, directory, name: str = "accuracy.png") -> s
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return str(path)
-
-
-@click.command("accuracy")
-@click.argument("scene_file", type=click.Path(dir_okay=False))
-@click.option("--tol", default=0.01, show_default=True, metavar="X", type=float,
-              help="Tolerance on each relative error (and on the position error in σ).")
-@click.option("--horizon", default=10.0, show_default=True, metavar="T", type=float,
-              help="Simulated time of every run (τ).")
-@click.option("--repeats", default=3, show_default=True, metavar="K", type=int,
-              help="Timed runs per setting (cost = their median).")
-@click.option("--dt-only", is_flag=True, help="Skip the neighbour-list grid (dt sweep only).")
-@click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE",
-              help="Override a scene key (repeatable).")
-@click.option("--plots", "plots_dir", metavar="DIR", type=click.Path(file_okay=False),
-              help="Write accuracy.png (error against cost, Pareto fronts) into DIR.")
-@click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
-def accuracy(scene_file, tol, horizon, repeats, dt_only, overrides, plots_dir, as_json):
-    """Show what accuracy costs in time for SCENE_FILE and recommend the cheapest dt and
-    neighbour-list settings whose errors are below --tol."""
-    import json
-    import sys
-
-    from granmd.config import load_scene
-
-    scene = load_scene(scene_file, list(overrides))
-    quiet = as_json or not sys.stderr.isatty()
-    study = AccuracyStudy(horizon=horizon, tol=tol, repeats=repeats, neighbors=not dt_only,
-                          progress=None if quiet else
-                          (lambda text: click.echo(f"  {text}", err=True))).compute(scene)
-    if as_json:
-        click.echo(json.dumps(study.as_dict(), indent=2, ensure_ascii=False))
-    else:
-        click.echo(study.table())
-    if plots_dir is not None:
-        click.echo(f"wrote {write_plot(study, plots_dir)}", err=True)

@@ -1,4 +1,4 @@
-"""The sweep file and ``granmd sweep SWEEP.toml [--scheduler ADDRESS] [--workers N] [--out DIR]``.
+"""Parameter sweeps: the sweep file and :func:`run_sweep_file` (``granmd sweep SWEEP.toml``).
 
 A sweep file names a base scene and the points to run::
 
@@ -30,8 +30,6 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-
-import click
 
 from granmd.config import read_toml
 from granmd.errors import InputFileError
@@ -189,33 +187,19 @@ def _named(value_sets: list[dict], fixed: dict, where: str) -> list[Point]:
     return points
 
 
-@click.command("sweep")
-@click.argument("sweep_file", type=click.Path(dir_okay=False))
-@click.option("--scheduler", metavar="ADDRESS", default=None,
-              help="Run on the Dask scheduler at ADDRESS (e.g. tcp://host:8786, or the file "
-                   "of dask scheduler --scheduler-file) instead of a local cluster.")
-@click.option("--workers", metavar="N", type=click.IntRange(min=1), default=None,
-              help="Worker processes of the local cluster (default: one per core).")
-@click.option("--out", "out_dir", metavar="DIR", type=click.Path(file_okay=False, path_type=Path),
-              default=None, help="Directory of the point files and tables "
-                                 "(default: the sweep file's name, in the current directory).")
-def sweep(sweep_file, scheduler, workers, out_dir):
-    """Run every point of SWEEP_FILE as one Dask task, then tabulate and fit the results.
+def run_sweep_file(sweep_file, out_dir=None, scheduler: str | None = None,
+                   workers: int | None = None, echo=print):
+    """Run every point of ``sweep_file`` into ``out_dir`` (default: the sweep file's name, in
+    the current directory) and tabulate and fit the results; returns the
+    :class:`~granmd.studies.sweep.cluster.SweepReport` (its ``exit_code`` is the worst point's).
 
-    Points whose file is complete are skipped, so running a sweep again only does what is
-    missing. At the end the table of every point is printed and written to DIR/sweep.csv; a
-    silo sweep over apertures also gets the Beverloo fit across apertures (seeds averaged).
-    """
-    import sys
-
+    ``scheduler`` is a Dask scheduler's address or scheduler file; without it a local cluster of
+    ``workers`` processes (default: one per core) runs the points."""
     from granmd.studies.sweep.cluster import run_sweep
 
     if scheduler is not None and workers is not None:
         raise InputFileError("--workers sizes the local cluster; with --scheduler the workers "
                              "are the ones attached to that scheduler")
     spec = SweepFile.load(sweep_file)
-    out_dir = out_dir if out_dir is not None else Path(Path(sweep_file).stem)
-    report = run_sweep(spec, out_dir, scheduler=scheduler, workers=workers, echo=click.echo)
-    if report.exit_code:
-        click.echo(f"granmd: error: {report.failure_line()}", err=True)
-        sys.exit(report.exit_code)
+    out_dir = Path(out_dir) if out_dir is not None else Path(Path(sweep_file).stem)
+    return run_sweep(spec, out_dir, scheduler=scheduler, workers=workers, echo=echo)

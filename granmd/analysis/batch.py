@@ -1,0 +1,77 @@
+"""Several output files analysed together, as ``granmd analyze FILE...`` reports them: each
+file's analysis (:func:`granmd.analysis.report.analyse_file`) and, for silo files with different
+apertures, the Beverloo fits across them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from granmd.errors import InputFileError
+
+
+def beverloo_over(analyses):
+    """The Beverloo fits of the flow rates of several silo files (one aperture each)."""
+    from granmd.analysis.beverloo import BeverlooFit
+
+    not_silo = [a.path for a in analyses if a.flow is None]
+    if not_silo:
+        raise InputFileError(f"{not_silo[0]}: no flow rate (not a silo scene, or no discharge), "
+                             f"so it cannot join a flow rate against aperture table")
+    return BeverlooFit().compute([a.result["silo"]["aperture"] for a in analyses],
+                                 [a.flow.flow_rate for a in analyses],
+                                 [a.flow.flow_rate_err for a in analyses])
+
+
+@dataclass
+class Batch:
+    """The analyses of the files, the Beverloo fit across them (or None) and its JSON form."""
+
+    analyses: list
+    fit: object = None  # granmd.analysis.beverloo.BeverlooFit
+    beverloo: dict | None = None
+    t_from: float | None = None
+    t_to: float | None = None
+
+    def document(self) -> dict:
+        """What ``--json`` prints (stable keys)."""
+        if len(self.analyses) == 1:
+            return {**self.analyses[0].result, "beverloo": self.beverloo}
+        return {"files": [a.result for a in self.analyses], "beverloo": self.beverloo}
+
+    def text(self) -> str:
+        """The tables printed without ``--json``."""
+        from granmd.analysis.table import beverloo_block, file_block
+
+        blocks = [file_block(a.result) for a in self.analyses]
+        if self.beverloo is not None:
+            blocks.append(beverloo_block(self.beverloo))
+        return "\n\n".join(blocks)
+
+    def write(self, csv_dir: Path | None = None, plots_dir: Path | None = None) -> list:
+        """CSV tables into ``csv_dir`` and PNG figures into ``plots_dir``; the files written."""
+        written = []
+        if csv_dir is not None:
+            from granmd.analysis.csv_tables import write_csv
+
+            written += write_csv(csv_dir, self.analyses, self.beverloo, self.t_from, self.t_to)
+        if plots_dir is not None:
+            from granmd.analysis.plots import write_plots
+
+            written += write_plots(plots_dir, self.analyses, self.fit, self.t_from, self.t_to)
+        return written
+
+
+def analyse_files(files, t_from: float | None = None, t_to: float | None = None) -> Batch:
+    """Analyse every file between ``t_from`` and ``t_to``; fit Beverloo's law when there are
+    several files and any is a silo."""
+    from granmd.analysis.report import analyse_file, finite_or_none
+
+    if t_from is not None and t_to is not None and t_to <= t_from:
+        raise InputFileError(f"--to {t_to:g} must be later than --from {t_from:g}")
+    analyses = [analyse_file(path, t_from, t_to) for path in files]
+    fit = None
+    if len(analyses) > 1 and any(a.result["silo"] is not None for a in analyses):
+        fit = beverloo_over(analyses)
+    beverloo = finite_or_none(fit.as_dict()) if fit is not None else None
+    return Batch(analyses, fit, beverloo, t_from, t_to)
