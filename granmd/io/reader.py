@@ -80,11 +80,14 @@ class Series:
         return len(self.time)
 
 
-class RunFile:
-    """A granmd H5MD output file opened read-only; use as a context manager.
+class LiveFile:
+    """An H5MD file opened read-only without locking, as another process may still write it.
 
-    Raises :class:`~granmd.errors.InputFileError` (one line) when ``path`` is missing, is not
-    HDF5, or is HDF5 written by another program.
+    Reads go through :meth:`_read`, which retries a read that fails, or returns what ``valid``
+    rejects, after reopening the file (a writer's flush in progress); a time series is read up
+    to the length all of its datasets have reached. Use as a context manager.
+    Raises :class:`~granmd.errors.InputFileError` (one line) when ``path`` is missing or is not
+    HDF5.
     """
 
     def __init__(self, path: str | Path):
@@ -97,15 +100,6 @@ class RunFile:
             self._h5 = self._open()
         except OSError as err:
             raise InputFileError(f"{self.path}: cannot be opened as HDF5 ({err})") from None
-        creator = self._h5.get("/h5md/creator")
-        name = _plain(creator.attrs.get("name")) if creator is not None else None
-        if name != "granmd":
-            self._h5.close()
-            what = f"written by {name!r}" if name else "without an /h5md/creator"
-            raise InputFileError(f"{self.path}: not a granmd output file (HDF5 {what})")
-        self.parameters = self.group_attrs(layout.PARAMETERS)
-        self.summary = self.group_attrs(layout.SUMMARY)
-        self.box, self.periodic = self._read("the box", self._read_box)
 
     def _open(self) -> h5py.File:
         # SWMR reading needs a version-3 superblock (a file written with libver="latest").
@@ -132,8 +126,41 @@ class RunFile:
         raise InputFileError(f"{self.path}: cannot read {what} ({reason}); "
                              f"if a run is still writing the file, try again")
 
+    def _contains(self, path: str) -> bool:
+        return self._read(path, lambda: path in self._h5)
+
+    def group_attrs(self, path: str) -> dict:
+        """Attributes of ``path`` (e.g. :data:`layout.NEIGHBORS`), empty when absent."""
+        return self._read(path, lambda: _attrs(self._h5[path]) if path in self._h5 else {})
+
+    def _series(self, path: str) -> Series:
+        def read():
+            group = self._h5[path]
+            if self._h5.swmr_mode:
+                for dset in ("step", "time", "value"):
+                    group[dset].refresh()
+            n = min(group["step"].shape[0], group["time"].shape[0], group["value"].shape[0])
+            return Series(np.asarray(group["step"][:n]), np.asarray(group["time"][:n], float),
+                          np.asarray(group["value"][:n]))
+
+        return self._read(path, read)
+
+    def _rows(self, paths) -> int:
+        """Rows every ``step``, ``time`` and ``value`` of the groups ``paths`` has reached (0
+        when a group is missing)."""
+        if any(path not in self._h5 for path in paths):
+            return 0
+        lengths = []
+        for path in paths:
+            group = self._h5[path]
+            for dset in ("step", "time", "value"):
+                if self._h5.swmr_mode:
+                    group[dset].refresh()
+                lengths.append(group[dset].shape[0])
+        return min(lengths)
+
     # -- context manager -------------------------------------------------------------------
-    def __enter__(self) -> "RunFile":
+    def __enter__(self):
         return self
 
     def __exit__(self, *exc) -> None:
@@ -141,6 +168,26 @@ class RunFile:
 
     def close(self) -> None:
         self._h5.close()
+
+
+class RunFile(LiveFile):
+    """A granmd H5MD output file opened read-only; use as a context manager.
+
+    Raises :class:`~granmd.errors.InputFileError` (one line) when ``path`` is missing, is not
+    HDF5, or is HDF5 written by another program.
+    """
+
+    def __init__(self, path: str | Path):
+        super().__init__(path)
+        creator = self._h5.get("/h5md/creator")
+        name = _plain(creator.attrs.get("name")) if creator is not None else None
+        if name != "granmd":
+            self._h5.close()
+            what = f"written by {name!r}" if name else "without an /h5md/creator"
+            raise InputFileError(f"{self.path}: not a granmd output file (HDF5 {what})")
+        self.parameters = self.group_attrs(layout.PARAMETERS)
+        self.summary = self.group_attrs(layout.SUMMARY)
+        self.box, self.periodic = self._read("the box", self._read_box)
 
     # -- what the run was ----------------------------------------------------------------------
     @property
@@ -190,13 +237,6 @@ class RunFile:
             periodic = all(b == "periodic" for b in np.atleast_1d(boundary))
         return (float(lx), float(ly)), periodic
 
-    def _contains(self, path: str) -> bool:
-        return self._read(path, lambda: path in self._h5)
-
-    def group_attrs(self, path: str) -> dict:
-        """Attributes of ``path`` (e.g. :data:`layout.NEIGHBORS`), empty when absent."""
-        return self._read(path, lambda: _attrs(self._h5[path]) if path in self._h5 else {})
-
     # -- time series ---------------------------------------------------------------------------
     def has_observable(self, name: str) -> bool:
         return self._contains(layout.observable(name))
@@ -213,35 +253,11 @@ class RunFile:
             raise InputFileError(f"{self.path}: no observable '{name}' in the file")
         return self._series(path)
 
-    def _series(self, path: str) -> Series:
-        def read():
-            group = self._h5[path]
-            if self._h5.swmr_mode:
-                for dset in ("step", "time", "value"):
-                    group[dset].refresh()
-            n = min(group["step"].shape[0], group["time"].shape[0], group["value"].shape[0])
-            return Series(np.asarray(group["step"][:n]), np.asarray(group["time"][:n], float),
-                          np.asarray(group["value"][:n]))
-
-        return self._read(path, read)
-
     # -- trajectory frames ---------------------------------------------------------------------
-    def _frame_length(self) -> int:
-        if layout.POSITION not in self._h5 or layout.VELOCITY not in self._h5:
-            return 0
-        lengths = []
-        for path in (layout.POSITION, layout.VELOCITY):
-            group = self._h5[path]
-            for dset in ("step", "time", "value"):
-                if self._h5.swmr_mode:
-                    group[dset].refresh()
-                lengths.append(group[dset].shape[0])
-        return min(lengths)
-
     @property
     def n_frames(self) -> int:
         """Number of complete position+velocity frames."""
-        return self._read("the frame count", self._frame_length)
+        return self._read("the frame count", lambda: self._rows((layout.POSITION, layout.VELOCITY)))
 
     @property
     def frame_times(self) -> np.ndarray:
