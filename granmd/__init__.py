@@ -5,7 +5,7 @@ The public Python API, for notebooks and scripts (the command line is a thin lay
     import granmd
 
     scene = granmd.load_scene("configs/silo.toml", {"silo.aperture": 4.0, "run.steps": 5000})
-    result = granmd.run(scene, "silo4.h5")           # the same runner as `granmd run`
+    result = granmd.run_to_file(scene, "silo4.h5")   # the same runner as `granmd run`
 
     sim = granmd.Simulation(scene)                    # or step it in memory
     sim.start()
@@ -25,7 +25,7 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-__all__ = ["Simulation", "Status", "load_scene", "run", "__version__"]
+__all__ = ["Simulation", "Status", "load_scene", "run_to_file", "__version__"]
 
 
 def load_scene(source=None, overrides=None):
@@ -60,9 +60,11 @@ def load_scene(source=None, overrides=None):
     return config.validate(data, where)
 
 
-def run(scene, output=None, *, force: bool = False, resume: bool = False, quiet: bool = True):
+def run_to_file(scene, output=None, *, force: bool = False, resume: bool = False,
+                quiet: bool = True):
     """Run ``scene`` to its H5MD file (``output`` overrides ``output.path``) with the runner of
-    ``granmd run``: lock, checkpoints, resume, summary. Returns the
+    ``granmd run``: lock, checkpoints, resume, summary (``granmd.run`` is the run-loop
+    package, hence the longer name). Returns the
     :class:`granmd.run.runner.RunResult` (status, summary, exit code, message)."""
     from granmd import config
     from granmd.run.runner import Run

@@ -20,7 +20,7 @@ def test_load_scene_from_dict_file_and_overrides(tmp_path):
 
 def test_run_writes_the_file_the_command_line_writes(tmp_path):
     scene = granmd.load_scene(None, {"run.steps": 50})
-    result = granmd.run(scene, tmp_path / "api.h5")
+    result = granmd.run_to_file(scene, tmp_path / "api.h5")
     assert result.status == "complete" and result.exit_code == 0
     with RunFile(tmp_path / "api.h5") as run:
         assert run.status == "complete" and len(run.observable("temperature").value) == 51
