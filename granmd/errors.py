@@ -19,3 +19,11 @@ class RunFault(GranmdError):
     """A runtime guard stopped the run (non-finite state, particle outside the box, KE jump)."""
 
     exit_code = 3
+
+
+class OutputError(GranmdError):
+    """Writing a result failed in the operating system or HDF5 (no space, quota, read-only file
+    system, I/O error): nothing was wrong with the input, and the same command can be run again
+    once the target is writable. Exit code 4."""
+
+    exit_code = 4

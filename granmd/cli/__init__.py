@@ -2,23 +2,96 @@
 
 from __future__ import annotations
 
+import errno
+import os
+import re
 import sys
 
 import click
 
 from granmd import __version__
-from granmd.errors import GranmdError
+from granmd.errors import GranmdError, InputFileError, OutputError
+
+#: errno values that only a write can meet: the data had nowhere to go.
+WRITE_ERRNOS = {errno.ENOSPC, errno.EROFS, errno.EDQUOT, errno.EFBIG}
+#: Longest line granmd prints for one error; a longer message (a huge value quoted back) is cut.
+MAX_LINE = 2000
+
+
+def one_line(text: str) -> str:
+    """``text`` with every run of whitespace (newlines included) folded into one space."""
+    line = " ".join(str(text).split())
+    return line if len(line) <= MAX_LINE else line[:MAX_LINE - 1] + "…"
+
+
+def _hdf5_field(message: str, name: str) -> str | None:
+    match = re.search(rf"\b{name} = '([^']*)'", message)
+    return match.group(1) if match else None
+
+
+def os_error(err: OSError) -> GranmdError:
+    """An OS or HDF5 error that reached the command line, as the error to report.
+
+    The file is the one the error names (HDF5 puts it into its message); the cause is the
+    system's. No space, quota, a read-only file system or a file too large is an
+    :class:`OutputError` (exit 4); so is any failure on a path that does not exist yet (it was
+    being created). Anything else is a file that could not be read: an :class:`InputFileError`.
+    """
+    message = err.strerror or str(err)
+    path = err.filename or _hdf5_field(message, "name") or _hdf5_field(message, "filename")
+    if err.filename is not None:  # the operating system's own error
+        reason = message
+    else:  # HDF5's: "what failed (details, …, error message = '…', …)"
+        reason = _hdf5_field(message, "error message") or message
+    code = err.errno
+    if code is None:
+        match = re.search(r"\berrno = (\d+)", message)
+        code = int(match.group(1)) if match else None
+    writing = (code in WRITE_ERRNOS or re.search(r"\b(write|create|flush)", message, re.I)
+               or (path is not None and not os.path.lexists(path)))
+    where = f"{path}: " if path else ""
+    if writing:
+        return OutputError(f"cannot write {where}{reason}")
+    return InputFileError(f"cannot read {where}{reason}")
 
 
 class _Group(click.Group):
-    """A group that turns every :class:`GranmdError` into one line on stderr and its exit code."""
+    """A group that ends every refusal with one line on stderr and its exit code: a
+    :class:`GranmdError`, a click usage error (bad option, missing or wrong path), an OS or
+    HDF5 error (:func:`os_error`) and an allocation beyond the machine's memory."""
+
+    @staticmethod
+    def _refuse(line: str, code: int):
+        click.echo(f"granmd: error: {one_line(line)}", err=True)
+        sys.exit(code)
+
+    @classmethod
+    def _usage(cls, err: click.UsageError):
+        where = err.ctx.command_path if err.ctx is not None else "granmd"
+        cls._refuse(f"{err.format_message()} (see '{where} --help')", err.exit_code)
+
+    def make_context(self, info_name, args, parent=None, **extra):
+        try:
+            return super().make_context(info_name, args, parent=parent, **extra)
+        except click.UsageError as err:  # the group's own options
+            self._usage(err)
 
     def invoke(self, ctx):
         try:
             return super().invoke(ctx)
         except GranmdError as err:
-            click.echo(f"granmd: error: {err}", err=True)
-            sys.exit(err.exit_code)
+            self._refuse(str(err), err.exit_code)
+        except click.UsageError as err:
+            self._usage(err)
+        except OSError as err:
+            if err.errno == errno.EPIPE:  # stdout closed by the reader (``| head``): click's way
+                raise
+            bad = os_error(err)
+            self._refuse(str(bad), bad.exit_code)
+        except MemoryError as err:
+            detail = f" ({err})" if str(err) else ""
+            self._refuse(f"not enough memory for this command{detail}; lower system.n_particles "
+                         f"or free memory", GranmdError.exit_code)
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
