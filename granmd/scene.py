@@ -16,6 +16,7 @@ import numpy as np
 from numba import njit
 
 from granmd import rng as _rng
+from granmd.engine.neighbors import grid_shape
 from granmd.errors import InputFileError
 
 #: Above this area fraction random insertion is not tried (its 2D jamming limit is ≈ 0.547).
@@ -82,16 +83,14 @@ def engine_numbers(scene) -> dict[str, float]:
 
 
 @njit(cache=True)
-def _insert_random(n, lx, ly, margin, rc, periodic, attempts, state):
-    """Random sequential insertion on a cell grid of side ≥ r_c. Returns (x, placed)."""
+def _insert_random(n, lx, ly, margin, rc, periodic, attempts, state, ncx, ncy):
+    """Random sequential insertion on an ncx × ncy cell grid of side ≥ r_c (each cell's grains
+    a linked list: ``head`` per cell, ``after`` per grain). Returns (x, placed)."""
     x = np.empty((n, 2))
-    ncx = max(int(lx / rc), 1)
-    ncy = max(int(ly / rc), 1)
     wx = lx / ncx
     wy = ly / ncy
-    cap = 8
-    grid = -np.ones((ncy, ncx, cap), np.int64)
-    fill = np.zeros((ncy, ncx), np.int64)
+    head = -np.ones(ncx * ncy, np.int64)
+    after = np.empty(n, np.int64)
     rc2 = rc * rc
     placed = 0
     tries = 0
@@ -114,8 +113,8 @@ def _insert_random(n, lx, ly, margin, rc, periodic, attempts, state):
                     kx %= ncx
                 elif kx < 0 or kx >= ncx:
                     continue
-                for m in range(fill[ky, kx]):
-                    j = grid[ky, kx, m]
+                j = head[ky * ncx + kx]
+                while j >= 0:
                     dx = px - x[j, 0]
                     dy = py - x[j, 1]
                     if periodic:
@@ -124,15 +123,17 @@ def _insert_random(n, lx, ly, margin, rc, periodic, attempts, state):
                     if dx * dx + dy * dy < rc2:
                         ok = False
                         break
+                    j = after[j]
                 if not ok:
                     break
             if not ok:
                 break
-        if ok and fill[cy, cx] < cap:
+        if ok:
             x[placed, 0] = px
             x[placed, 1] = py
-            grid[cy, cx, fill[cy, cx]] = placed
-            fill[cy, cx] += 1
+            c = cy * ncx + cx
+            after[placed] = head[c]
+            head[c] = placed
             placed += 1
     return x, placed
 
@@ -207,8 +208,9 @@ def initial_positions(scene, state) -> tuple[np.ndarray, str, str]:
     n = s.n_particles
     note = ""
     if scene.area_fraction <= RSA_MAX_AREA_FRACTION:
+        ncx, ncy = grid_shape(s.lx, s.ly, rc, n)
         x, placed = _insert_random(n, s.lx, s.ly, margin, rc, periodic,
-                                   RSA_ATTEMPTS_PER_GRAIN * n, state)
+                                   RSA_ATTEMPTS_PER_GRAIN * n, state, ncx, ncy)
         if placed == n:
             return x, "random", ""
         note = f"random insertion placed {placed} of {n} grains; "

@@ -27,12 +27,42 @@ index, and everything written (frames, events, the grain named by a fault) uses 
 
 The list is a 2-D array ``nbr[i, :nnb[i]]``; when a row outgrows it, the builder allocates a
 wider one and builds again.
+
+Grid size. The grid follows the box (cells of side r_list) up to ``grid_shape``'s cap of
+MAX_CELLS_PER_GRAIN cells per grain (at least MIN_GRID_CELLS): a box far larger than its grains
+(64 grains in 10⁶ × 10⁶σ) would otherwise need ~10¹¹ cells. Above the cap the cells are larger
+than r_list, which a cell list allows; the stencil still holds every pair within r_list.
 """
+
+import math
 
 import numpy as np
 from numba import prange
 
 from granmd.jit import jit
+
+#: Cells per grain beyond which the grid's cells grow instead: 8 cells of 8 bytes (their start
+#: index) are 64 bytes per grain, an eighth of the ~500 bytes a grain's other arrays take, and a
+#: grain's stencil of 9 cells still holds 9/8 grains on average in a uniform gas.
+MAX_CELLS_PER_GRAIN = 8
+#: Cells any grid may have whatever N (8 MB of start indices): small scenes keep cells of side
+#: r_list up to boxes of ~1500 r_list a side.
+MIN_GRID_CELLS = 1 << 20
+
+
+@jit
+def grid_shape(lx, ly, side, n):
+    """(ncx, ncy) of a grid over the box with cells of side ≥ ``side``: ⌊L/side⌋ cells per axis
+    (at least 1), fewer and larger cells when that is more than max(MAX_CELLS_PER_GRAIN·n,
+    MIN_GRID_CELLS)."""
+    ncx = max(int(lx / side), 1)
+    ncy = max(int(ly / side), 1)
+    cap = max(MAX_CELLS_PER_GRAIN * n, MIN_GRID_CELLS)
+    if ncx * ncy > cap:
+        shrink = math.sqrt(ncx * ncy / cap)
+        ncy = min(ncy, max(int(ncy / shrink), 1))
+        ncx = min(ncx, max(cap // ncy, 1))
+    return ncx, ncy
 
 
 def make_builder(displacement, periodic: bool, parallel: bool = False):
@@ -118,8 +148,7 @@ def make_builder(displacement, periodic: bool, parallel: bool = False):
         """Counting sort of the grains by cell: order[cell_start[c]:cell_start[c+1]] lie in
         cell c (row-major), each cell's grains in ascending index."""
         n = x.shape[0]
-        ncx = max(int(lx / r_list), 1)
-        ncy = max(int(ly / r_list), 1)
+        ncx, ncy = grid_shape(lx, ly, r_list, n)
         if periodic:
             if ncx < 3:
                 ncx = 1
