@@ -10,6 +10,7 @@ is exactly ``initial_ke``. Or the last frame of an H5MD file (``initial.file``).
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,8 +59,9 @@ def histogram_bins(scene) -> tuple[float, float, int]:
     s = scene.system
     vmax = 8.0 * math.sqrt(temperature_scale(scene))
     width = 2.0 * (s.initial_ke if s.initial_ke > 0 else temperature_scale(scene)) / s.n_particles
-    nbins = math.ceil(2.0 * vmax / width)
-    if nbins > MAX_HISTOGRAM_BINS:
+    if width > 0.0 and 2.0 * vmax / width <= MAX_HISTOGRAM_BINS:  # (no division by 0 or inf)
+        nbins = math.ceil(2.0 * vmax / width)
+    else:
         nbins = MAX_HISTOGRAM_BINS
         width = 2.0 * vmax / nbins
     return width, -0.5 * nbins * width, nbins
@@ -144,8 +146,8 @@ def lattice_spacing(n, lx, ly, margin, periodic):
     to maximise the closest distance."""
     w, h = lx - 2 * margin, ly - 2 * margin
     best = None
-    ny0 = math.sqrt(n * h / max(w, 1e-300))
-    for ny in range(max(1, int(ny0 / 3)), min(n, int(3 * ny0) + 2) + 1):
+    ny0 = math.sqrt(n * max(h, 0.0) / max(w, 1e-300))
+    for ny in range(max(1, min(n, int(ny0 / 3))), min(n, int(3 * ny0) + 2) + 1):
         nx = math.ceil(n / ny)
         sx = lx / nx if periodic else w / (nx + 0.5)
         sy = ly / ny if periodic else h / ny
@@ -232,10 +234,15 @@ def read_initial_file(scene) -> tuple[np.ndarray, np.ndarray]:
 
     path = scene.initial.file
     s = scene.system
+    if os.path.isdir(path):
+        raise InputFileError(f"initial.file {path!r} is a directory, not an H5MD file")
+    if not os.path.isfile(path):
+        raise InputFileError(f"initial.file {path!r}: no such file")
     try:
         f = h5py.File(path, "r")
     except (OSError, ValueError) as err:
-        raise InputFileError(f"initial.file {path!r}: cannot open as HDF5 ({err})") from None
+        reason = " ".join(str(err).split())  # HDF5's messages may hold a newline
+        raise InputFileError(f"initial.file {path!r}: cannot open as HDF5 ({reason})") from None
     with f:
         try:
             x = np.array(f[layout.POSITION + "/value"][-1], dtype=float)
