@@ -29,8 +29,20 @@ def _key(default, description, *, seed=None, unit="", **constraints):
     return Field(default, description=description, json_schema_extra=extra, **constraints)
 
 
+#: Largest step count, stride or interval: 10¹³ steps of a 64-grain scene take years, and every
+#: step number stays exact in the kernel's float64 parameters (2⁵³ ≈ 9·10¹⁵) and in HDF5 int64.
+MAX_STEPS = 10**13
+#: Longest value quoted back in an error line.
+MAX_QUOTED = 60
+
+
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=True)
+    """Strict types: a TOML file has them, so ``true`` is no number, ``"64"`` and ``64.0`` are no
+    integer and ``"yes"`` is no boolean; an integer is still a number (``lx = 20``). NaN and
+    infinities are refused for every number."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=True, strict=True,
+                              allow_inf_nan=False)
 
 
 class System(_Section):
@@ -94,24 +106,25 @@ class Safeguards(_Section):
 
 
 class Output(_Section):
-    path: str = _key("out.h5", "output HDF5 file (H5MD layout)")
+    path: str = _key("out.h5", "output HDF5 file (H5MD layout)", min_length=1)
     steps_per_display: int = _key(1, "write positions and velocities every this many steps",
-                                  seed="steps per display", unit="steps", ge=1)
+                                  seed="steps per display", unit="steps", ge=1, le=MAX_STEPS)
     observables_every: int = _key(1, "write temperature, energies and counters (and fill the "
-                                     "velocity histograms) every this many steps", unit="steps", ge=1)
+                                     "velocity histograms) every this many steps", unit="steps", ge=1,
+                                  le=MAX_STEPS)
     flush_every: int = _key(1000, "flush the file every this many position frames (and at the end)",
-                            unit="frames", ge=1)
+                            unit="frames", ge=1, le=MAX_STEPS)
 
 
 class Run(_Section):
-    steps: int = _key(68000, "number of steps", unit="steps", ge=0, le=10**13)
+    steps: int = _key(68000, "number of steps", unit="steps", ge=0, le=MAX_STEPS)
     seed: int = _key(1, "random seed (initial state and kicks)", ge=0, le=2**63 - 1)
     stop_temperature_fraction: float = _key(0.0, "stop when T ≤ this fraction of the initial T "
                                                  "(0: never)", ge=0.0, lt=1.0)
     threads: int = _key(1, "threads of the force and neighbour kernels (0: all cores)", ge=0, le=1024)
     checkpoint_every: int = _key(0, "also write a resumable checkpoint into the output file every this "
                                     "many steps (0: only by wall time)", unit="steps", ge=0,
-                                 le=10**13)
+                                 le=MAX_STEPS)
     checkpoint_wall: float = _key(600.0, "write a resumable checkpoint at least this often in "
                                          "wall-clock time (0: only by steps)", unit="s", ge=0.0,
                                   le=1e9)
@@ -194,6 +207,8 @@ def key_info(key: str) -> dict[str, Any]:
                 bounds.append(f"{sym} {val:g}" if isinstance(val, (int, float)) else f"{sym} {val}")
     ann = field.annotation
     kind = {bool: "true/false", int: "integer", float: "number", str: "text"}.get(ann, str(ann))
+    if any(getattr(meta, "min_length", None) for meta in field.metadata):
+        kind = "non-empty " + kind
     allowed = kind + (" " + ", ".join(bounds) if bounds else "")
     return {"key": key, "description": field.description, "seed": extra.get("seed"),
             "unit": extra.get("unit", ""), "default": field.default, "allowed": allowed}
@@ -204,28 +219,36 @@ def _closest(name: str, candidates) -> str:
     return f" (did you mean '{match[0]}'?)" if match else ""
 
 
-def _parse_value(text: str) -> Any:
+#: What a TOML document nested beyond the reader's recursion limit is told.
+TOO_DEEP = ("nested too deeply (arrays or tables inside each other, more levels than the TOML "
+            "reader follows); a scene is [section] tables of plain values")
+
+
+def _parse_value(text: str, item: str, source: str) -> Any:
     """A ``--set`` value as TOML would read it; bare words are strings."""
     try:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+    except RecursionError:
+        raise ConfigError(f"{source} {_quoted(item)}: {TOO_DEEP}") from None
 
 
 def apply_overrides(data: dict, overrides: list[str], source: str = "--set") -> dict:
     """Apply ``section.key=value`` overrides to the raw TOML dict."""
     for item in overrides:
         if "=" not in item:
-            raise ConfigError(f"{source} {item!r}: expected section.key=value")
+            raise ConfigError(f"{source} {_quoted(item)}: expected section.key=value")
         key, text = item.split("=", 1)
         key = key.strip()
         if key.count(".") != 1:
-            raise ConfigError(f"{source} {item!r}: key must be section.key{_closest(key, all_keys())}")
+            raise ConfigError(f"{source} {_quoted(item)}: key must be section.key"
+                              f"{_closest(key, all_keys())}")
         sec, name = key.split(".")
         data.setdefault(sec, {})
         if not isinstance(data[sec], dict):
-            raise ConfigError(f"{source} {item!r}: [{sec}] is not a section")
-        data[sec][name] = _parse_value(text.strip())
+            raise ConfigError(f"{source} {_quoted(item)}: [{sec}] is not a section")
+        data[sec][name] = _parse_value(text.strip(), item, source)
     return data
 
 
@@ -243,15 +266,57 @@ def _check_unknown(data: dict, where: str) -> None:
                                   f"{_closest(f'{sec}.{name}', full)}")
 
 
-def _validation_message(err: ValidationError, data: dict, where: str) -> str:
+#: What a key of each type expects, and what a TOML value of each type is called.
+_EXPECTED = {bool: "true or false", int: "an integer", float: "a number", str: "text in quotes"}
+_TYPE_ERRORS = {"bool_type", "int_type", "float_type", "string_type"}
+
+
+def _toml_kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, int):
+        return "an integer"
+    if isinstance(value, float):
+        return f"a float (write {int(value)})" if value.is_integer() else "a float"
+    if isinstance(value, str):
+        return "text"
+    if isinstance(value, list):
+        return "an array"
+    if isinstance(value, dict):
+        return "a table"
+    return f"a {type(value).__name__} (a TOML date or time)"
+
+
+def _quoted(value: Any) -> str:
+    """``repr(value)`` (booleans as TOML writes them), cut to MAX_QUOTED characters (a huge
+    value stays a short line)."""
+    try:
+        text = str(value).lower() if isinstance(value, bool) else repr(value)
+    except RecursionError:
+        text = "[[…]]"
+    return text if len(text) <= MAX_QUOTED else text[:MAX_QUOTED - 1] + "…"
+
+
+def _validation_message(err: ValidationError, data: dict, where: str, overridden=()) -> str:
     first = err.errors()[0]
     loc = [str(p) for p in first["loc"]]
     key = ".".join(loc)
     value = first.get("input")
-    allowed = ""
-    if len(loc) == 2 and loc[0] in SECTIONS and loc[1] in SECTIONS[loc[0]].model_fields:
-        allowed = f"; allowed: {key_info(key)['allowed']}"
-    return f"{where}: {key} = {value!r}: {first['msg']}{allowed}"
+    source = " (from --set)" if key in overridden else ""
+    known = len(loc) == 2 and loc[0] in SECTIONS and loc[1] in SECTIONS[loc[0]].model_fields
+    allowed = f"; allowed: {key_info(key)['allowed']}" if known else ""
+    reason = first["msg"]
+    if known and first["type"] in _TYPE_ERRORS:
+        ann = SECTIONS[loc[0]].model_fields[loc[1]].annotation
+        if ann is float and isinstance(value, int) and not isinstance(value, bool):
+            reason = "beyond the range of a double-precision number"
+        else:
+            reason = f"expected {_EXPECTED[ann]}, not {_toml_kind(value)}"
+    elif first["type"] == "finite_number":
+        reason = "expected a finite number"
+    elif first["type"] == "string_too_short":
+        reason = "must not be empty"
+    return f"{where}: {key} = {_quoted(value)}{source}: {reason}{allowed}"
 
 
 def _round_down(x: float, digits: int = 3) -> str:
@@ -263,6 +328,11 @@ def _round_down(x: float, digits: int = 3) -> str:
 def cross_check(scene: Scene, where: str) -> None:
     """Checks that involve several keys; each failure names the keys and a value that would do."""
     s, d, n = scene.system, scene.dynamics, scene.neighbors
+    for name, side in (("lx", s.lx), ("ly", s.ly)):
+        if side < scene.cutoff:
+            raise ConfigError(
+                f"{where}: system.{name} = {side:g} cannot hold one grain: the box side must be "
+                f"at least the grain diameter r_c = {scene.cutoff:.4g}σ")
     phi = scene.area_fraction
     if not scene.initial.file:
         from granmd.scene import lattice_spacing
@@ -293,13 +363,14 @@ def cross_check(scene: Scene, where: str) -> None:
                 f"wider than system.lx = {s.lx:g}; use silo.aperture ≤ {s.lx / scene.cutoff:.4g}")
 
 
-def validate(data: dict, where: str) -> Scene:
-    """Validate a raw dict (from TOML plus overrides) into a :class:`Scene`."""
+def validate(data: dict, where: str, overridden=()) -> Scene:
+    """Validate a raw dict (from TOML plus overrides) into a :class:`Scene`; a refused value of a
+    key in ``overridden`` is named as coming from ``--set``."""
     _check_unknown(data, where)
     try:
         scene = Scene.model_validate(data)
     except ValidationError as err:
-        raise ConfigError(_validation_message(err, data, where)) from None
+        raise ConfigError(_validation_message(err, data, where, overridden)) from None
     cross_check(scene, where)
     return scene
 
@@ -307,12 +378,28 @@ def validate(data: dict, where: str) -> Scene:
 def read_toml(path: str | Path, kind: str, error: type[Exception]) -> dict:
     """The TOML document at ``path``; a missing file or bad TOML raises ``error`` in one line."""
     p = Path(path)
+    if p.is_dir():
+        raise error(f"{path}: is a directory, not a {kind}")
     if not p.is_file():
         raise error(f"{path}: no such {kind}")
     try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise error(f"{path}: not valid TOML: {err}") from None
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as err:
+        raise error(f"{path}: not valid TOML: not UTF-8 text ({err.reason} at byte "
+                    f"{err.start})") from None
+    except OSError as err:
+        raise error(f"{path}: cannot read the {kind}: {err.strerror}") from None
+    return toml_document(text, str(path), error)
+
+
+def toml_document(text: str, where: str, error: type[Exception] = ConfigError) -> dict:
+    """``text`` parsed as TOML; bad TOML raises ``error`` in one line naming ``where``."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise error(f"{where}: not valid TOML: {err}") from None
+    except RecursionError:
+        raise error(f"{where}: not valid TOML: {TOO_DEEP}") from None
 
 
 def load_scene(path: str | Path | None, overrides: list[str] = ()) -> Scene:
@@ -320,11 +407,12 @@ def load_scene(path: str | Path | None, overrides: list[str] = ()) -> Scene:
     where = "defaults" if path is None else str(path)
     data = {} if path is None else read_toml(path, "scene file", ConfigError)
     apply_overrides(data, list(overrides))
-    return validate(data, where)
+    keys = {item.split("=", 1)[0].strip() for item in overrides if "=" in item}
+    return validate(data, where, keys)
 
 
 def scene_from_toml_text(text: str, where: str) -> Scene:
-    return validate(tomllib.loads(text), where)
+    return validate(toml_document(text, where), where)
 
 
 def default_scene_toml() -> str:
