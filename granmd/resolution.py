@@ -58,12 +58,28 @@ def curvature(r: float) -> float:
     return 4.0 * (156.0 * r**-14 - 42.0 * r**-8)
 
 
+#: The bracket of the turning point: U_sf(10⁻³σ) ≈ 4·10³⁶ε is beyond any energy a valid scene
+#: holds, and within 10⁻¹² of contact U_sf is below the rounding of its own terms (≈ 10⁻¹⁶).
+BRACKET = (1e-3, 1.0 - 1e-12)
+
+
 def closest_approach(energy: float, rc: float) -> float:
-    """r_min of a head-on pair with ``energy`` in its centre-of-mass frame: U_sf(r_min) = energy."""
+    """r_min of a head-on pair with ``energy`` in its centre-of-mass frame: U_sf(r_min) = energy.
+
+    Bisection on a fixed bracket: bounded work for any energy; an energy too small to tell from
+    rounding at the bracket's outer end turns there, one beyond its inner end at the inner end."""
     if energy <= 0.0:
         return rc
-    return brentq(lambda r: float(shifted_force_energy(r, rc)) - energy, 1e-3, rc * (1 - 1e-12),
-                  xtol=1e-14, rtol=1e-14)
+    lo, hi = BRACKET[0], rc * BRACKET[1]
+
+    def excess(r):
+        return float(shifted_force_energy(r, rc)) - energy
+
+    if excess(hi) >= 0.0:
+        return hi
+    if excess(lo) <= 0.0:
+        return lo
+    return brentq(excess, lo, hi, xtol=1e-14, rtol=1e-14)
 
 
 def collision_omega(energy: float, rc: float) -> tuple[float, float]:
@@ -77,7 +93,7 @@ def hardest_collision(scene, v: np.ndarray) -> tuple[float, str]:
     n = len(v)
     candidates = []
     if n >= 2:
-        speed = np.sort(np.hypot(v[:, 0], v[:, 1]))
+        speed = np.partition(np.hypot(v[:, 0], v[:, 1]), n - 2)  # the two fastest last: O(N)
         candidates.append(((speed[-1] + speed[-2]) ** 2 / 4.0,
                            "the two fastest initial grains head on"))
         temperature = 0.5 * float(np.sum(v * v)) / n

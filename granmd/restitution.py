@@ -5,6 +5,10 @@ contact at r = r_c. The separation r obeys r̈ = 2(F_sf(r) − γṙ) (m = 1, re
 is integrated with the kernel's scheme: velocity Verlet with the damping evaluated from the
 half-step velocity. e = ṙ_out/|ṙ_in| when the pair separates past r_c again; a pair that does not
 get back to r_c within ``t_max`` is overdamped (e = 0).
+
+The work is bounded: at most MAX_STEPS steps, so a step below t_max/MAX_STEPS (5·10⁻⁶ at the
+default t_max) is replaced by that one. The scheme's e is then within 10⁻³ of the exact one
+(tests/test_dynamics.py measures that at dt = 10⁻⁵), and the report takes < 0.1 s at any dt.
 """
 
 from __future__ import annotations
@@ -14,6 +18,9 @@ import math
 from numba import njit
 
 from granmd.effects.lj import lj_force
+
+#: Most steps one collision is integrated with (≈ 10 ns each): about 0.1 s.
+MAX_STEPS = 10_000_000
 
 
 @njit(cache=True)
@@ -45,12 +52,12 @@ def restitution(rc: float, gamma: float, ke: float, dt: float, t_max: float = 50
     """(e, contact time) of a head-on collision; contact time −1 when the pair never separates.
 
     The returned velocity is the half-step velocity of the step that crosses r_c, where the
-    force (zero at r_c) no longer acts.
+    force (zero at r_c) no longer acts. The step is at least t_max/MAX_STEPS.
     """
     if ke <= 0.0:
         return math.nan, -1.0
     v_rel = 2.0 * math.sqrt(2.0 * ke)
-    e, t = _head_on(rc, lj_force(rc), gamma, v_rel, dt, t_max)
+    e, t = _head_on(rc, lj_force(rc), gamma, v_rel, max(dt, t_max / MAX_STEPS), t_max)
     return float(e), float(t)
 
 
