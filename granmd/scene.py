@@ -10,12 +10,14 @@ is exactly ``initial_ke``. Or the last frame of an H5MD file (``initial.file``).
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
 from granmd import rng as _rng
+from granmd.engine.neighbors import grid_shape
 from granmd.errors import InputFileError
 
 #: Above this area fraction random insertion is not tried (its 2D jamming limit is ≈ 0.547).
@@ -57,8 +59,9 @@ def histogram_bins(scene) -> tuple[float, float, int]:
     s = scene.system
     vmax = 8.0 * math.sqrt(temperature_scale(scene))
     width = 2.0 * (s.initial_ke if s.initial_ke > 0 else temperature_scale(scene)) / s.n_particles
-    nbins = math.ceil(2.0 * vmax / width)
-    if nbins > MAX_HISTOGRAM_BINS:
+    if width > 0.0 and 2.0 * vmax / width <= MAX_HISTOGRAM_BINS:  # (no division by 0 or inf)
+        nbins = math.ceil(2.0 * vmax / width)
+    else:
         nbins = MAX_HISTOGRAM_BINS
         width = 2.0 * vmax / nbins
     return width, -0.5 * nbins * width, nbins
@@ -82,16 +85,14 @@ def engine_numbers(scene) -> dict[str, float]:
 
 
 @njit(cache=True)
-def _insert_random(n, lx, ly, margin, rc, periodic, attempts, state):
-    """Random sequential insertion on a cell grid of side ≥ r_c. Returns (x, placed)."""
+def _insert_random(n, lx, ly, margin, rc, periodic, attempts, state, ncx, ncy):
+    """Random sequential insertion on an ncx × ncy cell grid of side ≥ r_c (each cell's grains
+    a linked list: ``head`` per cell, ``after`` per grain). Returns (x, placed)."""
     x = np.empty((n, 2))
-    ncx = max(int(lx / rc), 1)
-    ncy = max(int(ly / rc), 1)
     wx = lx / ncx
     wy = ly / ncy
-    cap = 8
-    grid = -np.ones((ncy, ncx, cap), np.int64)
-    fill = np.zeros((ncy, ncx), np.int64)
+    head = -np.ones(ncx * ncy, np.int64)
+    after = np.empty(n, np.int64)
     rc2 = rc * rc
     placed = 0
     tries = 0
@@ -114,8 +115,8 @@ def _insert_random(n, lx, ly, margin, rc, periodic, attempts, state):
                     kx %= ncx
                 elif kx < 0 or kx >= ncx:
                     continue
-                for m in range(fill[ky, kx]):
-                    j = grid[ky, kx, m]
+                j = head[ky * ncx + kx]
+                while j >= 0:
                     dx = px - x[j, 0]
                     dy = py - x[j, 1]
                     if periodic:
@@ -124,15 +125,17 @@ def _insert_random(n, lx, ly, margin, rc, periodic, attempts, state):
                     if dx * dx + dy * dy < rc2:
                         ok = False
                         break
+                    j = after[j]
                 if not ok:
                     break
             if not ok:
                 break
-        if ok and fill[cy, cx] < cap:
+        if ok:
             x[placed, 0] = px
             x[placed, 1] = py
-            grid[cy, cx, fill[cy, cx]] = placed
-            fill[cy, cx] += 1
+            c = cy * ncx + cx
+            after[placed] = head[c]
+            head[c] = placed
             placed += 1
     return x, placed
 
@@ -143,8 +146,8 @@ def lattice_spacing(n, lx, ly, margin, periodic):
     to maximise the closest distance."""
     w, h = lx - 2 * margin, ly - 2 * margin
     best = None
-    ny0 = math.sqrt(n * h / max(w, 1e-300))
-    for ny in range(max(1, int(ny0 / 3)), min(n, int(3 * ny0) + 2) + 1):
+    ny0 = math.sqrt(n * max(h, 0.0) / max(w, 1e-300))
+    for ny in range(max(1, min(n, int(ny0 / 3))), min(n, int(3 * ny0) + 2) + 1):
         nx = math.ceil(n / ny)
         sx = lx / nx if periodic else w / (nx + 0.5)
         sy = ly / ny if periodic else h / ny
@@ -207,8 +210,9 @@ def initial_positions(scene, state) -> tuple[np.ndarray, str, str]:
     n = s.n_particles
     note = ""
     if scene.area_fraction <= RSA_MAX_AREA_FRACTION:
+        ncx, ncy = grid_shape(s.lx, s.ly, rc, n)
         x, placed = _insert_random(n, s.lx, s.ly, margin, rc, periodic,
-                                   RSA_ATTEMPTS_PER_GRAIN * n, state)
+                                   RSA_ATTEMPTS_PER_GRAIN * n, state, ncx, ncy)
         if placed == n:
             return x, "random", ""
         note = f"random insertion placed {placed} of {n} grains; "
@@ -230,10 +234,15 @@ def read_initial_file(scene) -> tuple[np.ndarray, np.ndarray]:
 
     path = scene.initial.file
     s = scene.system
+    if os.path.isdir(path):
+        raise InputFileError(f"initial.file {path!r} is a directory, not an H5MD file")
+    if not os.path.isfile(path):
+        raise InputFileError(f"initial.file {path!r}: no such file")
     try:
         f = h5py.File(path, "r")
     except (OSError, ValueError) as err:
-        raise InputFileError(f"initial.file {path!r}: cannot open as HDF5 ({err})") from None
+        reason = " ".join(str(err).split())  # HDF5's messages may hold a newline
+        raise InputFileError(f"initial.file {path!r}: cannot open as HDF5 ({reason})") from None
     with f:
         try:
             x = np.array(f[layout.POSITION + "/value"][-1], dtype=float)
