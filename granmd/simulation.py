@@ -9,6 +9,8 @@ step to the next lives in these arrays, so saving them is a complete checkpoint.
 from __future__ import annotations
 
 import math
+import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numba
@@ -16,6 +18,7 @@ import numpy as np
 
 from granmd import engine, resolution, rng
 from granmd.engine import Books, Grains, Lists, Records, Scratch, Status
+from granmd.engine.compile_notice import Notice, describe
 from granmd.engine.neighbors import initial_capacity
 from granmd.engine.observe import CORE_COLUMNS
 from granmd.errors import GranmdError, InputFileError
@@ -50,11 +53,17 @@ class Drained:
 class Simulation:
     """Kernel and state of one scene. ``threads`` = 1 compiles the serial kernel; more threads
     the parallel one, from PARALLEL_FROM grains on (below it the serial kernel is faster, and
-    both give the same results bit for bit); ``parallel`` = True/False forces the choice."""
+    both give the same results bit for bit); ``parallel`` = True/False forces the choice.
+    ``notice`` (:class:`granmd.engine.compile_notice.Notice`) says when :meth:`start` or
+    :meth:`restore` compiles the kernel (default: silent); ``compiled`` is then True/False
+    (None: could not be told) and ``compile_seconds`` the time that call took."""
 
     def __init__(self, scene, threads: int | None = None, initial=None,
-                 parallel: bool | None = None):
+                 parallel: bool | None = None, notice: Notice | None = None):
         self.scene = scene
+        self.notice = notice if notice is not None else Notice()
+        self.compiled: bool | None = None
+        self.compile_seconds = 0.0
         threads = scene.run.threads if threads is None else threads
         if threads == 0:
             threads = numba.config.NUMBA_NUM_THREADS
@@ -128,9 +137,11 @@ class Simulation:
         """Check the step resolves the scene's collisions (granmd.resolution), build the list,
         compute F(0), record the step-0 observation and frame."""
         resolution.check_resolution(self.scene, self.v)
-        self.lists = self.kernel.init(self.grains, self.lists, self.scratch, self.books,
-                                      self.records)
-        self.advance(self.step)  # compiles (or loads) the step kernel now, not in the first chunk
+        k = self.kernel
+        state = (self.grains, self.lists, self.scratch, self.books, self.records)
+        with self._compiling([(k.init, state), (k.run_chunk, state + (self.step,))]):
+            self.lists = k.init(*state)
+            self.advance(self.step)  # compiles (or loads) the step kernel now, not in a chunk
         self.initial_temperature = float(self.records.obs[0, CORE_COLUMNS.index("temperature")])
         frac = self.scene.run.stop_temperature_fraction
         if frac > 0.0:
@@ -258,9 +269,23 @@ class Simulation:
             raise InputFileError("checkpoint neighbour list does not match its row lengths")
         nbr = np.zeros((self.n, cap), np.int32)
         nbr[self._nbr_mask(cap)] = flat
-        self.lists = self.kernel.lay_out(self.lists._replace(nbr=nbr), self.books.icnt)
-        self.initial_temperature = float(state["initial_temperature"])
-        self.advance(self.step)  # compiles (or loads) the step kernel; advances no step
+        k = self.kernel
+        lists = self.lists._replace(nbr=nbr)
+        arrays = (self.grains, lists, self.scratch, self.books, self.records)
+        with self._compiling([(k.lay_out, (lists, self.books.icnt)),
+                              (k.run_chunk, arrays + (self.step,))]):
+            self.lists = k.lay_out(lists, self.books.icnt)
+            self.initial_temperature = float(state["initial_temperature"])
+            self.advance(self.step)  # compiles (or loads) the step kernel; advances no step
+
+    @contextmanager
+    def _compiling(self, calls):
+        """Run the body under the notice; record whether it compiled and how long it took."""
+        t0 = time.perf_counter()
+        with self.notice.compiling(describe(self.kernel), calls) as info:
+            yield
+        self.compiled = info["compiled"]
+        self.compile_seconds = time.perf_counter() - t0
 
     def positions(self) -> np.ndarray:
         """Positions in the grains' original order (memory order differs once they are sorted)."""

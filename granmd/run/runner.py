@@ -36,6 +36,7 @@ import h5py
 import numpy as np
 
 from granmd.engine import Status
+from granmd.engine.compile_notice import Notice
 from granmd.io import checkpoint
 from granmd.io import layout
 from granmd.errors import GranmdError, InputFileError, RunFault
@@ -382,12 +383,22 @@ class Run:
             if self.resume:
                 self._inspect()
             if self.done is None:
-                self.sim = Simulation(scene)  # may refuse the initial state: no file touched
+                self.sim = Simulation(scene, notice=self._notice())  # may refuse the
+                # initial state: no file touched
                 if self.resume:
                     self._read_checkpoint()
         except BaseException:
             self.lock.release()
             raise
+
+    def _notice(self) -> Notice:
+        """The compile line: a spinner on a terminal (and the line in the log), a plain line
+        otherwise, the log only under quiet."""
+        if self.quiet:
+            return Notice(say=self.log)
+        if self.tty:
+            return Notice(tty=True, log=self.log)
+        return Notice(say=self.echo)
 
     def _say(self, line: str) -> None:
         if not self.quiet:

@@ -1,0 +1,44 @@
+"""Time to first result: the compile line (fresh numba cache) and ``granmd compile``.
+
+Each test runs granmd in a subprocess on its own fresh ``NUMBA_CACHE_DIR``, so the first call
+compiles for real and the second loads from that cache."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+LINE = "compiling the step kernel for this kind of scene"
+
+
+@pytest.fixture
+def fresh_cache(tmp_path):
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+
+    def granmd(*args):
+        return subprocess.run([sys.executable, "-m", "granmd", *args], env=env, cwd=tmp_path,
+                              capture_output=True, text=True, timeout=600)
+
+    return granmd, tmp_path
+
+
+def test_compile_line_on_a_fresh_cache_only(fresh_cache):
+    granmd, tmp = fresh_cache
+    args = ["run", str(tmp / "scene.toml"), "--set", "run.steps=20", "--set", "system.n_particles=16",
+            "-o", str(tmp / "a.h5"), "--force"]
+    (tmp / "scene.toml").write_text("")
+    cold = granmd(*args)
+    assert cold.returncode == 0, cold.stderr
+    lines = [ln for ln in cold.stdout.splitlines() if LINE in ln]
+    assert lines == [f"{LINE} (lj, damping; periodic, serial) — once per kind of scene, "
+                     f"cached on disk"], cold.stdout
+    warm = granmd(*args)
+    assert warm.returncode == 0, warm.stderr
+    assert LINE not in warm.stdout + warm.stderr
+    # -q: nothing on the terminal, the line in the log only (warm: not even there)
+    quiet = granmd(*args, "-q", "--log", str(tmp / "run.log"))
+    assert quiet.returncode == 0 and quiet.stdout == ""
+    assert LINE not in (tmp / "run.log").read_text()
