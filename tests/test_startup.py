@@ -42,3 +42,18 @@ def test_compile_line_on_a_fresh_cache_only(fresh_cache):
     quiet = granmd(*args, "-q", "--log", str(tmp / "run.log"))
     assert quiet.returncode == 0 and quiet.stdout == ""
     assert LINE not in (tmp / "run.log").read_text()
+
+
+def test_compile_command(fresh_cache):
+    granmd, tmp = fresh_cache
+    (tmp / "kicks.toml").write_text("[system]\nn_particles = 16\n[kicks]\nenabled = true\n")
+    first = granmd("compile", str(tmp / "kicks.toml"))
+    assert first.returncode == 0, first.stderr
+    assert first.stdout.count("\n") == 1
+    assert "(lj, damping, kicks; periodic, serial) compiled (" in first.stdout
+    again = granmd("compile", str(tmp / "kicks.toml"))
+    assert again.returncode == 0 and "already cached (" in again.stdout, again.stdout
+    (tmp / "bad.toml").write_text("[system]\nn_particles = -3\n")
+    bad = granmd("compile", str(tmp / "bad.toml"))
+    assert bad.returncode == 2 and bad.stdout == ""
+    assert len(bad.stderr.splitlines()) == 1 and "n_particles" in bad.stderr

@@ -18,3 +18,4 @@ def register_all(group):
     group.add_command(render.render)
     group.add_command(accuracy)
     group.add_command(sweep)
+    from granmd.cli.compile import compile_command; group.add_command(compile_command)
