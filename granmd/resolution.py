@@ -44,7 +44,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 from granmd.effects.lj import shifted_force_energy
 from granmd.errors import ConfigError
@@ -62,6 +61,8 @@ def closest_approach(energy: float, rc: float) -> float:
     """r_min of a head-on pair with ``energy`` in its centre-of-mass frame: U_sf(r_min) = energy."""
     if energy <= 0.0:
         return rc
+    from scipy.optimize import brentq  # imported here: 0.3 s, not needed by most commands
+
     return brentq(lambda r: float(shifted_force_energy(r, rc)) - energy, 1e-3, rc * (1 - 1e-12),
                   xtol=1e-14, rtol=1e-14)
 

@@ -2,6 +2,8 @@
 
 The state is an array owned by the run (injected, never global), so it is checkpointed with the
 rest of the state and a resumed run draws the same numbers. Seeded from numpy's SeedSequence.
+The functions are cached on disk: Python code (``scene.random_velocities``) calls them
+directly, which would otherwise compile them again in every process.
 Reference: D. Blackman, S. Vigna, "Scrambled linear pseudorandom number generators",
 ACM TOMS 47 (2021); Box–Muller: G. E. P. Box, M. E. Muller, Ann. Math. Stat. 29 (1958) 610.
 """
@@ -22,7 +24,7 @@ def _rotl(x, k):
     return (x << uint64(k)) | (x >> uint64(64 - k))
 
 
-@njit
+@njit(cache=True)
 def next_u64(s):
     """Advance the state ``s`` (uint64[4]) and return the next 64-bit output."""
     result = _rotl(s[1] * uint64(5), 7) * uint64(9)
@@ -36,19 +38,19 @@ def next_u64(s):
     return result
 
 
-@njit
+@njit(cache=True)
 def uniform(s):
     """A double uniform in [0, 1) from the top 53 bits."""
     return (next_u64(s) >> uint64(11)) * _TWO53
 
 
-@njit
+@njit(cache=True)
 def below(s, n):
     """An integer uniform in [0, n): floor(u·n) with a 53-bit uniform u (bias < n/2^53)."""
     return int((next_u64(s) >> uint64(11)) * _TWO53 * n)
 
 
-@njit
+@njit(cache=True)
 def normal_pair(s):
     """Two independent standard normals by the Box–Muller transform."""
     u1 = 1.0 - uniform(s)  # (0, 1]: log is finite
