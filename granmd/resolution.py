@@ -44,7 +44,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 from granmd.effects.lj import shifted_force_energy
 from granmd.errors import ConfigError
@@ -70,6 +69,8 @@ def closest_approach(energy: float, rc: float) -> float:
     rounding at the bracket's outer end turns there, one beyond its inner end at the inner end."""
     if energy <= 0.0:
         return rc
+    from scipy.optimize import brentq  # imported here: 0.3 s, not needed by most commands
+
     lo, hi = BRACKET[0], rc * BRACKET[1]
 
     def excess(r):

@@ -4,11 +4,12 @@
 def register_all(group):
     from granmd.cli.accuracy import accuracy
     from granmd.cli.analyze import analyze
+    from granmd.cli.compile import compile_command
     from granmd.cli.config import config
     from granmd.cli.export import export
     from granmd.cli.render import render
     from granmd.cli.run import run
     from granmd.cli.sweep import sweep
 
-    for command in (run, config, analyze, export, render, accuracy, sweep):
+    for command in (run, config, analyze, export, render, accuracy, sweep, compile_command):
         group.add_command(command)

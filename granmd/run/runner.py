@@ -26,6 +26,7 @@ from __future__ import annotations
 import time
 
 from granmd.engine import Status
+from granmd.engine.compile_notice import Notice
 from granmd.errors import RunFault
 from granmd.run.lock import OutputLock
 from granmd.run.output import RunOutput, check_output_path
@@ -75,13 +76,23 @@ class Run:
                           f"which has ended")
             self.resuming = Resumption(self.path, scene, resume)  # may refuse the file
             if self.resuming.done is None:
-                self.sim = Simulation(scene)  # may refuse the initial state: no file touched
+                # may refuse the initial state: no file touched
+                self.sim = Simulation(scene, notice=self._notice())
                 self.schedule = Schedule(scene.run, self.max_wall, self.started,
                                          steps_per_second_guess(self.sim.n))
                 self.resuming.restore(self.sim)
         except BaseException:
             self.lock.release()
             raise
+
+    def _notice(self) -> Notice:
+        """The compile line: a spinner on a terminal (and the line in the log), a plain line
+        otherwise, the log only under quiet."""
+        if self.quiet:
+            return Notice(say=self.log)
+        if self.tty:
+            return Notice(tty=True, log=self.log)
+        return Notice(say=self.echo)
 
     def _say(self, line: str) -> None:
         if not self.quiet:
