@@ -31,7 +31,7 @@ from granmd.run.runner import Run
 from test_dynamics import _exact
 
 #: N = 300 grains with kicks (the generator state matters) and damping, 60 000 steps, a
-#: checkpoint every 1000 steps: ~2 s of stepping here, so kills land while it steps. The grains
+#: checkpoint every 1000 steps: 0.4 s of stepping here (1.5e5 steps/s at 90de96c+). The grains
 #: are reordered in memory at every list build (sort_from = 1), so the checkpoint must carry
 #: the permutation too.
 SCENE = """\
@@ -184,8 +184,12 @@ def test_kill9_at_random_moments_then_resume_is_bitwise_identical(reference, tmp
         (d / "scene.toml").write_text(SCENE)
         for k in range(kills):
             live = Live(d, "--resume")
-            if live.wait_for("step "):  # stepping: kill at a random moment of the next ~2 s
-                time.sleep(rng.uniform(0.0, 2.0))
+            # stepping: kill at a random moment after a random status line (one per 1000-step
+            # chunk; a chunk takes ~10 ms here, so a kill within 20 ms lands mid-run, often
+            # mid-chunk or mid-checkpoint — tied to steps, not to wall time, so a faster
+            # kernel still gets killed mid-run)
+            if live.wait_for(f"step {1000 * int(rng.integers(1, 59))}/"):
+                time.sleep(rng.uniform(0.0, 0.02))
             live.p.send_signal(signal.SIGKILL)
             live.finish()
             if (d / "out.h5").exists():  # readable up to its last flush, in h5py and analyze
