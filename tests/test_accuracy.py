@@ -118,3 +118,28 @@ def test_command_rejects_a_bad_horizon(tmp_path):
     res = CliRunner().invoke(main, ["accuracy", "configs/default.toml", "--horizon", "-1"])
     assert res.exit_code == 2
     assert res.output.strip().count("\n") == 0 and "--horizon" in res.output
+
+
+def test_replayed_kicks_are_the_kernels_own():
+    """The study replays the kicks the kernel draws: at the scene's dt, unsorted, a run kicked from
+    Python equals the kernel's kicked run bit for bit (the kernel kicks after the second half
+    kick, the replay right after the step returns: the same point of the step)."""
+    from granmd.simulation import Simulation
+    from granmd.studies.accuracy.kicks import apply_kicks, kick_sequence, kick_steps
+
+    kicked = scene("kicks.enabled=true", "output.steps_per_display=1000")
+    native = Simulation(kicked, threads=1)
+    kicks = kick_sequence(kicked, 0.2, native.books.rng)
+    native.start()
+    native.run_until(200)
+    quiet = Simulation(scene("kicks.enabled=false", "output.steps_per_display=1000"), threads=1,
+                       initial=native.initial)
+    quiet.start()
+    steps = kick_steps(len(kicks[0]), kicked.dynamics.dt, kicked.dynamics.dt)
+    energy = np.zeros(len(steps))
+    k = 0
+    for step in range(1, 201):
+        quiet.run_until(step)
+        k = apply_kicks(quiet, kicks, steps, step, k, energy)
+    assert k == 200 and native.counter("kicks") == 200
+    assert np.array_equal(quiet.x, native.x) and np.array_equal(quiet.v, native.v)

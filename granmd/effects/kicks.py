@@ -14,6 +14,25 @@ from granmd import rng as _rng
 from granmd.effects.base import Effect, Observable
 
 
+@jit(inline="always")
+def draw_kick(state, n, sigma):
+    """One kick from the generator ``state``: the grain (memory slot) and its new velocity."""
+    i = _rng.below(state, n)
+    gx, gy = _rng.normal_pair(state)
+    return i, sigma * gx, sigma * gy
+
+
+@jit
+def draw_kicks(state, n, sigma, count):
+    """The next ``count`` kicks the kernel would draw from ``state`` (which advances): grains
+    and new velocities, for replaying the scene's kicks at another dt (``granmd accuracy``)."""
+    grains = np.empty(count, np.int64)
+    velocities = np.empty((count, 2))
+    for k in range(count):
+        grains[k], velocities[k, 0], velocities[k, 1] = draw_kick(state, n, sigma)
+    return grains, velocities
+
+
 class RandomKicks(Effect):
     name = "kicks"
     params = ("kick_sigma",)
@@ -36,12 +55,10 @@ class RandomKicks(Effect):
 
         @jit(inline="always")
         def kick(step, x, v, prm, state, facc, icnt, events):
-            i = _rng.below(state, x.shape[0])
-            gx, gy = _rng.normal_pair(state)
-            sig = prm[I_SIG]
+            i, vx, vy = draw_kick(state, x.shape[0], prm[I_SIG])
             old = 0.5 * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
-            v[i, 0] = sig * gx
-            v[i, 1] = sig * gy
+            v[i, 0] = vx
+            v[i, 1] = vy
             facc[A_E] += 0.5 * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]) - old
             icnt[C_KICKS] += 1
 

@@ -3,7 +3,9 @@
 Kicks replace one grain's velocity every *step*, so a kicked scene at another dt would be another
 physical scene (kick rate 1/dt). The error runs therefore run with the kernel's kicks off and get
 the same kicks, grain and new velocity, at the times of the scene's steps k·dt_scene: kick k
-lands at the first step of a run at or after that time.
+lands at the first step of a run at or after that time. The kicks are the ones the kernel draws
+(``effects.kicks.draw_kicks``, from the run's generator after the initial state), so at the
+scene's own dt and without sorting the replayed run is the scene's run.
 """
 
 from __future__ import annotations
@@ -12,14 +14,15 @@ import math
 
 import numpy as np
 
+from granmd.effects.kicks import draw_kicks
 
-def kick_sequence(scene, horizon: float) -> tuple[np.ndarray, np.ndarray]:
+
+def kick_sequence(scene, horizon: float, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The grains and their new velocities of the scene's kicks over ``horizon``, one per step
-    of the scene's dt, drawn with numpy's generator from the scene's seed."""
-    gen = np.random.default_rng(scene.run.seed)
+    of the scene's dt, as the kernel draws them from the generator ``state`` (not advanced)."""
     count = round(horizon / scene.dynamics.dt)
-    return (gen.integers(0, scene.system.n_particles, count),
-            math.sqrt(scene.kicks.desired_ke) * gen.standard_normal((count, 2)))
+    return draw_kicks(state.copy(), scene.system.n_particles,
+                      math.sqrt(scene.kicks.desired_ke), count)
 
 
 def kick_steps(count: int, dt_scene: float, dt: float) -> np.ndarray:

@@ -73,8 +73,10 @@ class Plan:
         self.kind = ("flow rate" if scene.silo.enabled else
                      "velocity σ" if scene.kicks.enabled else "cooling T(t)")
         self.periodic = not scene.silo.enabled
-        self.initial = Simulation(self.scene, threads=1).initial
-        self.kicks = kick_sequence(scene, self.horizon) if scene.kicks.enabled else None
+        start = Simulation(self.scene, threads=1)
+        self.initial = start.initial
+        self.kicks = (kick_sequence(scene, self.horizon, start.books.rng)
+                      if scene.kicks.enabled else None)
 
     @property
     def sample_times(self) -> np.ndarray:
