@@ -7,6 +7,7 @@ Errors become one :class:`~granmd.errors.ConfigError` line naming file, key, val
 
 from __future__ import annotations
 
+import datetime
 import difflib
 import math
 import tomllib
@@ -254,6 +255,11 @@ def apply_overrides(data: dict, overrides: list[str], source: str = "--set") -> 
 
 def _check_unknown(data: dict, where: str) -> None:
     for sec, body in data.items():
+        if sec not in SECTIONS and not isinstance(body, dict):
+            home = [f"[{s}]" for s, model in SECTIONS.items() if sec in model.model_fields]
+            hint = f" ({sec} belongs in {' or '.join(home)})" if home else ""
+            raise ConfigError(f"{where}: {_quoted(sec)} is outside any section: every key "
+                              f"belongs in a [section]{hint}")
         if sec not in SECTIONS:
             raise ConfigError(f"{where}: unknown section [{sec}]{_closest(sec, SECTIONS)}")
         if not isinstance(body, dict):
@@ -269,6 +275,8 @@ def _check_unknown(data: dict, where: str) -> None:
 #: What a key of each type expects, and what a TOML value of each type is called.
 _EXPECTED = {bool: "true or false", int: "an integer", float: "a number", str: "text in quotes"}
 _TYPE_ERRORS = {"bool_type", "int_type", "float_type", "string_type"}
+_RANGE_ERRORS = {"greater_than": "greater than", "greater_than_equal": "greater than or equal to",
+                 "less_than": "less than", "less_than_equal": "less than or equal to"}
 
 
 def _toml_kind(value: Any) -> str:
@@ -291,7 +299,12 @@ def _quoted(value: Any) -> str:
     """``repr(value)`` (booleans as TOML writes them), cut to MAX_QUOTED characters (a huge
     value stays a short line)."""
     try:
-        text = str(value).lower() if isinstance(value, bool) else repr(value)
+        if isinstance(value, bool):
+            text = str(value).lower()
+        elif isinstance(value, (datetime.date, datetime.time)):
+            text = value.isoformat()
+        else:
+            text = repr(value)
     except RecursionError:
         text = "[[…]]"
     return text if len(text) <= MAX_QUOTED else text[:MAX_QUOTED - 1] + "…"
@@ -312,6 +325,11 @@ def _validation_message(err: ValidationError, data: dict, where: str, overridden
             reason = "beyond the range of a double-precision number"
         else:
             reason = f"expected {_EXPECTED[ann]}, not {_toml_kind(value)}"
+    elif first["type"] in _RANGE_ERRORS:
+        bound = next(iter(first.get("ctx", {}).values()), None)  # pydantic spells 1e300 out
+        if isinstance(bound, (int, float)):
+            shown = str(bound) if isinstance(bound, int) else f"{bound:g}"
+            reason = f"Input should be {_RANGE_ERRORS[first['type']]} {shown}"
     elif first["type"] == "finite_number":
         reason = "expected a finite number"
     elif first["type"] == "string_too_short":
@@ -381,9 +399,11 @@ def read_toml(path: str | Path, kind: str, error: type[Exception]) -> dict:
     if p.is_dir():
         raise error(f"{path}: is a directory, not a {kind}")
     if not p.is_file():
+        if p.exists():
+            raise error(f"{path}: not a regular file, so no {kind}")
         raise error(f"{path}: no such {kind}")
     try:
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")  # a byte-order mark some editors write is no error
     except UnicodeDecodeError as err:
         raise error(f"{path}: not valid TOML: not UTF-8 text ({err.reason} at byte "
                     f"{err.start})") from None
