@@ -121,7 +121,7 @@ class RunFile:
                 if valid(value):
                     return value
                 reason = "garbage values"
-            except (OSError, RuntimeError, KeyError, ValueError) as err:
+            except (OSError, RuntimeError, KeyError, ValueError, TypeError) as err:
                 reason = str(err).split("(")[0].strip() or type(err).__name__
             _time.sleep(RETRY_SECONDS)
             try:
