@@ -12,6 +12,7 @@ interpreter's own recursion limit and stderr are exactly a user's.
 Read-only targets: a read-only tmpfs is mounted where the test may mount (root with
 CAP_SYS_ADMIN; chmod does not stop root); elsewhere a non-root user gets a directory of mode
 0555. Root without mount rights cannot make a read-only directory: those cases are skipped then.
+A full disk is a tmpfs of one page, where mounting is allowed (skipped elsewhere).
 """
 
 from __future__ import annotations
@@ -480,6 +481,42 @@ def test_read_only_target_is_exit_4_in_one_line(target, good_file, readonly_dir,
     line = _refused(runner.invoke(main, target(str(good_file), readonly_dir)), allowed=(4,))
     assert "cannot write" in line and str(readonly_dir) in line
     assert not list(readonly_dir.iterdir())
+
+
+@pytest.fixture
+def full_dir(tmp_path):
+    """A directory on a tmpfs of one 4 KiB page: the first result file fills it (root with
+    CAP_SYS_ADMIN only; skipped elsewhere)."""
+    d = tmp_path / "full"
+    d.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4k", "tmpfs", str(d)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a tmpfs here: no full file system to write into")
+    try:
+        yield d
+    finally:
+        subprocess.run(["umount", str(d)], check=True)
+
+
+FULL_TARGETS = {
+    "analyze --csv into it": lambda src, d: ["analyze", src, "--csv", str(d / "csv")],
+    "analyze --csv it": lambda src, d: ["analyze", src, "--csv", str(d)],
+    "analyze --plots into it": lambda src, d: ["analyze", src, "--plots", str(d / "p")],
+    "export gsd": lambda src, d: ["export", src, str(d / "x.gsd")],
+    "export mdanalysis": lambda src, d: ["export", src, str(d / "x.h5md"), "--mdanalysis"],
+    "render gif": lambda src, d: ["render", src, str(d / "x.gif"), "--no-progress"],
+    "render dashboard": lambda src, d: ["render", src, str(d / "x.png"), "--dashboard"],
+}
+
+
+@pytest.mark.parametrize("target", FULL_TARGETS.values(), ids=FULL_TARGETS.keys())
+def test_full_disk_is_exit_4_and_leaves_no_partial_result(target, good_file, full_dir, runner):
+    """No space: one line naming the target, exit 4, and the partial files removed; a file
+    that was there before stays."""
+    (full_dir / "keep.txt").write_text("kept")
+    line = _refused(runner.invoke(main, target(str(good_file), full_dir)), allowed=(4,))
+    assert "No space left on device" in line and str(full_dir) in line
+    assert _files(full_dir) == {"keep.txt"} and (full_dir / "keep.txt").read_text() == "kept"
 
 
 def test_read_only_target_in_a_fresh_process(good_file, readonly_dir):

@@ -6,6 +6,7 @@ import errno
 import os
 import re
 import sys
+from pathlib import Path
 
 import click
 
@@ -16,6 +17,14 @@ from granmd.errors import GranmdError, InputFileError, OutputError
 WRITE_ERRNOS = {errno.ENOSPC, errno.EROFS, errno.EDQUOT, errno.EFBIG}
 #: Longest line granmd prints for one error; a longer message (a huge value quoted back) is cut.
 MAX_LINE = 2000
+#: Parameters of the sub-commands that name what they write whole (analysis tables and figures,
+#: exports, films): when a write fails, the files the command added there are removed, since a
+#: partial result is no result. A run's output is not among them: its checkpoints make a file
+#: cut short resumable, so it stays for ``--resume``.
+RESULT_PARAMS = ("out", "csv_dir", "plots_dir")
+#: Parameters naming what a sub-command writes, named when the system's error names no file.
+TARGET_PARAMS = RESULT_PARAMS + ("output", "out_dir", "log_file")
+_RESULTS = "granmd.results"
 
 
 def one_line(text: str) -> str:
@@ -29,11 +38,16 @@ def _hdf5_field(message: str, name: str) -> str | None:
     return match.group(1) if match else None
 
 
-def os_error(err: OSError) -> GranmdError:
+def _within(path, target) -> bool:
+    p, t = Path(os.path.abspath(path)), Path(os.path.abspath(target))
+    return p == t or t in p.parents
+
+
+def os_error(err: OSError, targets=()) -> GranmdError:
     """An OS or HDF5 error that reached the command line, as the error to report.
 
-    The file is the one the error names (HDF5 puts it into its message); the cause is the
-    system's. No space, quota, a read-only file system or a file too large is an
+    The file is the one the error names (HDF5 puts it into its message), else the command's
+    ``targets``; the cause is the system's. No space, quota, a read-only file system or a file too large is an
     :class:`OutputError` (exit 4); so is any failure on a path that does not exist yet (it was
     being created). Anything else is a file that could not be read: an :class:`InputFileError`.
     """
@@ -50,15 +64,51 @@ def os_error(err: OSError) -> GranmdError:
     writing = (code in WRITE_ERRNOS or re.search(r"\b(write|create|flush)", message, re.I)
                or (path is not None and not os.path.lexists(path)))
     where = f"{path}: " if path else ""
+    named = ", ".join(map(str, targets))
+    if writing and not path:
+        where = f"{named}: " if targets else "the results: "
+    elif writing and targets and not any(_within(path, t) for t in targets):
+        where = f"{path} (written first, then renamed to {named}): "
     if writing:
         return OutputError(f"cannot write {where}{reason}")
     return InputFileError(f"cannot read {where}{reason}")
+
+
+class _Results:
+    """What the result paths of one command (RESULT_PARAMS) held before it ran, so that the
+    files a failed write left there can be removed; files that were there before stay."""
+
+    def __init__(self, params: dict):
+        self.targets = [v for k in TARGET_PARAMS if (v := params.get(k))]
+        paths = [Path(v) for k in RESULT_PARAMS if (v := params.get(k))]
+        self.before = {p: (set(os.listdir(p)) if p.is_dir() else os.path.lexists(p))
+                       for p in paths}
+
+    def remove_added(self) -> None:
+        for p, before in self.before.items():
+            try:
+                if before is False and p.is_file() and not p.is_symlink():
+                    p.unlink()
+                elif before is not True and p.is_dir() and not p.is_symlink():
+                    for name in set(os.listdir(p)) - (before or set()):
+                        if (p / name).is_file() and not (p / name).is_symlink():
+                            (p / name).unlink()
+                    if before is False and not os.listdir(p):
+                        p.rmdir()
+            except OSError:  # what cannot be removed is named by the error line already
+                pass
 
 
 class _Group(click.Group):
     """A group that ends every refusal with one line on stderr and its exit code: a
     :class:`GranmdError`, a click usage error (bad option, missing or wrong path), an OS or
     HDF5 error (:func:`os_error`) and an allocation beyond the machine's memory."""
+
+    @staticmethod
+    def _remove_partial(ctx) -> None:
+        results = ctx.meta.get(_RESULTS)
+        if results is not None:
+            results.remove_added()
 
     @staticmethod
     def _refuse(line: str, code: int):
@@ -76,9 +126,25 @@ class _Group(click.Group):
         except click.UsageError as err:  # the group's own options
             self._usage(err)
 
+    def resolve_command(self, ctx, args):
+        """The sub-command, and (for :class:`_Results`) what its result paths hold now: its
+        arguments parsed once more, without callbacks or prompts."""
+        name, cmd, rest = super().resolve_command(ctx, args)
+        if cmd is not None and not ctx.resilient_parsing:
+            try:
+                with cmd.make_context(name, list(rest), parent=ctx,
+                                      resilient_parsing=True) as probe:
+                    ctx.meta[_RESULTS] = _Results(probe.params)
+            except (click.ClickException, click.exceptions.Exit, OSError):
+                pass  # the real parse reports it
+        return name, cmd, rest
+
     def invoke(self, ctx):
         try:
             return super().invoke(ctx)
+        except OutputError as err:
+            self._remove_partial(ctx)
+            self._refuse(str(err), err.exit_code)
         except GranmdError as err:
             self._refuse(str(err), err.exit_code)
         except click.UsageError as err:
@@ -86,7 +152,10 @@ class _Group(click.Group):
         except OSError as err:
             if err.errno == errno.EPIPE:  # stdout closed by the reader (``| head``): click's way
                 raise
-            bad = os_error(err)
+            results = ctx.meta.get(_RESULTS)
+            bad = os_error(err, results.targets if results else ())
+            if isinstance(bad, OutputError):
+                self._remove_partial(ctx)
             self._refuse(str(bad), bad.exit_code)
         except MemoryError as err:
             detail = f" ({err})" if str(err) else ""
