@@ -111,8 +111,8 @@ class Output(_Section):
     steps_per_display: int = _key(1, "write positions and velocities every this many steps",
                                   seed="steps per display", unit="steps", ge=1, le=MAX_STEPS)
     observables_every: int = _key(1, "write temperature, energies and counters (and fill the "
-                                     "velocity histograms) every this many steps", unit="steps", ge=1,
-                                  le=MAX_STEPS)
+                                     "velocity histograms) every this many steps", unit="steps",
+                                  ge=1, le=MAX_STEPS)
     flush_every: int = _key(1000, "flush the file every this many position frames (and at the end)",
                             unit="frames", ge=1, le=MAX_STEPS)
 

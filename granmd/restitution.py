@@ -8,7 +8,7 @@ get back to r_c within ``t_max`` is overdamped (e = 0).
 
 The work is bounded: at most MAX_STEPS steps, so a step below t_max/MAX_STEPS (5·10⁻⁶ at the
 default t_max) is replaced by that one. The scheme's e is then within 10⁻³ of the exact one
-(tests/test_dynamics.py measures that at dt = 10⁻⁵), and the report takes < 0.1 s at any dt.
+(tests/test_dynamics.py measures that at dt = 10⁻⁵), and the report takes ≤ 0.2 s at any dt.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from numba import njit
 
 from granmd.effects.lj import lj_force
 
-#: Most steps one collision is integrated with (≈ 10 ns each): about 0.1 s.
+#: Most steps one collision is integrated with (≈ 20 ns each, measured): at most 0.2 s.
 MAX_STEPS = 10_000_000
 
 

@@ -47,9 +47,10 @@ def os_error(err: OSError, targets=()) -> GranmdError:
     """An OS or HDF5 error that reached the command line, as the error to report.
 
     The file is the one the error names (HDF5 puts it into its message), else the command's
-    ``targets``; the cause is the system's. No space, quota, a read-only file system or a file too large is an
-    :class:`OutputError` (exit 4); so is any failure on a path that does not exist yet (it was
-    being created). Anything else is a file that could not be read: an :class:`InputFileError`.
+    ``targets``; the cause is the system's. No space, quota, a read-only file system or a file
+    too large is an :class:`OutputError` (exit 4); so is any failure on a path that does not
+    exist yet (it was being created). Anything else is a file that could not be read: an
+    :class:`InputFileError`.
     """
     message = err.strerror or str(err)
     path = err.filename or _hdf5_field(message, "name") or _hdf5_field(message, "filename")
@@ -63,7 +64,7 @@ def os_error(err: OSError, targets=()) -> GranmdError:
         code = int(match.group(1)) if match else None
     writing = (code in WRITE_ERRNOS or re.search(r"\b(write|create|flush)", message, re.I)
                or (path is not None and not os.path.lexists(path)))
-    where = f"{path}: " if path else ""
+    where = f"{path}: " if path else "an input file: "
     named = ", ".join(map(str, targets))
     if writing and not path:
         where = f"{named}: " if targets else "the results: "
