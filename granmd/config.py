@@ -346,6 +346,10 @@ def _round_down(x: float, digits: int = 3) -> str:
 def cross_check(scene: Scene, where: str) -> None:
     """Checks that involve several keys; each failure names the keys and a value that would do."""
     s, d, n = scene.system, scene.dynamics, scene.neighbors
+    for key, path in (("output.path", scene.output.path), ("initial.file", scene.initial.file)):
+        if "\x00" in path:
+            raise ConfigError(f"{where}: {key} = {_quoted(path)}: a file name cannot hold a NUL "
+                              f"character")
     for name, side in (("lx", s.lx), ("ly", s.ly)):
         if side < scene.cutoff:
             raise ConfigError(

@@ -237,7 +237,8 @@ def read_initial_file(scene) -> tuple[np.ndarray, np.ndarray]:
     if os.path.isdir(path):
         raise InputFileError(f"initial.file {path!r} is a directory, not an H5MD file")
     if not os.path.isfile(path):
-        raise InputFileError(f"initial.file {path!r}: no such file")
+        what = "not a regular file" if os.path.exists(path) else "no such file"
+        raise InputFileError(f"initial.file {path!r}: {what}")
     try:
         f = h5py.File(path, "r")
     except (OSError, ValueError) as err:

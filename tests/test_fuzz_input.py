@@ -86,9 +86,12 @@ def scene_cases() -> list[tuple[str, bytes]]:
         ("output.path=missing-dir", _with("output", "path", '"no/such/dir/o.h5"').encode()),
         ("output.path=300 chars", _with("output", "path", '"' + "o" * 300 + '"').encode()),
         ("output.path=1 MB", _with("output", "path", '"' + "o" * 1_000_000 + '"').encode()),
+        ("output.path=NUL", _with("output", "path", '"a\\u0000b"').encode()),
+        ("initial.file=NUL", _with("initial", "file", '"a\\u0000b"').encode()),
         ("initial.file=missing", _with("initial", "file", '"no-such.h5"').encode()),
         ("initial.file=dir", _with("initial", "file", '"."').encode()),
         ("initial.file=scene", _with("initial", "file", '"scene.toml"').encode()),
+        ("initial.file=device", _with("initial", "file", f'"{os.devnull}"').encode()),
         ("n=400 in 20x20", _with("system", "n_particles", "400").encode()),
     ]
     structural = {
