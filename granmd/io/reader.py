@@ -115,7 +115,7 @@ class LiveFile:
                 if valid(value):
                     return value
                 reason = "garbage values"
-            except (OSError, RuntimeError, KeyError, ValueError) as err:
+            except (OSError, RuntimeError, KeyError, ValueError, TypeError) as err:
                 reason = str(err).split("(")[0].strip() or type(err).__name__
             _time.sleep(RETRY_SECONDS)
             try:
