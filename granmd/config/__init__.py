@@ -1,0 +1,182 @@
+"""The scene file: a TOML document validated by pydantic models, one model per section.
+
+Every key carries its seed name (the 2005 program's input label), its unit and its allowed
+range in the field metadata; ``granmd config`` and the key table of the docs are printed from here.
+Errors become one :class:`~granmd.errors.ConfigError` line naming file, key, value and range.
+"""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from granmd.config.messages import (_quoted, _round_down, _validation_message,
+                                    default_scene_toml, keys_markdown)
+from granmd.config.sections import (MAX_GAMMA_DT, MAX_STEPS, SECTIONS, TWO_SIXTH, Dynamics,
+                                    Guards, Initial, Kicks, Neighbors, Output, Run, Safeguards,
+                                    Scene, Silo, System, all_keys, key_info)
+from granmd.errors import ConfigError
+
+#: What other modules use of the configuration.
+__all__ = ["MAX_GAMMA_DT", "MAX_STEPS", "SECTIONS", "TWO_SIXTH", "ConfigError", "Dynamics",
+           "Guards", "Initial", "Kicks", "Neighbors", "Output", "Run", "Safeguards", "Scene",
+           "Silo", "System", "all_keys", "apply_overrides", "cross_check", "default_scene_toml",
+           "key_info", "keys_markdown", "load_scene", "read_toml", "scene_from_toml_text",
+           "toml_document", "validate"]
+
+
+def _closest(name: str, candidates) -> str:
+    match = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.5)
+    return f" (did you mean '{match[0]}'?)" if match else ""
+
+
+#: What a TOML document nested beyond the reader's recursion limit is told.
+TOO_DEEP = ("nested too deeply (arrays or tables inside each other, more levels than the TOML "
+            "reader follows); a scene is [section] tables of plain values")
+
+
+def _parse_value(text: str, item: str, source: str) -> Any:
+    """A ``--set`` value as TOML would read it; bare words are strings."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+    except RecursionError:
+        raise ConfigError(f"{source} {_quoted(item)}: {TOO_DEEP}") from None
+
+
+def apply_overrides(data: dict, overrides: list[str], source: str = "--set") -> dict:
+    """Apply ``section.key=value`` overrides to the raw TOML dict."""
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError(f"{source} {_quoted(item)}: expected section.key=value")
+        key, text = item.split("=", 1)
+        key = key.strip()
+        if key.count(".") != 1:
+            raise ConfigError(f"{source} {_quoted(item)}: key must be section.key"
+                              f"{_closest(key, all_keys())}")
+        sec, name = key.split(".")
+        data.setdefault(sec, {})
+        if not isinstance(data[sec], dict):
+            raise ConfigError(f"{source} {_quoted(item)}: [{sec}] is not a section")
+        data[sec][name] = _parse_value(text.strip(), item, source)
+    return data
+
+
+def _check_unknown(data: dict, where: str) -> None:
+    for sec, body in data.items():
+        if sec not in SECTIONS and not isinstance(body, dict):
+            home = [f"[{s}]" for s, model in SECTIONS.items() if sec in model.model_fields]
+            hint = f" ({sec} belongs in {' or '.join(home)})" if home else ""
+            raise ConfigError(f"{where}: {_quoted(sec)} is outside any section: every key "
+                              f"belongs in a [section]{hint}")
+        if sec not in SECTIONS:
+            raise ConfigError(f"{where}: unknown section [{sec}]{_closest(sec, SECTIONS)}")
+        if not isinstance(body, dict):
+            raise ConfigError(f"{where}: '{sec}' must be a section [{sec}], not a value")
+        fields = SECTIONS[sec].model_fields
+        for name in body:
+            if name not in fields:
+                full = [f"{sec}.{k}" for k in fields] + all_keys()
+                raise ConfigError(f"{where}: unknown key '{sec}.{name}'"
+                                  f"{_closest(f'{sec}.{name}', full)}")
+
+
+def cross_check(scene: Scene, where: str) -> None:
+    """Checks that involve several keys; each failure names the keys and a value that would do."""
+    s, d, n = scene.system, scene.dynamics, scene.neighbors
+    for key, path in (("output.path", scene.output.path), ("initial.file", scene.initial.file)):
+        if "\x00" in path:
+            raise ConfigError(f"{where}: {key} = {_quoted(path)}: a file name cannot hold a NUL "
+                              f"character")
+    for name, side in (("lx", s.lx), ("ly", s.ly)):
+        if side < scene.cutoff:
+            raise ConfigError(
+                f"{where}: system.{name} = {side:g} cannot hold one grain: the box side must be "
+                f"at least the grain diameter r_c = {scene.cutoff:.4g}σ")
+    phi = scene.area_fraction
+    if not scene.initial.file:
+        from granmd.scene import lattice_spacing
+
+        margin = 0.5 * scene.cutoff if scene.silo.enabled else 0.0
+        spacing = lattice_spacing(s.n_particles, s.lx, s.ly, margin, not scene.silo.enabled)[0]
+        if spacing < scene.cutoff:
+            raise ConfigError(
+                f"{where}: the grains do not fit: area fraction N·π(r_c/2)²/(Lx·Ly) = {phi:.3f}; "
+                f"the densest start lattice of {s.n_particles} grains in {s.lx:g} × {s.ly:g} has "
+                f"spacing {spacing:.4g} < r_c = {scene.cutoff:.4g}; enlarge system.lx/system.ly "
+                f"or lower system.n_particles")
+    gdt = d.damping * d.dt
+    if gdt > MAX_GAMMA_DT:
+        raise ConfigError(
+            f"{where}: dynamics.damping·dynamics.dt = {gdt:g} exceeds the explicit damping's stability "
+            f"limit {MAX_GAMMA_DT:.4g}; use dynamics.dt ≤ {_round_down(MAX_GAMMA_DT / d.damping)}")
+    r_list = n.radius_factor * scene.cutoff
+    if not scene.silo.enabled and r_list > min(s.lx, s.ly) / 2.0:
+        raise ConfigError(
+            f"{where}: neighbour radius neighbors.radius_factor·r_c = {r_list:.4g} exceeds half the "
+            f"smaller box side ({min(s.lx, s.ly) / 2:.4g}); minimum image needs it smaller")
+    if scene.silo.enabled:
+        width = scene.silo.aperture * scene.cutoff
+        if width > s.lx:
+            raise ConfigError(
+                f"{where}: silo.aperture = {scene.silo.aperture:g} grain diameters is {width:.4g} σ, "
+                f"wider than system.lx = {s.lx:g}; use silo.aperture ≤ {s.lx / scene.cutoff:.4g}")
+
+
+def validate(data: dict, where: str, overridden=()) -> Scene:
+    """Validate a raw dict (from TOML plus overrides) into a :class:`Scene`; a refused value of a
+    key in ``overridden`` is named as coming from ``--set``."""
+    _check_unknown(data, where)
+    try:
+        scene = Scene.model_validate(data)
+    except ValidationError as err:
+        raise ConfigError(_validation_message(err, data, where, overridden)) from None
+    cross_check(scene, where)
+    return scene
+
+
+def read_toml(path: str | Path, kind: str, error: type[Exception]) -> dict:
+    """The TOML document at ``path``; a missing file or bad TOML raises ``error`` in one line."""
+    p = Path(path)
+    if p.is_dir():
+        raise error(f"{path}: is a directory, not a {kind}")
+    if not p.is_file():
+        if p.exists():
+            raise error(f"{path}: not a regular file, so no {kind}")
+        raise error(f"{path}: no such {kind}")
+    try:
+        text = p.read_text(encoding="utf-8-sig")  # a byte-order mark some editors write is no error
+    except UnicodeDecodeError as err:
+        raise error(f"{path}: not valid TOML: not UTF-8 text ({err.reason} at byte "
+                    f"{err.start})") from None
+    except OSError as err:
+        raise error(f"{path}: cannot read the {kind}: {err.strerror}") from None
+    return toml_document(text, str(path), error)
+
+
+def toml_document(text: str, where: str, error: type[Exception] = ConfigError) -> dict:
+    """``text`` parsed as TOML; bad TOML raises ``error`` in one line naming ``where``."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise error(f"{where}: not valid TOML: {err}") from None
+    except RecursionError:
+        raise error(f"{where}: not valid TOML: {TOO_DEEP}") from None
+
+
+def load_scene(path: str | Path | None, overrides: list[str] = ()) -> Scene:
+    """Read a TOML scene file (or the defaults when ``path`` is None) and apply overrides."""
+    where = "defaults" if path is None else str(path)
+    data = {} if path is None else read_toml(path, "scene file", ConfigError)
+    apply_overrides(data, list(overrides))
+    keys = {item.split("=", 1)[0].strip() for item in overrides if "=" in item}
+    return validate(data, where, keys)
+
+
+def scene_from_toml_text(text: str, where: str) -> Scene:
+    return validate(toml_document(text, where), where)

@@ -1,0 +1,203 @@
+"""The scene's sections: one pydantic model per TOML table, every key with its default, seed
+name, unit and allowed range (the field metadata), and the whole :class:`Scene`."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+TWO_SIXTH = 2.0 ** (1.0 / 6.0)
+#: Explicit pairwise damping is stable while dt·λ_max ≤ 2, λ_max ≤ 2γ·z (Gershgorin bound on
+#: the damping matrix of a grain with z contacts); z = 6 in a close-packed 2D layer gives
+#: γ·dt ≤ 1/6.
+MAX_GAMMA_DT = 1.0 / 6.0
+
+
+def _key(default, description, *, seed=None, unit="", **constraints):
+    extra = {"seed": seed, "unit": unit}
+    return Field(default, description=description, json_schema_extra=extra, **constraints)
+
+
+#: Largest step count, stride or interval: 10¹³ steps of a 64-grain scene take years, and every
+#: step number stays exact in the kernel's float64 parameters (2⁵³ ≈ 9·10¹⁵) and in HDF5 int64.
+MAX_STEPS = 10**13
+
+
+class _Section(BaseModel):
+    """Strict types: a TOML file has them, so ``true`` is no number, ``"64"`` and ``64.0`` are no
+    integer and ``"yes"`` is no boolean; an integer is still a number (``lx = 20``). NaN and
+    infinities are refused for every number."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=True, strict=True,
+                              allow_inf_nan=False)
+
+
+class System(_Section):
+    n_particles: int = _key(64, "number of grains", seed="Number of Particles", ge=2, le=10_000_000)
+    lx: float = _key(20.0, "box width", seed="Lx", unit="σ", gt=0.0, le=1e6)
+    ly: float = _key(20.0, "box height", seed="Ly", unit="σ", gt=0.0, le=1e6)
+    initial_ke: float = _key(10.0, "initial kinetic energy per particle",
+                             seed="initial kinetic energy per particle", unit="ε", ge=0.0, le=1e8)
+    cutoff_factor: float = _key(1.0, "cutoff r_c = cutoff_factor·2^(1/6)σ; r_c is the grain diameter",
+                                seed="CutOff Factor / 2^(1/6)", ge=0.5, le=5.0)
+
+
+class Kicks(_Section):
+    enabled: bool = _key(False, "give one random grain a new Maxwellian velocity every step",
+                         seed="Give Random Kicks?")
+    desired_ke: float = _key(5.0, "mean kinetic energy of a kicked grain (velocity variance per axis)",
+                             seed="Desired KE per particle", unit="ε", ge=0.0, le=1e8)
+
+
+class Dynamics(_Section):
+    damping: float = _key(100.0, "pair damping γ between touching grains (0 turns damping off)",
+                          seed="Damping Factor", unit="(mε)^(1/2)/σ", ge=0.0, le=1e8)
+    dt: float = _key(0.001, "time step", seed="dt", unit="τ", gt=0.0, le=0.1)
+    adaptive: bool = _key(False, "limit each step so no grain moves more than max_move and no pair "
+                                 "closes faster than the potential is resolved")
+    max_move: float = _key(0.01, "adaptive step: largest displacement of a grain in one step",
+                           unit="σ", gt=0.0, le=0.5)
+
+
+class Neighbors(_Section):
+    interval: int = _key(10, "rebuild the neighbour list every this many steps "
+                             "(and whenever a grain moved more than half the skin)",
+                         seed="Find Neighbor Time (steps)", unit="steps", ge=1, le=1_000_000)
+    radius_factor: float = _key(1.3, "neighbour-list radius in units of r_c (skin 0.3·r_c)",
+                                ge=1.0, le=10.0)
+    sort_from: int = _key(1024, "from this N on, the grains are reordered in memory by cell at "
+                                 "every list build, for locality (the output keeps the original "
+                                 "order); 0: never", ge=0, le=10_000_000)
+
+
+class Silo(_Section):
+    enabled: bool = _key(False, "closed box with gravity and an aperture in the floor; grains that "
+                                "leave are fed back at the top", seed="Silo Set-Up?")
+    aperture: float = _key(5.0, "width of the aperture centred in the floor", seed="Aperture Size",
+                           unit="grain diameters", gt=0.0, le=1e6)
+    gravity: float = _key(1.0, "gravitational acceleration along −y (silo scenes only)",
+                          unit="σ/τ²", ge=0.0, le=1e6)
+
+
+class Safeguards(_Section):
+    close_cutoff: bool = _key(False, "a pair closer than close_distance on both axes feels no force",
+                              seed="Have Close CutOff?")
+    temperature_reduction: bool = _key(False, "a grain with KE above ke_factor·initial_ke is slowed "
+                                              "to KE initial_ke", seed="Artificial Temperature Reduction?")
+    slow_time_down: bool = _key(False, "the step is dt/slow_factor while any pair is closer than "
+                                       "close_distance on both axes", seed="Slow Time Down?")
+    close_distance: float = _key(0.15, "near-overlap distance on each axis", unit="σ", gt=0.0, le=1.0)
+    ke_factor: float = _key(1000.0, "temperature reduction threshold, in units of initial_ke",
+                            gt=1.0, le=1e12)
+    slow_factor: float = _key(100.0, "slow time down: the step is divided by this", gt=1.0, le=1e6)
+
+
+class Output(_Section):
+    path: str = _key("out.h5", "output HDF5 file (H5MD layout)", min_length=1)
+    steps_per_display: int = _key(1, "write positions and velocities every this many steps",
+                                  seed="steps per display", unit="steps", ge=1, le=MAX_STEPS)
+    observables_every: int = _key(1, "write temperature, energies and counters (and fill the "
+                                     "velocity histograms) every this many steps", unit="steps",
+                                  ge=1, le=MAX_STEPS)
+    flush_every: int = _key(1000, "flush the file every this many position frames (and at the end)",
+                            unit="frames", ge=1, le=MAX_STEPS)
+
+
+class Run(_Section):
+    steps: int = _key(68000, "number of steps", unit="steps", ge=0, le=MAX_STEPS)
+    seed: int = _key(1, "random seed (initial state and kicks)", ge=0, le=2**63 - 1)
+    stop_temperature_fraction: float = _key(0.0, "stop when T ≤ this fraction of the initial T "
+                                                 "(0: never)", ge=0.0, lt=1.0)
+    threads: int = _key(1, "threads of the force and neighbour kernels (0: all cores)", ge=0, le=1024)
+    checkpoint_every: int = _key(0, "also write a resumable checkpoint into the output file every this "
+                                    "many steps (0: only by wall time)", unit="steps", ge=0,
+                                 le=MAX_STEPS)
+    checkpoint_wall: float = _key(600.0, "write a resumable checkpoint at least this often in "
+                                         "wall-clock time (0: only by steps)", unit="s", ge=0.0,
+                                  le=1e9)
+    max_wall: float = _key(0.0, "pause with a checkpoint before this much wall-clock time has passed "
+                                "since the start (exit 0, status paused; --resume goes on; 0: no "
+                                "limit)", unit="s", ge=0.0, le=1e9)
+
+
+class Guards(_Section):
+    ke_jump_factor: float = _key(100.0, "stop the run (exit 3) when the kinetic energy grows by more "
+                                        "than this factor between two recorded steps (observations or frames; checked "
+                                        "before the step is recorded; 0: off)",
+                                 ge=0.0, le=1e300)
+    collision_resolution: float = _key(
+        0.7, "refuse a fixed dt whose ω·dt exceeds this at the closest approach of the hardest "
+             "collision the scene can expect (checked at the start unless dynamics.adaptive; "
+             "0: off; see granmd/resolution.py)", ge=0.0, le=2.0)
+
+
+class Initial(_Section):
+    file: str = _key("", "start from the last frame of this H5MD file (empty: random start)")
+
+
+class Scene(BaseModel):
+    """A whole scene: every section with its defaults."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    system: System = System()
+    kicks: Kicks = Kicks()
+    dynamics: Dynamics = Dynamics()
+    neighbors: Neighbors = Neighbors()
+    silo: Silo = Silo()
+    safeguards: Safeguards = Safeguards()
+    output: Output = Output()
+    run: Run = Run()
+    guards: Guards = Guards()
+    initial: Initial = Initial()
+
+    # Derived numbers used throughout.
+    @property
+    def cutoff(self) -> float:
+        """r_c = cutoff_factor·2^(1/6)σ, also the grain diameter."""
+        return self.system.cutoff_factor * TWO_SIXTH
+
+    @property
+    def area_fraction(self) -> float:
+        s = self.system
+        return s.n_particles * math.pi * (self.cutoff / 2.0) ** 2 / (s.lx * s.ly)
+
+    def flat(self) -> dict[str, Any]:
+        """``{"section.key": value}`` for every key, in the documented order."""
+        return {f"{sec}.{k}": v for sec, model in self for k, v in model.model_dump().items()}
+
+    def to_toml(self) -> str:
+        import tomli_w
+
+        return tomli_w.dumps(self.model_dump())
+
+
+SECTIONS: dict[str, type[_Section]] = {
+    name: field.annotation for name, field in Scene.model_fields.items()
+}
+
+
+def all_keys() -> list[str]:
+    return [f"{sec}.{k}" for sec, model in SECTIONS.items() for k in model.model_fields]
+
+
+def key_info(key: str) -> dict[str, Any]:
+    """Description, seed name, unit, default and allowed range of ``section.key``."""
+    sec, name = key.split(".", 1)
+    field = SECTIONS[sec].model_fields[name]
+    extra = field.json_schema_extra or {}
+    bounds = []
+    for meta in field.metadata:
+        for attr, sym in (("ge", "≥"), ("gt", ">"), ("le", "≤"), ("lt", "<")):
+            val = getattr(meta, attr, None)
+            if val is not None:
+                bounds.append(f"{sym} {val:g}" if isinstance(val, (int, float)) else f"{sym} {val}")
+    ann = field.annotation
+    kind = {bool: "true/false", int: "integer", float: "number", str: "text"}.get(ann, str(ann))
+    if any(getattr(meta, "min_length", None) for meta in field.metadata):
+        kind = "non-empty " + kind
+    allowed = kind + (" " + ", ".join(bounds) if bounds else "")
+    return {"key": key, "description": field.description, "seed": extra.get("seed"),
+            "unit": extra.get("unit", ""), "default": field.default, "allowed": allowed}
