@@ -56,7 +56,10 @@ class Simulation:
     both give the same results bit for bit); ``parallel`` = True/False forces the choice.
     ``notice`` (:class:`granmd.engine.compile_notice.Notice`) says when :meth:`start` or
     :meth:`restore` compiles the kernel (default: silent); ``compiled`` is then True/False
-    (None: could not be told) and ``compile_seconds`` the time that call took."""
+    (None: could not be told) and ``compile_seconds`` the time that call took.
+
+    (Over 150 lines: it is the one owner of a run's arrays — where they are allocated,
+    advanced, drained, saved and restored, and read for reports; each method is short.)"""
 
     def __init__(self, scene, threads: int | None = None, initial=None,
                  parallel: bool | None = None, notice: Notice | None = None):

@@ -32,18 +32,19 @@ def make_forces(hooks, displacement, slots, parallel: bool):
     ``compute_forces(grains, lists, scratch, prm, icnt)`` fills f, fd, pe, dtl, ncl;
     ``reduce_forces(scratch, prm, icnt) -> dt limit`` reduces them in a fixed order (the
     filtered pairs go to the counter the filtering effect names)."""
+    store_grain, pair_term_at = _make_grain_and_pair(hooks, displacement)
+    loop = _make_parallel if parallel else _make_serial
+    return loop(hooks, slots, store_grain, pair_term_at), _make_reduce(hooks, slots)
+
+
+def _make_grain_and_pair(hooks, displacement):
+    """``store_grain`` (a grain's sums plus its one-body force, stored) and ``pair_term_at`` (one
+    pair of the pair array evaluated), shared by the serial and the parallel loop."""
     pair, pair_filter, pair_dt_limit, external = (hooks.pair, hooks.pair_filter,
                                                   hooks.pair_dt_limit, hooks.external)
     HAS_DISSIPATION, HAS_FILTER, HAS_PAIR_DT = hooks.dissipative, hooks.has_filter, hooks.has_pair_dt
     HAS_EXTERNAL = hooks.has_external
-    HAS_DT_LIMIT = hooks.has_pair_dt or hooks.has_particle_dt
     BRANCHY = HAS_PAIR_DT or HAS_FILTER
-    P, C = slots.prm, slots.counter
-    P_LX, P_LY, P_RC2 = P["lx"], P["ly"], P["rc2"]
-    C_PAIRS = C["pairs"]
-    C_FILTERED = hooks.filtered_counter
-    T_LIM = 5
-    T_FILT = 5 + HAS_PAIR_DT
 
     @jit(inline="always")
     def store_grain(i, xi, yi, fx, fy, gx, gy, u, f, fd, pe, prm):
@@ -98,6 +99,18 @@ def make_forces(hooks, displacement, slots, parallel: bool):
                 adx *= m
                 ady *= m
         return i, j, ax, ay, au, adx, ady, lp, state
+
+    return store_grain, pair_term_at
+
+
+def _make_parallel(hooks, slots, store_grain, pair_term_at):
+    """Each pair's term once into ``terms`` (threads write only their own pairs), then each grain
+    sums its terms in the serial loop's order."""
+    HAS_DISSIPATION, HAS_FILTER, HAS_PAIR_DT = hooks.dissipative, hooks.has_filter, hooks.has_pair_dt
+    P_LX, P_LY, P_RC2 = slots.prm["lx"], slots.prm["ly"], slots.prm["rc2"]
+    C_PAIRS = slots.counter["pairs"]
+    T_LIM = 5
+    T_FILT = 5 + HAS_PAIR_DT
 
     @jit(parallel=True)
     def forces_parallel(grains, lists, scratch, prm, icnt):
@@ -157,6 +170,15 @@ def make_forces(hooks, displacement, slots, parallel: bool):
             if HAS_FILTER:
                 ncl[g] = nc
 
+    return forces_parallel
+
+
+def _make_serial(hooks, slots, store_grain, pair_term_at):
+    """Each pair once, Newton's third law."""
+    HAS_DISSIPATION, HAS_FILTER, HAS_PAIR_DT = hooks.dissipative, hooks.has_filter, hooks.has_pair_dt
+    P_LX, P_LY, P_RC2 = slots.prm["lx"], slots.prm["ly"], slots.prm["rc2"]
+    C_PAIRS = slots.counter["pairs"]
+
     @jit
     def forces_serial(grains, lists, scratch, prm, icnt):
         x, v, f, fd = grains.x, grains.v, grains.f, grains.fd
@@ -205,7 +227,14 @@ def make_forces(hooks, displacement, slots, parallel: bool):
                         fd[i, 0] if HAS_DISSIPATION else 0.0,
                         fd[i, 1] if HAS_DISSIPATION else 0.0, pe[i], f, fd, pe, prm)
 
-    compute_forces = forces_parallel if parallel else forces_serial
+    return forces_serial
+
+
+def _make_reduce(hooks, slots):
+    """The serial reductions after the force loop."""
+    HAS_FILTER = hooks.has_filter
+    HAS_DT_LIMIT = hooks.has_pair_dt or hooks.has_particle_dt
+    C_FILTERED = hooks.filtered_counter
 
     @jit
     def reduce_forces(scratch, prm, icnt):
@@ -223,4 +252,4 @@ def make_forces(hooks, displacement, slots, parallel: bool):
             icnt[C_FILTERED] += nc // 2
         return lim
 
-    return compute_forces, reduce_forces
+    return reduce_forces

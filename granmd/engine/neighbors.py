@@ -68,7 +68,8 @@ def grid_shape(lx, ly, side, n):
 def make_builder(displacement, periodic: bool, parallel: bool = False):
     """Return ``build(x, lx, ly, r_list, nbr, nnb) -> nbr`` and
     ``sort_and_build(x, v, ids, lx, ly, r_list, nbr, nnb) -> nbr`` for one boundary
-    kind."""
+    kind. (Over 150 lines: its jitted pieces close over the same boundary functions and grid;
+    as one factory they are compiled, and read, as one builder.)"""
 
     @jit(inline="always")
     def row_cell(k, o, nc):

@@ -174,8 +174,7 @@ class RunFile(LiveFile):
     """A granmd H5MD output file opened read-only; use as a context manager.
 
     Raises :class:`~granmd.errors.InputFileError` (one line) when ``path`` is missing, is not
-    HDF5, or is HDF5 written by another program.
-    """
+    HDF5, or is HDF5 written by another program."""
 
     def __init__(self, path: str | Path):
         super().__init__(path)

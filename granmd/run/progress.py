@@ -8,6 +8,7 @@ import time
 from typing import TYPE_CHECKING
 
 from granmd.errors import GranmdError
+from granmd.engine.compile_notice import Notice
 
 if TYPE_CHECKING:
     from granmd.run.result import RunResult
@@ -122,3 +123,14 @@ def closing_lines(result: RunResult, path: str) -> list[tuple[str, bool]]:
         lines.append((f"granmd: {result.message}", False))
     lines.append((status_line(result, path), False))
     return lines
+
+
+def compile_notice(quiet: bool, tty: bool, echo, log) -> Notice:
+    """The compile line: a spinner on a terminal (and the line in the log), a plain line
+    otherwise, the log only under quiet."""
+    if quiet:
+        return Notice(say=log)
+    if tty:
+        return Notice(tty=True, log=log)
+    return Notice(say=echo)
+

@@ -26,11 +26,10 @@ from __future__ import annotations
 import time
 
 from granmd.engine import Status
-from granmd.engine.compile_notice import Notice
 from granmd.errors import RunFault
 from granmd.run.lock import OutputLock
 from granmd.run.output import RunOutput, check_output_path
-from granmd.run.progress import Reporter
+from granmd.run.progress import Reporter, compile_notice
 from granmd.run.result import RunResult, ending, pause
 from granmd.run.resume import Resumption, already_complete
 from granmd.run.schedule import Schedule
@@ -77,22 +76,13 @@ class Run:
             self.resuming = Resumption(self.path, scene, resume)  # may refuse the file
             if self.resuming.done is None:
                 # may refuse the initial state: no file touched
-                self.sim = Simulation(scene, notice=self._notice())
+                self.sim = Simulation(scene, notice=compile_notice(quiet, tty, echo, log))
                 self.schedule = Schedule(scene.run, self.max_wall, self.started,
                                          steps_per_second_guess(self.sim.n))
                 self.resuming.restore(self.sim)
         except BaseException:
             self.lock.release()
             raise
-
-    def _notice(self) -> Notice:
-        """The compile line: a spinner on a terminal (and the line in the log), a plain line
-        otherwise, the log only under quiet."""
-        if self.quiet:
-            return Notice(say=self.log)
-        if self.tty:
-            return Notice(tty=True, log=self.log)
-        return Notice(say=self.echo)
 
     def _say(self, line: str) -> None:
         if not self.quiet:
