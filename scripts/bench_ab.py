@@ -1,0 +1,91 @@
+"""Stepping speed of this checkout against another one (default: a worktree of 90de96c), the
+same scenes timed alternately so that the machine's drift hits both alike.
+
+Each timing is one fresh process per checkout (``PYTHONPATH`` selects the code) that builds the
+scene, starts it (compiling or loading the kernel), warms up, then times ``Simulation.advance``
+over a fixed number of steps with the buffers drained — the stepping alone, no output. Reported:
+the median ns per particle-step of each checkout over ``--rounds`` and their ratio.
+
+    git worktree add /tmp/granmd-base 90de96c
+    python scripts/bench_ab.py --base /tmp/granmd-base --docs docs/generated/bench_ab.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+from docs_output import ROOT, Recorder, commit
+
+#: (grains, number density, γ, steps timed): the three sizes the stepping must keep its speed at.
+CASES = [(64, 0.16, 100.0, 200_000), (4096, 0.7, 100.0, 4_000), (262_144, 0.7, 100.0, 60)]
+
+TIMER = r"""
+import json, math, sys, time
+from granmd import config
+from granmd.simulation import Simulation
+n, rho, gamma, steps = json.loads(sys.argv[1])
+side = math.sqrt(n / rho)
+sc = config.load_scene(None, [f"system.n_particles={n}", f"system.lx={side}",
+    f"system.ly={side}", f"dynamics.damping={gamma}", "output.steps_per_display=1000000000",
+    "output.observables_every=1000000000", "run.steps=1000000000", "run.threads=1"])
+sim = Simulation(sc, threads=1)
+sim.start()
+def to(end):
+    while sim.step < end:
+        status = int(sim.advance(end))
+        assert status < 10, status
+        sim.take_observables(); sim.take_frames(); sim.take_events()
+to(max(steps // 10, 10))
+t0 = time.perf_counter(); start = sim.step
+to(start + steps)
+print(json.dumps(1e9 * (time.perf_counter() - t0) / (steps * n)))
+"""
+
+
+def timing(tree: Path, case) -> float:
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    out = subprocess.run([sys.executable, "-c", TIMER, json.dumps(case)], env=env, check=True,
+                         capture_output=True, text=True, cwd=tree)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def base_commit(tree: Path) -> str:
+    return subprocess.run(["git", "-C", str(tree), "describe", "--always", "--abbrev=7"],
+                          capture_output=True, text=True).stdout.strip() or str(tree)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--base", type=Path, default=Path("/tmp/granmd-base"))
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--docs", metavar="FILE", help="also write the table as Markdown to FILE")
+    args = ap.parse_args()
+    trees = {"base": args.base.resolve(), "this": ROOT}
+    times = {(name, c[0]): [] for name in trees for c in CASES}
+    for r in range(args.rounds):
+        for case in CASES:
+            for name in (("base", "this") if r % 2 == 0 else ("this", "base")):
+                times[(name, case[0])].append(timing(trees[name], case))
+                print(f"round {r + 1} N={case[0]} {name}: {times[(name, case[0])][-1]:.2f} "
+                      f"ns/particle-step", file=sys.stderr)
+    with Recorder(args.docs):
+        print(f"Stepping speed, {base_commit(args.base)} (base) against {commit()} (this), "
+              f"medians of {args.rounds} alternating rounds, serial kernel, γ = 100:\n")
+        print("| N | density | base ns/particle-step | this ns/particle-step | this / base | "
+              "spread of this (min–max) |")
+        print("|---|---|---|---|---|---|")
+        for n, rho, _, _ in CASES:
+            b = statistics.median(times[("base", n)])
+            t = statistics.median(times[("this", n)])
+            lo, hi = min(times[("this", n)]), max(times[("this", n)])
+            print(f"| {n} | {rho} | {b:.2f} | {t:.2f} | {t / b:.3f} | {lo:.2f}–{hi:.2f} |")
+
+
+if __name__ == "__main__":
+    main()
