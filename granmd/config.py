@@ -146,6 +146,10 @@ class Guards(_Section):
 
 class Initial(_Section):
     file: str = _key("", "start from the last frame of this H5MD file (empty: random start)")
+    relax: bool = _key(False, "before the run, relax the initial positions by FIRE energy "
+                              "minimisation of the pair potential alone (no damping, gravity or "
+                              "kicks; silo walls kept) until no grain feels more than 1e-3 ε/σ; "
+                              "the velocities stay as drawn or read; see granmd/relax.py")
 
 
 class Scene(BaseModel):

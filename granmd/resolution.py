@@ -37,6 +37,11 @@ feels no force, so its stiffest point is ``close_distance``. With ``dynamics.ada
 follows ω and nothing is refused. Energy that concentrates
 beyond E* later in a run is not re-checked; the runtime guards (non-finite state, grain outside
 the box, kinetic-energy jump) still stop an explosion.
+
+A start read from a file (or relaxed, ``initial.relax``) is checked by the same criterion at its
+closest pair's present separation d (:func:`check_separation`): ω·dt with ω² = 2U″(d). A frame
+a run produced passes with the step that produced it (its pairs turned where the check allowed);
+a hand-made overlap is refused, naming the step that would integrate it.
 """
 
 from __future__ import annotations
@@ -46,7 +51,7 @@ import math
 import numpy as np
 
 from granmd.effects.lj import shifted_force_energy
-from granmd.errors import ConfigError
+from granmd.errors import ConfigError, InputFileError
 
 #: Collisions expected in a long run, for the thermal bound E = T·ln(COLLISIONS).
 COLLISIONS = 1e9
@@ -111,6 +116,24 @@ def hardest_collision(scene, v: np.ndarray) -> tuple[float, str]:
     return max(candidates)
 
 
+def _effective_omega(scene, omega: float, r: float) -> tuple[float, float]:
+    """(ω, step factor) the safeguards leave at a contact at r: with close_cutoff a pair closer
+    than close_distance feels no force (its stiffest point is close_distance); with
+    slow_time_down it is stepped with dt/slow_factor."""
+    sg = scene.safeguards
+    if r < sg.close_distance and sg.close_cutoff:
+        omega = math.sqrt(max(2.0 * curvature(sg.close_distance), 0.0))  # no force closer
+    scale = 1.0 / sg.slow_factor if (sg.slow_time_down and r < sg.close_distance) else 1.0
+    return omega, scale
+
+
+def _largest_dt(limit: float, omega: float, scale: float) -> float:
+    """limit/(ω·scale) rounded down to two significant digits: the step that is accepted."""
+    largest = limit / (omega * scale)
+    digits = 10 ** math.floor(math.log10(largest) - 1)
+    return math.floor(largest / digits) * digits
+
+
 def check_resolution(scene, v: np.ndarray) -> None:
     """Raise ConfigError when dynamics.dt cannot resolve the hardest expected collision."""
     limit = scene.guards.collision_resolution
@@ -120,18 +143,39 @@ def check_resolution(scene, v: np.ndarray) -> None:
     if energy <= 0.0:
         return
     omega, r = collision_omega(energy, scene.cutoff)
-    sg = scene.safeguards
     dt = scene.dynamics.dt
-    if r < sg.close_distance and sg.close_cutoff:
-        omega = math.sqrt(max(2.0 * curvature(sg.close_distance), 0.0))  # no force closer
-    scale = 1.0 / sg.slow_factor if (sg.slow_time_down and r < sg.close_distance) else 1.0
+    omega, scale = _effective_omega(scene, omega, r)
     if omega * dt * scale <= limit:
         return
-    largest = limit / (omega * scale)
-    digits = 10 ** math.floor(math.log10(largest) - 1)
-    advice = math.floor(largest / digits) * digits
+    advice = _largest_dt(limit, omega, scale)
     raise ConfigError(
         f"dynamics.dt = {dt:g} does not resolve the hardest collision this scene can expect "
         f"({why}: {energy:.4g} ε): ω·dt = {omega * dt:.3g} at its closest approach r = {r:.3g}σ, "
         f"above guards.collision_resolution = {limit:g}; turn on dynamics.adaptive or set "
         f"dynamics.dt ≤ {advice:.3g}")
+
+
+def check_separation(scene, d: float, i: int, j: int, where: str, relaxed: bool) -> None:
+    """Raise InputFileError when dynamics.dt cannot integrate a start whose closest pair, grains
+    i < j, is d apart: the criterion of :func:`check_resolution` at the pair's present separation,
+    ω·dt ≤ guards.collision_resolution with ω² = 2U″(d) (reduced mass ½) and the safeguards
+    counted as there. U″ grows as the pair closes, so a frame written by a run that passed
+    :func:`check_resolution` with this dt passes too, unless one of its collisions went beyond
+    the hardest one expected (d < r_min(E*)). ``where`` opens the message;
+    ``relaxed``: the start was already relaxed (the message then only names the step)."""
+    if d <= 0.0:
+        raise InputFileError(f"{where}: grains {i} and {j} sit at the same position; no force "
+                             f"separates them; move one of them")
+    limit = scene.guards.collision_resolution
+    if limit <= 0.0 or scene.dynamics.adaptive or d >= scene.cutoff:
+        return
+    omega, scale = _effective_omega(scene, math.sqrt(max(2.0 * curvature(d), 0.0)), d)
+    dt = scene.dynamics.dt
+    if omega * dt * scale <= limit:
+        return
+    advice = _largest_dt(limit, omega, scale)
+    relax = "" if relaxed else ", or initial.relax = true"
+    raise InputFileError(
+        f"{where}: closest pair (grains {i} and {j}) {d:.3g}σ apart: ω·dt = "
+        f"{omega * dt * scale:.3g} at dt = {dt:g} exceeds guards.collision_resolution = "
+        f"{limit:g}; use dynamics.dt ≤ {advice:.3g}{relax}")

@@ -24,9 +24,6 @@ from granmd.errors import InputFileError
 RSA_MAX_AREA_FRACTION = 0.45
 #: Insertion attempts per grain before falling back to the lattice.
 RSA_ATTEMPTS_PER_GRAIN = 200
-#: Closest pair an ``initial.file`` may contain, in σ: U_sf(0.8σ) ≈ 43ε, already four times the
-#: seed's kinetic energy per grain; closer starts would be thrown apart with huge speeds.
-MIN_START_DISTANCE = 0.8
 #: Most histogram bins; beyond it the bin width is widened (large N makes 2·KE/N tiny).
 MAX_HISTOGRAM_BINS = 100_000
 
@@ -37,6 +34,7 @@ class InitialState:
     v: np.ndarray
     placement: str  # "random", "lattice" or "file"
     note: str = ""
+    relaxation: object = None  # a granmd.relax.Relaxation when initial.relax moved the grains
 
 
 def temperature_scale(scene) -> float:
@@ -277,18 +275,37 @@ def closest_pair(x: np.ndarray, lx: float, ly: float, periodic: bool) -> tuple[f
     return float(d[i, 1]), i, int(k[i, 1])
 
 
-def initial_state(scene, state) -> InitialState:
-    """The state at step 0, drawing from the run's generator ``state``."""
+def initial_state(scene, state, kernel=None) -> InitialState:
+    """The state at step 0, drawing from the run's generator ``state``; with ``initial.relax``
+    the positions relaxed by FIRE on ``kernel``'s forces (:mod:`granmd.relax`; None: the
+    scene's serial kernel), the velocities kept as drawn or read. A start read from a file or
+    relaxed is refused when the scene's dt cannot integrate its closest pair
+    (:func:`granmd.resolution.check_separation`); a fresh start has no pair closer than r_c."""
+    from granmd import resolution
+
     s = scene.system
+    periodic = not scene.silo.enabled
     if scene.initial.file:
         x, v = read_initial_file(scene)
-        d, i, j = closest_pair(x, s.lx, s.ly, not scene.silo.enabled)
-        if d < MIN_START_DISTANCE:
-            i, j = min(i, j), max(i, j)
-            raise InputFileError(
-                f"initial.file {scene.initial.file!r}: grains {i} and {j} are {d:.3g}σ apart, "
-                f"closer than {MIN_START_DISTANCE}σ (U_sf > 43ε); separate them first")
-        return InitialState(x, v, "file")
-    x, placement, note = initial_positions(scene, state)
-    v = random_velocities(s.n_particles, s.initial_ke, state)
-    return InitialState(x, v, placement, note)
+        init = InitialState(x, v, "file")
+        where = f"initial.file {scene.initial.file!r}"
+    else:
+        x, placement, note = initial_positions(scene, state)
+        v = random_velocities(s.n_particles, s.initial_ke, state)
+        init = InitialState(x, v, placement, note)
+        where = "initial state"
+    if not (scene.initial.file or scene.initial.relax):
+        return init
+    d, i, j = closest_pair(init.x, s.lx, s.ly, periodic)
+    i, j = min(i, j), max(i, j)
+    if scene.initial.relax:
+        from granmd.relax import relax
+
+        if d <= 0.0:  # no direction to push them apart: refused as unrelaxed
+            resolution.check_separation(scene, d, i, j, where, relaxed=False)
+        init.x, init.relaxation = relax(scene, init.x, kernel)
+        d, i, j = closest_pair(init.x, s.lx, s.ly, periodic)
+        i, j = min(i, j), max(i, j)
+        where += " relaxed"
+    resolution.check_separation(scene, d, i, j, where, scene.initial.relax)
+    return init

@@ -76,7 +76,7 @@ class Simulation:
         s = scene.system
         n = self.n = s.n_particles
         state = rng.new_state(scene.run.seed)
-        self.initial = initial if initial is not None else initial_state(scene, state)
+        self.initial = initial if initial is not None else initial_state(scene, state, self.kernel)
         x = np.array(self.initial.x, dtype=np.float64, order="C")  # copies: the initial
         v = np.array(self.initial.v, dtype=np.float64, order="C")  # state stays as it was
         self.grains = Grains(x=x, v=v, ids=np.arange(n, dtype=np.int64), f=np.zeros((n, 2)),

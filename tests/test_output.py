@@ -93,7 +93,7 @@ def test_overlapping_initial_file_refused(tmp_path):
     with h5py.File(p, "w") as f:
         f[layout.POSITION + "/value"] = x[None]
         f[layout.VELOCITY + "/value"] = np.zeros((1, 3, 2))
-    with pytest.raises(InputFileError, match="grains 0 and 1 are 0.5σ apart"):
+    with pytest.raises(InputFileError, match="grains 0 and 1\\) 0.5σ apart"):
         Simulation(scene("system.n_particles=3", f"initial.file='{p}'"))
 
 

@@ -1,0 +1,227 @@
+"""``initial.relax``: FIRE energy minimisation of the initial positions before the run.
+
+FIRE, the fast inertial relaxation engine (E. Bitzek, P. Koskinen, F. Gähler, M. Moseler,
+P. Gumbsch, "Structural relaxation made simple", Phys. Rev. Lett. 97, 170201 (2006)), with the
+standard parameters (as HOOMD's ``md.minimize.FIRE``): N_min = 5, f_inc = 1.1, f_dec = 0.5,
+α_start = 0.1, f_α = 0.99, Δt_max = 10·Δt, Δt starting at the scene's dt. Each iteration is one
+velocity-Verlet step (m = 1) of the pair forces F = −∇U, then, with P = F·v over all grains:
+
+* P > 0: v → (1 − α)v + α|v|F̂ (|v|, F̂ over the whole 2N-vector); after more than N_min such
+  steps in a row, Δt → min(f_inc·Δt, Δt_max) and α → f_α·α;
+* P ≤ 0: v → 0, Δt → f_dec·Δt, α → α_start.
+
+The forces are the engine's own (``Kernel.compute_forces`` on the Grains/Lists/Scratch groups,
+the list from ``Kernel.build_list``) with the numbers of a conservative copy of the scene: the
+scene's shifted-force LJ only — damping γ = 0, gravity g = 0, no close cutoff; kicks and the
+other end-of-step hooks are never called. A step moves no grain by more than MAX_STEP (the
+whole step is scaled down), so no grain passes through another; the list is rebuilt whenever a
+grain moved more than half the skin since the last build, as in the run. In a silo the walls
+hold the centres inside the box (the floor's aperture closed): a centre that crosses a wall is
+mirrored back and its normal velocity set to 0. A periodic box wraps.
+
+It stops when the largest force on a grain is below FORCE_TOLERANCE, or refuses the start after
+MAX_ITERATIONS. The velocities are not touched: the run starts with the scene's initial
+velocities (drawn as without relaxing, or read from ``initial.file``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from granmd.engine.space import make_space
+from granmd.engine.structure import Grains, Lists, Scratch
+from granmd.errors import InputFileError
+from granmd.jit import jit
+
+N_MIN = 5
+F_INC = 1.1
+F_DEC = 0.5
+ALPHA_START = 0.1
+F_ALPHA = 0.99
+#: Δt_max in units of the scene's dt.
+DT_MAX_FACTOR = 10.0
+#: Largest move of a grain in one iteration, in σ: a tenth of the grain diameter.
+MAX_STEP = 0.1
+#: Stop when max_i |F_i| is below this (ε/σ). A grain left a distance δ from its minimum along a
+#: contact of stiffness k = U″ feels F = kδ and holds the excess energy ½kδ² = F²/2k; at contact
+#: U″ ≥ U″(r_c) = 57 ε/σ² (WCA), so the excess is below 10⁻⁸ ε per grain, and δ < 2·10⁻⁵σ.
+FORCE_TOLERANCE = 1e-3
+#: Iterations after which an unconverged start is refused.
+MAX_ITERATIONS = 100_000
+
+
+@dataclass(frozen=True)
+class Relaxation:
+    """What FIRE did: its iterations, the largest force on a grain and the pair energy before
+    and after (ε/σ, ε)."""
+
+    iterations: int
+    max_force: float
+    energy: float
+    initial_max_force: float
+    initial_energy: float
+
+    def record(self) -> dict:
+        """Attributes of the file's relax group (``granmd.io.layout.RELAX``)."""
+        return {"method": "FIRE", "iterations": self.iterations, "max_force": self.max_force,
+                "energy": self.energy, "initial_max_force": self.initial_max_force,
+                "initial_energy": self.initial_energy, "force_tolerance": FORCE_TOLERANCE,
+                "max_iterations": MAX_ITERATIONS, "velocities": "initial (not relaxed)"}
+
+    def summary(self) -> dict:
+        """The run summary's keys."""
+        return {"relax_iterations": self.iterations, "relax_max_force": self.max_force,
+                "relax_energy": self.energy, "relax_initial_energy": self.initial_energy}
+
+
+def conservative_scene(scene):
+    """The scene with every force but the pair potential switched off by its number (γ = 0,
+    g = 0, close_distance = 0: the close cutoff filters nothing)."""
+    return scene.model_copy(update={
+        "dynamics": scene.dynamics.model_copy(update={"damping": 0.0}),
+        "silo": scene.silo.model_copy(update={"gravity": 0.0}),
+        "safeguards": scene.safeguards.model_copy(update={"close_distance": 0.0})})
+
+
+_LOOPS: dict = {}
+
+
+def make_fire(kernel):
+    """The jitted FIRE loop on ``kernel``'s force and list code:
+    ``fire(grains, lists, scratch, prm, icnt, dt, dt_max, f_tol, max_iter) -> (iterations,
+    max force, pair energy, initial max force, initial energy, lists)``."""
+    compute_forces, build_list, lay_out = kernel.compute_forces, kernel.build_list, kernel.lay_out
+    periodic = kernel.structure.periodic
+    displacement, wrap = make_space(periodic)
+    P = kernel.slots.prm
+    P_LX, P_LY, P_RL, P_HS2 = P["lx"], P["ly"], P["r_list"], P["half_skin2"]
+    MAX_STEP2 = MAX_STEP * MAX_STEP
+
+    @jit
+    def relist(grains, lists, prm, icnt):
+        nbr = build_list(grains.x, prm[P_LX], prm[P_LY], prm[P_RL], lists.nbr, lists.nnb)
+        grains.xb[:] = grains.x
+        return lay_out(Lists(nbr, lists.nnb, lists.pairs, lists.links, lists.terms), icnt)
+
+    @jit
+    def largest_force(f):
+        most = 0.0
+        for i in range(f.shape[0]):
+            most = max(most, f[i, 0] * f[i, 0] + f[i, 1] * f[i, 1])
+        return math.sqrt(most)
+
+    @jit
+    def fire(grains, lists, scratch, prm, icnt, dt, dt_max, f_tol, max_iter):
+        x, v, f, xb = grains.x, grains.v, grains.f, grains.xb
+        n = x.shape[0]
+        lx = prm[P_LX]
+        ly = prm[P_LY]
+        half_skin2 = prm[P_HS2]
+        lists = relist(grains, lists, prm, icnt)
+        compute_forces(grains, lists, scratch, prm, icnt)
+        fmax = largest_force(f)
+        fmax0 = fmax
+        u0 = np.sum(scratch.pe)
+        alpha = ALPHA_START
+        downhill = 0
+        it = 0
+        while fmax >= f_tol and it < max_iter:  # a non-finite force ends it too
+            it += 1
+            # MD: velocity Verlet, the step scaled so no grain moves more than MAX_STEP
+            most = 0.0
+            for i in range(n):
+                v[i, 0] += 0.5 * dt * f[i, 0]
+                v[i, 1] += 0.5 * dt * f[i, 1]
+                most = max(most, dt * dt * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]))
+            scale = dt if most <= MAX_STEP2 else dt * math.sqrt(MAX_STEP2 / most)
+            moved = 0.0
+            for i in range(n):
+                px = x[i, 0] + scale * v[i, 0]
+                py = x[i, 1] + scale * v[i, 1]
+                if not periodic:  # the walls: mirror back, stop the normal motion
+                    if px < 0.0 or px > lx:
+                        px = min(max(-px if px < 0.0 else 2.0 * lx - px, 0.0), lx)
+                        v[i, 0] = 0.0
+                    if py < 0.0 or py > ly:
+                        py = min(max(-py if py < 0.0 else 2.0 * ly - py, 0.0), ly)
+                        v[i, 1] = 0.0
+                px, py = wrap(px, py, lx, ly)
+                x[i, 0] = px
+                x[i, 1] = py
+                ddx, ddy = displacement(px, py, xb[i, 0], xb[i, 1], lx, ly)
+                moved = max(moved, ddx * ddx + ddy * ddy)
+            if moved > half_skin2:
+                lists = relist(grains, lists, prm, icnt)
+            compute_forces(grains, lists, scratch, prm, icnt)
+            for i in range(n):
+                v[i, 0] += 0.5 * dt * f[i, 0]
+                v[i, 1] += 0.5 * dt * f[i, 1]
+            fmax = largest_force(f)
+            # FIRE: P = F·v; mix v towards F downhill, stop and slow down uphill
+            power = 0.0
+            vv = 0.0
+            ff = 0.0
+            for i in range(n):
+                power += f[i, 0] * v[i, 0] + f[i, 1] * v[i, 1]
+                vv += v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]
+                ff += f[i, 0] * f[i, 0] + f[i, 1] * f[i, 1]
+            if power > 0.0:
+                c = alpha * math.sqrt(vv / ff)
+                for i in range(n):
+                    v[i, 0] = (1.0 - alpha) * v[i, 0] + c * f[i, 0]
+                    v[i, 1] = (1.0 - alpha) * v[i, 1] + c * f[i, 1]
+                if downhill > N_MIN:
+                    dt = min(dt * F_INC, dt_max)
+                    alpha *= F_ALPHA
+                downhill += 1
+            else:
+                v[:] = 0.0
+                dt *= F_DEC
+                alpha = ALPHA_START
+                downhill = 0
+        return it, fmax, np.sum(scratch.pe), fmax0, u0, lists
+
+    return fire
+
+
+def relax(scene, x: np.ndarray, kernel=None) -> tuple[np.ndarray, Relaxation]:
+    """Positions ``x`` relaxed by FIRE (module text) with ``kernel``'s force code (None: the
+    scene's serial kernel); refuses, with one line, a start that does not converge."""
+    from granmd import engine
+    from granmd.engine.neighbors import initial_capacity
+    from granmd.scene import engine_numbers
+
+    kernel = engine.kernel_for(scene) if kernel is None else kernel
+    key = kernel.structure
+    if key not in _LOOPS:
+        _LOOPS[key] = make_fire(kernel)
+    fire = _LOOPS[key]
+    cons = conservative_scene(scene)
+    prm = kernel.pack_params(cons, engine_numbers(cons))
+    s = scene.system
+    n = s.n_particles
+    x = np.array(x, dtype=np.float64, order="C")
+    grains = Grains(x=x, v=np.zeros((n, 2)), ids=np.arange(n, dtype=np.int64),
+                    f=np.zeros((n, 2)), fd=np.zeros((n, 2)), xb=x.copy())
+    r_list = scene.neighbors.radius_factor * scene.cutoff
+    lists = Lists(nbr=np.zeros((n, initial_capacity(n, n / (s.lx * s.ly), r_list)), np.int32),
+                  nnb=np.zeros(n, np.int32), pairs=np.zeros((0, 3), np.int32),
+                  links=np.zeros((2, n + 1), np.int64), terms=np.zeros((0, kernel.terms_width)))
+    scratch = Scratch(pe=np.zeros(n), wd=np.zeros(n), dtl=np.zeros(n), d2=np.zeros(n),
+                      ncl=np.zeros(n, np.int64), flag=np.zeros(n, np.int64))
+    icnt = np.zeros(len(kernel.slots.counter), np.int64)
+    dt = scene.dynamics.dt
+    it, fmax, u, fmax0, u0, _ = fire(grains, lists, scratch, prm, icnt, dt, DT_MAX_FACTOR * dt,
+                                     FORCE_TOLERANCE, MAX_ITERATIONS)
+    if not (math.isfinite(fmax) and np.isfinite(x).all()):
+        raise InputFileError(f"initial.relax: the forces became non-finite after {it} FIRE "
+                             f"iterations; separate the overlapping grains by hand")
+    if fmax >= FORCE_TOLERANCE:
+        raise InputFileError(
+            f"initial.relax: FIRE did not converge in {it} iterations (largest force "
+            f"{fmax:.3g} ε/σ, tolerance {FORCE_TOLERANCE:g}; pair energy {u0:.4g} → {u:.4g} ε); "
+            f"the grains may not fit: enlarge the box or lower system.n_particles")
+    return x, Relaxation(int(it), float(fmax), float(u), float(fmax0), float(u0))
