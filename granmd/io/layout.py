@@ -32,6 +32,9 @@ write the same places. H5MD: https://www.nongnu.org/h5md/h5md.html (version 1.1)
         neighbors                      attrs: builds_interval, builds_displacement, builds_forced
         counters                       attrs: one per effect counter (kicks, close_cutoff, ...)
         events/temperature_reduction   step int64[E], particle int64[E], ke_before float64[E]
+        relax                          attrs (only with initial.relax): method = "FIRE",
+                                       iterations, max_force, energy, initial_max_force,
+                                       initial_energy, force_tolerance, max_iterations
         checkpoint                     the resumable state (see granmd.io.checkpoint)
 
 The energy identity stored in the budget terms, constant to integration accuracy:
@@ -56,6 +59,7 @@ NEIGHBORS = "/granmd/neighbors"
 COUNTERS = "/granmd/counters"
 EVENTS = "/granmd/events"
 CHECKPOINT = "/granmd/checkpoint"
+RELAX = "/granmd/relax"
 
 #: Scalar time series written for every scene.
 CORE_OBSERVABLES = ("temperature", "kinetic_energy", "potential_energy", "total_energy")

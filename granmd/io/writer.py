@@ -222,6 +222,10 @@ class H5MDWriter:
             _set_attrs(g, {"underflow": int(hist[a, 0]), "overflow": int(hist[a, -1]),
                            "samples": int(hist[a].sum())})
 
+    def write_relaxation(self, record: dict) -> None:
+        """What ``initial.relax`` did (:meth:`granmd.relax.Relaxation.record`)."""
+        _set_attrs(self.file.require_group(layout.RELAX), record)
+
     def write_state(self, summary: dict, neighbors: dict, counters: dict) -> None:
         _set_attrs(self.file[layout.SUMMARY], summary)
         _set_attrs(self.file[layout.NEIGHBORS], neighbors)

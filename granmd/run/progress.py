@@ -94,6 +94,10 @@ def format_summary(result: RunResult, path: str) -> str:
         f"final E     {s['final_total_energy']:.10g}  (kinetic {s['final_kinetic_energy']:.8g}, "
         f"pair {s['final_potential_energy']:.8g})",
     ]
+    if "relax_iterations" in s:
+        lines.append(f"relaxed     FIRE, {s['relax_iterations']} iterations: pair energy "
+                     f"{s['relax_initial_energy']:.6g} → {s['relax_energy']:.6g}, largest force "
+                     f"{s['relax_max_force']:.3g} ε/σ; velocities as initially drawn or read")
     b = result.extra.get("builds", {})
     lines.append(f"neighbours  {b.get('builds_interval', 0)} scheduled, "
                  f"{b.get('builds_displacement', 0)} by displacement, "

@@ -50,6 +50,8 @@ def summary_of(sim, status: str) -> dict:
         "final_total_energy": e["total_energy"],
         "placement": sim.initial.placement,
     }
+    if sim.initial.relaxation is not None:
+        out.update(sim.initial.relaxation.summary())
     for o in sim.observables():
         if o.source == "external_potential":
             out["final_" + o.name] = e[o.name]
