@@ -36,6 +36,11 @@ SCENES = [
 ]
 
 SKIP = ("/granmd/checkpoint",)
+SCENE_TOML = "/parameters/scene_toml"
+#: Scene keys added since the reference, at their defaults: the stored scene TOML is digested
+#: without them when it holds them at that default (a new key at its default changes no
+#: trajectory; at another value it stays in, and the scene differs).
+ADDED_KEYS = {"initial.relax": False}
 ATTR_GROUPS = ("/granmd/summary", "/granmd/counters", "/granmd/neighbors")
 
 
@@ -49,6 +54,20 @@ def _attr_text(value) -> str:
     return str(value)
 
 
+def as_of_reference(scene_toml: str) -> str:
+    """The scene TOML without the :data:`ADDED_KEYS` that hold their defaults."""
+    import tomllib
+
+    import tomli_w
+
+    doc = tomllib.loads(scene_toml)
+    for key, default in ADDED_KEYS.items():
+        section, name = key.split(".")
+        if name in doc.get(section, {}) and doc[section][name] == default:
+            del doc[section][name]
+    return tomli_w.dumps(doc)
+
+
 def digest_file(path: str) -> dict[str, str]:
     """{dataset path: sha256 of dtype, shape and bytes} plus {group@attr: value text}."""
     out: dict[str, str] = {}
@@ -60,7 +79,10 @@ def digest_file(path: str) -> dict[str, str]:
             if isinstance(obj, h5py.Dataset):
                 data = obj[()]
                 h = hashlib.sha256()
-                if isinstance(data, bytes):
+                if full == SCENE_TOML:
+                    text = data.decode() if isinstance(data, bytes) else str(data)
+                    h.update(as_of_reference(text).encode())
+                elif isinstance(data, bytes):
                     h.update(data)
                 elif isinstance(data, str):
                     h.update(data.encode())
