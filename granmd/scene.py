@@ -272,7 +272,8 @@ def closest_pair(x: np.ndarray, lx: float, ly: float, periodic: bool) -> tuple[f
     tree = cKDTree(pts, boxsize=[lx, ly] if periodic else None)
     d, k = tree.query(pts, k=2)
     i = int(np.argmin(d[:, 1]))
-    return float(d[i, 1]), i, int(k[i, 1])
+    j = int(k[i, 1]) if k[i, 1] != i else int(k[i, 0])  # two grains at one point: either order
+    return float(d[i, 1]), i, j
 
 
 def initial_state(scene, state, kernel=None) -> InitialState:
