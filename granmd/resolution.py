@@ -169,13 +169,21 @@ def check_separation(scene, d: float, i: int, j: int, where: str, relaxed: bool)
     limit = scene.guards.collision_resolution
     if limit <= 0.0 or scene.dynamics.adaptive or d >= scene.cutoff:
         return
-    omega, scale = _effective_omega(scene, math.sqrt(max(2.0 * curvature(d), 0.0)), d)
+    try:
+        omega = math.sqrt(max(2.0 * curvature(d), 0.0))
+    except OverflowError:  # d ≲ 10⁻²²σ: U″ beyond the largest float
+        omega = math.inf
+    omega, scale = _effective_omega(scene, omega, d)
     dt = scene.dynamics.dt
     if omega * dt * scale <= limit:
         return
-    advice = _largest_dt(limit, omega, scale)
     relax = "" if relaxed else ", or initial.relax = true"
+    pair = f"{where}: closest pair (grains {i} and {j}) {d:.3g}σ apart"
+    largest = limit / (omega * scale)
+    if not 0.0 < largest < math.inf:
+        raise InputFileError(f"{pair}: no step resolves it (ω beyond floating point); separate "
+                             f"them{relax}")
+    advice = _largest_dt(limit, omega, scale)
     raise InputFileError(
-        f"{where}: closest pair (grains {i} and {j}) {d:.3g}σ apart: ω·dt = "
-        f"{omega * dt * scale:.3g} at dt = {dt:g} exceeds guards.collision_resolution = "
-        f"{limit:g}; use dynamics.dt ≤ {advice:.3g}{relax}")
+        f"{pair}: ω·dt = {omega * dt * scale:.3g} at dt = {dt:g} exceeds "
+        f"guards.collision_resolution = {limit:g}; use dynamics.dt ≤ {advice:.3g}{relax}")

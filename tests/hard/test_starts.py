@@ -38,21 +38,23 @@ def test_area_fraction_0_8_runs_10_4_steps_stably(dense):
 
 
 def test_overlapping_initial_file_is_refused_by_the_cli(workdir):
-    """Grains 0 and 1 at 0.5σ (U_sf ≈ 16 000 ε): one line naming the file, the grains, their
-    distance and the limit; exit 2; no output file."""
+    """Grains 0 and 1 at 0.5σ (U_sf ≈ 16 000 ε, ω·dt = 4.51 at dt = 0.001): one line naming the
+    file, the grains, their distance, ω·dt and the dt that resolves it; exit 2; no output file."""
     out = cases.overlapping_file(workdir, 0.5)
     d = out.data
     assert d["exit_code"] == 2
     assert len(d["stderr_lines"]) == 1
     line = d["stderr_lines"][0]
     assert line.startswith("granmd: error: initial.file")
-    assert "grains 0 and 1 are 0.5σ apart" in line and "0.8σ" in line
+    assert "closest pair (grains 0 and 1) 0.5σ apart: ω·dt = 4.51" in line
+    assert line.endswith("use dynamics.dt ≤ 0.00015, or initial.relax = true")
     assert "Traceback" not in line
     assert not d["output_exists"]
 
 
 def test_start_just_outside_the_limit_runs_accurately(workdir):
-    """Grains 0 and 1 at 0.85σ (U_sf = 18.5 ε, at rest, γ = 0) are accepted and fly apart: file
+    """Grains 0 and 1 at 0.85σ (U_sf = 18.5 ε, at rest, γ = 0; ω·dt = 0.10 ≤ 0.7) are accepted
+    and fly apart: file
     complete and finite; energy excursion below 5e-3 of E: at 0.85σ ω·dt = 0.10 and Verlet's
     excursion is ≈ ½(ω·dt)² of the pair's energy, which here is all of E (measured 8e-4)."""
     out = cases.overlapping_file(workdir, 0.85)
@@ -67,5 +69,6 @@ def test_large_initial_file_with_coincident_grains_is_refused(workdir):
     """The closest-pair check (a k-d tree) covers every N: refused, exit 2, nothing written."""
     d = cases.coincident_large(workdir).data
     assert d["exit_code"] == 2
-    assert len(d["stderr_lines"]) == 1 and "apart, closer than" in d["stderr_lines"][0]
+    assert len(d["stderr_lines"]) == 1
+    assert "(grains 0 and 1) 1e-25σ apart: no step resolves it" in d["stderr_lines"][0]
     assert "non_finite" not in d  # no output file was written
