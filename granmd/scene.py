@@ -4,7 +4,8 @@ Initial state (a fresh start): random positions with no pair closer than r_c by 
 sequential insertion; when insertion cannot place every grain (or the area fraction is beyond
 what it reaches, ≈ 0.547 in 2D), a jittered triangular lattice. Velocities of equal magnitude
 in random directions, total momentum removed, then rescaled so the mean kinetic energy per grain
-is exactly ``initial_ke``. Or the last frame of an H5MD file (``initial.file``).
+is exactly ``initial_ke``. Or the last frame of an H5MD file (``initial.file``). With
+``initial.relax`` the positions are then relaxed by FIRE (:mod:`granmd.relax`).
 """
 
 from __future__ import annotations
