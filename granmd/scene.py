@@ -4,7 +4,8 @@ Initial state (a fresh start): random positions with no pair closer than r_c by 
 sequential insertion; when insertion cannot place every grain (or the area fraction is beyond
 what it reaches, ≈ 0.547 in 2D), a jittered triangular lattice. Velocities of equal magnitude
 in random directions, total momentum removed, then rescaled so the mean kinetic energy per grain
-is exactly ``initial_ke``. Or the last frame of an H5MD file (``initial.file``).
+is exactly ``initial_ke``. Or the last frame of an H5MD file (``initial.file``). With
+``initial.relax`` the positions are then relaxed by FIRE (:mod:`granmd.relax`).
 """
 
 from __future__ import annotations
@@ -24,9 +25,6 @@ from granmd.errors import InputFileError
 RSA_MAX_AREA_FRACTION = 0.45
 #: Insertion attempts per grain before falling back to the lattice.
 RSA_ATTEMPTS_PER_GRAIN = 200
-#: Closest pair an ``initial.file`` may contain, in σ: U_sf(0.8σ) ≈ 43ε, already four times the
-#: seed's kinetic energy per grain; closer starts would be thrown apart with huge speeds.
-MIN_START_DISTANCE = 0.8
 #: Most histogram bins; beyond it the bin width is widened (large N makes 2·KE/N tiny).
 MAX_HISTOGRAM_BINS = 100_000
 
@@ -37,6 +35,7 @@ class InitialState:
     v: np.ndarray
     placement: str  # "random", "lattice" or "file"
     note: str = ""
+    relaxation: object = None  # a granmd.relax.Relaxation when initial.relax moved the grains
 
 
 def temperature_scale(scene) -> float:
@@ -275,21 +274,41 @@ def closest_pair(x: np.ndarray, lx: float, ly: float, periodic: bool) -> tuple[f
     tree = cKDTree(pts, boxsize=[lx, ly] if periodic else None)
     d, k = tree.query(pts, k=2)
     i = int(np.argmin(d[:, 1]))
-    return float(d[i, 1]), i, int(k[i, 1])
+    j = int(k[i, 1]) if k[i, 1] != i else int(k[i, 0])  # two grains at one point: either order
+    return float(d[i, 1]), i, j
 
 
-def initial_state(scene, state) -> InitialState:
-    """The state at step 0, drawing from the run's generator ``state``."""
+def initial_state(scene, state, kernel=None) -> InitialState:
+    """The state at step 0, drawing from the run's generator ``state``; with ``initial.relax``
+    the positions relaxed by FIRE on ``kernel``'s forces (:mod:`granmd.relax`; None: the
+    scene's serial kernel), the velocities kept as drawn or read. A start read from a file or
+    relaxed is refused when the scene's dt cannot integrate its closest pair
+    (:func:`granmd.resolution.check_separation`); a fresh start has no pair closer than r_c."""
+    from granmd import resolution
+
     s = scene.system
+    periodic = not scene.silo.enabled
     if scene.initial.file:
         x, v = read_initial_file(scene)
-        d, i, j = closest_pair(x, s.lx, s.ly, not scene.silo.enabled)
-        if d < MIN_START_DISTANCE:
-            i, j = min(i, j), max(i, j)
-            raise InputFileError(
-                f"initial.file {scene.initial.file!r}: grains {i} and {j} are {d:.3g}σ apart, "
-                f"closer than {MIN_START_DISTANCE}σ (U_sf > 43ε); separate them first")
-        return InitialState(x, v, "file")
-    x, placement, note = initial_positions(scene, state)
-    v = random_velocities(s.n_particles, s.initial_ke, state)
-    return InitialState(x, v, placement, note)
+        init = InitialState(x, v, "file")
+        where = f"initial.file {scene.initial.file!r}"
+    else:
+        x, placement, note = initial_positions(scene, state)
+        v = random_velocities(s.n_particles, s.initial_ke, state)
+        init = InitialState(x, v, placement, note)
+        where = "initial state"
+    if not (scene.initial.file or scene.initial.relax):
+        return init
+    d, i, j = closest_pair(init.x, s.lx, s.ly, periodic)
+    i, j = min(i, j), max(i, j)
+    if scene.initial.relax:
+        from granmd.relax import relax
+
+        if d <= 0.0:  # no direction to push them apart: refused as unrelaxed
+            resolution.check_separation(scene, d, i, j, where, relaxed=False)
+        init.x, init.relaxation = relax(scene, init.x, kernel)
+        d, i, j = closest_pair(init.x, s.lx, s.ly, periodic)
+        i, j = min(i, j), max(i, j)
+        where += " relaxed"
+    resolution.check_separation(scene, d, i, j, where, scene.initial.relax)
+    return init
