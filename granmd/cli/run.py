@@ -33,7 +33,9 @@ def run(scene_file, overrides, output, force, resume, max_wall, log_file, quiet,
     """Run the scene in SCENE_FILE and write its H5MD output file.
 
     Exit codes: 0 complete, stopped or paused (--max-wall); 2 bad input (scene, file, lock);
-    3 a runtime fault; 130 SIGINT and 143 SIGTERM (checkpointed: --resume continues).
+    3 a runtime fault; 4 a write the system refused (no space, quota, I/O error: the file
+    keeps its last checkpoint, --resume continues once it can be written); 130 SIGINT and
+    143 SIGTERM (checkpointed: --resume continues).
     """
     from granmd.run.progress import LogFile, closing_lines
     from granmd.run.resume import resume_command

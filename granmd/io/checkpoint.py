@@ -90,6 +90,11 @@ class CheckpointWriter:
             for key, names in _slot_names(kernel).items():
                 g.attrs[key] = names
         self.group = file[layout.CHECKPOINT]
+        # both slot groups before the first checkpoint: a later checkpoint then writes inside
+        # its own slot only, never the group's table of names, which a failed write (no space)
+        # could leave naming neither slot
+        for name in SLOTS:
+            self.group.require_group(name)
 
     def write(self, state: dict, sizes: dict, final: bool = False) -> None:
         """Save ``state`` (from :meth:`Simulation.state`) and ``sizes`` (rows per series)."""

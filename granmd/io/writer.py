@@ -11,6 +11,9 @@ checkpoint counts (:meth:`H5MDWriter.truncate`) and appends from there (``granmd
 
 from __future__ import annotations
 
+import os
+import re
+
 import numpy as np
 import h5py
 
@@ -20,6 +23,48 @@ from granmd.io import layout
 #: Bytes aimed at per chunk of a time series (HDF5 recommends chunks of 10 KiB–1 MiB); at most
 #: 4096 rows a chunk, so a short run's scalar series do not each reserve a large chunk.
 CHUNK_BYTES = 1 << 18
+
+
+class WriteFailed(Exception):
+    """A write to an output file that the operating system or HDF5 refused (no space, quota,
+    file size limit, read-only or failing disk). ``errno`` is the system's code (None when
+    HDF5 did not name one), ``reason`` its words."""
+
+    def __init__(self, errno: int | None, reason: str):
+        super().__init__(reason)
+        self.errno, self.reason = errno, reason
+
+    @property
+    def cause(self) -> str:
+        """``no space left on device``: what the system said, for a sentence."""
+        text = os.strerror(self.errno) if self.errno else self.reason
+        return text[:1].lower() + text[1:]
+
+
+#: Words of HDF5 messages that mean a write or the file's descriptor failed, not a misuse.
+_IO_WORDS = re.compile(r"errno = \d+|file write failed|unable to (synchronously )?flush|"
+                       r"write failed|can't write|unable to write", re.I)
+
+
+def write_failure(err: BaseException) -> WriteFailed | None:
+    """The :class:`WriteFailed` that ``err`` is, or None when ``err`` is no I/O failure.
+
+    h5py raises a failed write as OSError and a failed flush as RuntimeError; both carry
+    HDF5's message, which names the system's errno (``errno = 28``)."""
+    if isinstance(err, WriteFailed):
+        return err
+    if not isinstance(err, (OSError, RuntimeError)):
+        return None
+    message = str(err)
+    code = getattr(err, "errno", None)
+    if code is None:
+        match = re.search(r"\berrno = (\d+)", message)
+        code = int(match.group(1)) if match else None
+    if isinstance(err, RuntimeError) and code is None and not _IO_WORDS.search(message):
+        return None
+    match = re.search(r"error message = '([^']*)'", message)
+    reason = match.group(1) if match else (getattr(err, "strerror", None) or message)
+    return WriteFailed(code, " ".join(str(reason).split()))
 
 
 def _chunk_rows(shape: tuple, dtype) -> int:
@@ -112,6 +157,13 @@ class H5MDWriter:
         budget_sign) go on the series' group; ``event_logs``: the scene's EventLogs."""
         self.path = path
         self.file = h5py.File(path, mode, libver="earliest", track_order=True)
+        try:
+            self._lay_out(scene, series, silo, n, hist_edges, speed_edges, event_logs)
+        except BaseException:
+            self.abandon()  # a new file that could not be laid out is removed by the caller
+            raise
+
+    def _lay_out(self, scene, series, silo, n, hist_edges, speed_edges, event_logs) -> None:
         f = self.file
         h5 = f.create_group("h5md")
         h5.attrs["version"] = np.array([1, 1], dtype=np.int32)
@@ -234,3 +286,31 @@ class H5MDWriter:
         if self.file.id.valid:
             self.file.flush()
             self.file.close()
+
+    def abandon(self) -> None:
+        """Close the file after a failed write, writing nothing more to it.
+
+        After a failed write HDF5 still holds the unwritten data and retries it while closing;
+        a dataset whose close fails that way stays registered after its file is freed, and
+        HDF5 then crashes (segmentation fault) closing it later, at the latest when the
+        interpreter exits. So the file's descriptor is first pointed at an empty in-memory
+        file: what HDF5 still writes goes there, every close succeeds, and the file on disk
+        keeps exactly what it held when the write failed (its last whole checkpoint slot
+        among it: a slot is only named current once it is flushed)."""
+        f = self.file
+        if not f.id.valid:
+            return
+        try:
+            fd = f.id.get_vfd_handle()
+            blank = (os.memfd_create("granmd-abandoned") if hasattr(os, "memfd_create")
+                     else os.open(os.devnull, os.O_RDWR))
+            try:
+                os.dup2(blank, fd)
+            finally:
+                os.close(blank)
+        except (OSError, RuntimeError, TypeError, ValueError):
+            pass  # no descriptor to replace (another HDF5 driver): close as it is
+        try:
+            f.close()
+        except (OSError, RuntimeError):
+            pass

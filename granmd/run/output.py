@@ -5,10 +5,16 @@ A new file is written as ``PATH.new`` up to its step-0 checkpoint and then renam
 always either absent (or the file ``--force`` replaces) or a file that can be resumed. Appends
 go through the :class:`~granmd.run.appender.Appender` once the file is open; everything else
 waits for the appends posted before it, so a checkpoint counts exactly the rows on disk.
+
+A write the system refuses (no space, quota, file size limit, I/O error) raises
+:class:`~granmd.io.writer.WriteFailed` from every method here (an append's from the next one
+that waits for it); :meth:`RunOutput.abandon` then stops the appender and closes the file
+without writing more, so the file keeps its last whole checkpoint.
 """
 
 from __future__ import annotations
 
+import functools
 import os
 
 import numpy as np
@@ -16,7 +22,7 @@ import numpy as np
 from granmd.errors import GranmdError
 from granmd.io import checkpoint
 from granmd.io import layout
-from granmd.io.writer import H5MDWriter
+from granmd.io.writer import H5MDWriter, write_failure
 from granmd.run.appender import Appender
 from granmd.run.result import fault_message, last_recorded, summary_of
 
@@ -35,6 +41,20 @@ def check_output_path(path: str, force: bool, resume: bool = False) -> None:
                           f"(or --resume to continue it)")
 
 
+def _writes(method):
+    """Run ``method`` with every OS or HDF5 write failure raised as WriteFailed."""
+    @functools.wraps(method)
+    def wrapper(*args, **kwargs):
+        try:
+            return method(*args, **kwargs)
+        except (OSError, RuntimeError) as err:
+            failed = write_failure(err)
+            if failed is None:
+                raise
+            raise failed from err
+    return wrapper
+
+
 class RunOutput:
     """The writer, the checkpoint writer and the appender of one run's output file."""
 
@@ -45,11 +65,13 @@ class RunOutput:
         self.checkpoints: checkpoint.CheckpointWriter | None = None
         self.appender: Appender | None = None
         self.frames_posted = 0  # frames handed to the writer since its last flush
+        self.published = False  # PATH (not PATH.new) is the file: it holds a checkpoint
 
     @property
     def file(self):
         return self.writer.file
 
+    @_writes
     def create(self, sim) -> None:
         """``PATH.new`` with the step-0 rows drained into it (:meth:`publish` renames it)."""
         self.writer = H5MDWriter(self.path + ".new", self.scene, sim.series(),
@@ -58,14 +80,18 @@ class RunOutput:
         self.checkpoints = checkpoint.CheckpointWriter(self.writer.file, sim.kernel)
         self.drain(sim)
 
+    @_writes
     def publish(self) -> None:
         """``PATH.new`` → PATH, once it holds its step-0 checkpoint."""
         os.replace(self.path + ".new", self.path)
         self.writer.path = self.path
+        self.published = True
 
+    @_writes
     def reopen(self, sim, ck: checkpoint.Checkpoint, stored_parameters: dict) -> None:
         """Continue PATH from ``ck``: every time series cut back to the rows it counts, the
         parameters rewritten when a run-control key changed, the state of ``sim`` written."""
+        self.published = True
         self.writer = H5MDWriter.reopen(self.path, sim.observable_names(), sim.event_logs())
         self.writer.truncate(ck.sizes)
         if checkpoint.run_control_changed(stored_parameters, self.scene):
@@ -78,6 +104,7 @@ class RunOutput:
         """From here on appends run in the background thread."""
         self.appender = Appender()
 
+    @_writes
     def drain(self, sim, final: bool = False) -> None:
         """Hand what the kernel's buffers hold to the appender; flush every ``flush_every``
         frames and at the end, after the appends before it are written."""
@@ -86,6 +113,7 @@ class RunOutput:
         frames = sim.take_frames()
         ev = sim.take_events()
 
+        @_writes
         def append():
             if len(rows):
                 cols = {name: rows[:, i] for i, name in enumerate(sim.observable_columns)}
@@ -105,6 +133,7 @@ class RunOutput:
             w.flush()
             self.frames_posted = 0
 
+    @_writes
     def write_state(self, sim, status: str, summary: dict | None = None) -> None:
         """Histograms, summary (``summary_of(sim, status)`` unless given), neighbour builds
         and counters, after every posted append."""
@@ -115,12 +144,14 @@ class RunOutput:
         self.writer.write_histograms(sim.hist)
         self.writer.write_state(summary, sim.neighbor_builds(), sim.counters())
 
+    @_writes
     def checkpoint(self, sim, status: str = "running", final: bool = False) -> None:
         """Write the state (summary with ``status``), flush, and save a checkpoint."""
         self.write_state(sim, status)  # after the pending appends: the checkpoint counts their rows
         self.writer.flush()
         self.checkpoints.write(sim.state(), self.writer.sizes(), final=final)
 
+    @_writes
     def finish(self, sim, name: str, status: int) -> tuple[dict, str]:
         """Write how the run ended (``name``, see :func:`granmd.run.result.ending`; ``status``:
         the kernel's); returns the run's summary and, after a fault, its message."""
@@ -139,8 +170,33 @@ class RunOutput:
             self.write_state(sim, name)
         return summary_of(sim, name), ""
 
+    @_writes
     def close(self) -> None:
+        """Wait for the appends, flush and close (a failure raises WriteFailed)."""
         if self.appender is not None:
             self.appender.close()
+            self.appender.sync()
         if self.writer is not None:
             self.writer.close()
+
+    def release(self) -> None:
+        """Close whatever is still open, never raising: after a run that ended by an error,
+        whose own report matters more than a failure to close."""
+        try:
+            self.close()
+        except Exception:
+            self.abandon()
+
+    def abandon(self) -> None:
+        """After a failed write: stop the appender (the append in progress ends, the waiting
+        ones are dropped), close the file without writing more to it, and remove ``PATH.new``
+        of a run that had not reached its first checkpoint (it cannot be resumed)."""
+        if self.appender is not None:
+            self.appender.stop()
+        if self.writer is not None:
+            self.writer.abandon()
+        if not self.published:
+            try:
+                os.unlink(self.path + ".new")
+            except FileNotFoundError:
+                pass
