@@ -19,6 +19,7 @@ import h5py
 
 from granmd import __version__
 from granmd.io import layout
+from granmd.io.guarded import GuardedFile
 
 #: Bytes aimed at per chunk of a time series (HDF5 recommends chunks of 10 KiB–1 MiB); at most
 #: 4096 rows a chunk, so a short run's scalar series do not each reserve a large chunk.
@@ -156,7 +157,7 @@ class H5MDWriter:
         """``series``: the observables' (name, dtype, attrs) — attrs (unit, description,
         budget_sign) go on the series' group; ``event_logs``: the scene's EventLogs."""
         self.path = path
-        self.file = h5py.File(path, mode, libver="earliest", track_order=True)
+        self._open(path, mode, track_order=True)
         try:
             self._lay_out(scene, series, silo, n, hist_edges, speed_edges, event_logs)
         except BaseException:
@@ -211,7 +212,7 @@ class H5MDWriter:
         """Open an existing output file to continue it (``granmd run --resume``)."""
         self = cls.__new__(cls)
         self.path = path
-        self.file = h5py.File(path, "r+", libver="earliest")
+        self._open(path, "r+")
         f = self.file
         self.frames = _Clocked.existing(f, {"position": layout.POSITION,
                                             "velocity": layout.VELOCITY})
@@ -219,6 +220,22 @@ class H5MDWriter:
                                                  for name in observables})
         self.event_logs = [(layout.event_log(log.name), log.value) for log in event_logs]
         return self
+
+    def _open(self, path: str, mode: str, **options) -> None:
+        """The file through a :class:`~granmd.io.guarded.GuardedFile` (see there why)."""
+        self.disk = GuardedFile(path, create=mode != "r+", exclusive=mode in ("w-", "x"))
+        try:
+            self.file = h5py.File(self.disk, "r+" if mode == "r+" else "w", libver="earliest",
+                                  **options)
+        except BaseException:
+            self.disk.close()
+            raise
+
+    def check(self) -> None:
+        """Raise WriteFailed once the system has refused a write to the file."""
+        err = self.disk.failure
+        if err is not None:
+            raise WriteFailed(err.errno, err.strerror or str(err))
 
     def sizes(self) -> dict[str, int]:
         """Rows of the frame series, the observable series and each event log."""
@@ -283,34 +300,19 @@ class H5MDWriter:
         self.file.flush()
 
     def close(self) -> None:
+        """Flush and close; WriteFailed when the system refused a write (then or before)."""
         if self.file.id.valid:
             self.file.flush()
             self.file.close()
+        self.disk.close()
+        self.check()
 
     def abandon(self) -> None:
-        """Close the file after a failed write, writing nothing more to it.
-
-        After a failed write HDF5 still holds the unwritten data and retries it while closing;
-        a dataset whose close fails that way stays registered after its file is freed, and
-        HDF5 then crashes (segmentation fault) closing it later, at the latest when the
-        interpreter exits. So the file's descriptor is first pointed at an empty in-memory
-        file: what HDF5 still writes goes there, every close succeeds, and the file on disk
-        keeps exactly what it held when the write failed (its last whole checkpoint slot
-        among it: a slot is only named current once it is flushed)."""
-        f = self.file
-        if not f.id.valid:
-            return
+        """Close the file after a refused write; nothing more reaches the disk (HDF5's last
+        writes went to the guarded file's memory), so it keeps what it held at the refusal."""
         try:
-            fd = f.id.get_vfd_handle()
-            blank = (os.memfd_create("granmd-abandoned") if hasattr(os, "memfd_create")
-                     else os.open(os.devnull, os.O_RDWR))
-            try:
-                os.dup2(blank, fd)
-            finally:
-                os.close(blank)
-        except (OSError, RuntimeError, TypeError, ValueError):
-            pass  # no descriptor to replace (another HDF5 driver): close as it is
-        try:
-            f.close()
+            if self.file.id.valid:
+                self.file.close()
         except (OSError, RuntimeError):
             pass
+        self.disk.close()

@@ -42,11 +42,17 @@ def check_output_path(path: str, force: bool, resume: bool = False) -> None:
 
 
 def _writes(method):
-    """Run ``method`` with every OS or HDF5 write failure raised as WriteFailed."""
+    """``method`` of a RunOutput, or a job of the appender (``writer`` given), raising
+    WriteFailed when the system refused one of its writes: the guarded file's record, or an
+    OS error of the file itself (creating it, renaming it)."""
     @functools.wraps(method)
-    def wrapper(*args, **kwargs):
+    def wrapper(self, *args, **kwargs):
         try:
-            return method(*args, **kwargs)
+            result = method(self, *args, **kwargs)
+            writer = self if isinstance(self, H5MDWriter) else self.writer
+            if writer is not None:
+                writer.check()
+            return result
         except (OSError, RuntimeError) as err:
             failed = write_failure(err)
             if failed is None:
@@ -114,7 +120,7 @@ class RunOutput:
         ev = sim.take_events()
 
         @_writes
-        def append():
+        def append(w):
             if len(rows):
                 cols = {name: rows[:, i] for i, name in enumerate(sim.observable_columns)}
                 w.append_observables(cols, rows[:, 0].astype(np.int64), rows[:, 1])
@@ -124,9 +130,9 @@ class RunOutput:
                 w.append_events(ev)
 
         if self.appender is None:
-            append()
+            append(w)
         else:
-            self.appender.post(append)
+            self.appender.post(functools.partial(append, w))
         self.frames_posted += len(frames[0])
         if final or self.frames_posted >= self.scene.output.flush_every:
             self.write_state(sim, "running")  # after every posted append (it syncs)
