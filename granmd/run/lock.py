@@ -7,7 +7,7 @@ import fcntl
 import os
 import socket
 
-from granmd.errors import GranmdError
+from granmd.errors import GranmdError, OutputError
 
 
 def _pid_alive(pid: int) -> bool:
@@ -78,8 +78,17 @@ class OutputLock:
                 continue
             holder = self._holder(fd)
             self.previous = holder if holder and holder[0] != me[0] else None
-            os.ftruncate(fd, 0)
-            os.pwrite(fd, f"{me[0]} {me[1]}\n".encode(), 0)
+            try:
+                os.ftruncate(fd, 0)
+                os.pwrite(fd, f"{me[0]} {me[1]}\n".encode(), 0)
+            except OSError as err:  # a full disk: not even the lock's line fits
+                os.close(fd)
+                try:
+                    os.unlink(self.path)
+                except OSError:
+                    pass
+                raise OutputError(f"cannot write the lock file {self.path}: "
+                                  f"{err.strerror}") from None
             self.fd = fd
             return
         raise GranmdError(f"cannot lock {self.path}: it keeps being replaced by another process")
