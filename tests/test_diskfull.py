@@ -11,6 +11,7 @@ is room ``--resume`` writing the same file, bit for bit, as a run never interrup
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import os
 import re
@@ -21,6 +22,7 @@ import subprocess
 import sys
 
 import h5py
+import numpy as np
 import pytest
 
 from granmd.io import checkpoint
@@ -144,3 +146,74 @@ def test_a_full_disk_mid_run_is_one_line_exit_4_and_resume_is_bitwise(reference,
     assert digest(d / "out.h5") == before
     assert sorted(p.name for p in d.iterdir()) == ["out.h5", "scene.toml"]
     resume_when_there_is_room(reference, d, tmp_path / "big")
+
+
+class _Budget:
+    """``os`` for granmd.io.guarded whose ``pwrite`` refuses (ENOSPC) once ``left`` bytes
+    are written: a disk that fills at a chosen byte."""
+
+    def __init__(self, left: int):
+        self.left = left
+
+    def __getattr__(self, name):
+        return getattr(os, name)
+
+    def pwrite(self, fd, data, offset):
+        n = len(memoryview(data).cast("B"))
+        if n > self.left:
+            written = os.pwrite(fd, memoryview(data).cast("B")[:self.left], offset) \
+                if self.left else 0
+            self.left = 0
+            if written:
+                return written
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        self.left -= n
+        return os.pwrite(fd, data, offset)
+
+
+def test_a_disk_full_at_any_byte_keeps_a_checkpoint_that_resumes_bitwise(reference, tmp_path,
+                                                                         monkeypatch):
+    """The disk fills at 12 bytes spread over the run's writes (appends in the background
+    thread, flushes, checkpoints, the final close): each time one OutputError (exit 4), the
+    lock and ``.new`` gone, and the checkpoint the message names resumes bit for bit."""
+    from granmd import config
+    from granmd.errors import OutputError
+    from granmd.io import guarded
+    from granmd.run.runner import Run
+
+    def run(d, budget):
+        d.mkdir()
+        (d / "scene.toml").write_text(SCENE)
+        cwd = os.getcwd()
+        os.chdir(d)
+        monkeypatch.setattr(guarded, "os", budget)
+        try:
+            Run(config.load_scene("scene.toml", []), quiet=True).execute()
+        finally:
+            monkeypatch.setattr(guarded, "os", os)
+            os.chdir(cwd)
+
+    unlimited = _Budget(1 << 62)
+    run(tmp_path / "all", unlimited)
+    written = (1 << 62) - unlimited.left  # every byte the run writes, rewrites included
+    steps = set()
+    for trial, at in enumerate(np.linspace(0.01, 0.99, 12) * written):
+        d = tmp_path / f"t{trial}"
+        with pytest.raises(OutputError) as caught:
+            run(d, _Budget(int(at)))
+        line = str(caught.value)
+        assert caught.value.exit_code == 4 and "\n" not in line
+        names = sorted(p.name for p in d.iterdir())
+        if "before its first checkpoint" in line:
+            assert names == ["scene.toml"], (line, names)
+            continue
+        assert names == ["out.h5", "scene.toml"], (line, names)
+        match = re.search(r"the last checkpoint \(step (\d+)\) is intact", line)
+        assert match, line
+        with h5py.File(d / "out.h5", "r") as f:
+            assert checkpoint.read(f).step == int(match.group(1))
+        steps.add(int(match.group(1)))
+        r = limited_run(d, "--resume", "-q")
+        assert r.returncode == 0, (line, r.stderr)
+        assert_identical(reference, d / "out.h5")
+    assert len(steps) >= 8, steps  # refusals all along the run
