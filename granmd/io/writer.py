@@ -7,6 +7,8 @@ every flushed frame readable (SWMR is not used: its files do not open in plain r
 crash). Nothing wall-clock-dependent is written, so a scene and seed give identical contents.
 A resumed run reopens the file (:meth:`H5MDWriter.reopen`), cuts every series back to the rows a
 checkpoint counts (:meth:`H5MDWriter.truncate`) and appends from there (``granmd.io.checkpoint``).
+The file is written through a :class:`~granmd.io.guarded.GuardedFile`, so a write the system
+refuses is raised by :meth:`H5MDWriter.check` as :class:`WriteFailed`, never inside HDF5.
 """
 
 from __future__ import annotations
@@ -42,16 +44,10 @@ class WriteFailed(Exception):
         return text[:1].lower() + text[1:]
 
 
-#: Words of HDF5 messages that mean a write or the file's descriptor failed, not a misuse.
-_IO_WORDS = re.compile(r"errno = \d+|file write failed|unable to (synchronously )?flush|"
-                       r"write failed|can't write|unable to write", re.I)
-
-
 def write_failure(err: BaseException) -> WriteFailed | None:
-    """The :class:`WriteFailed` that ``err`` is, or None when ``err`` is no I/O failure.
-
-    h5py raises a failed write as OSError and a failed flush as RuntimeError; both carry
-    HDF5's message, which names the system's errno (``errno = 28``)."""
+    """The :class:`WriteFailed` that ``err`` is, or None when ``err`` is no I/O failure: an
+    OS error of the file itself (creating, renaming it) or an HDF5 error that names the
+    system's errno (``errno = 28``); an HDF5 error without one is a misuse, not the disk."""
     if isinstance(err, WriteFailed):
         return err
     if not isinstance(err, (OSError, RuntimeError)):
@@ -61,7 +57,7 @@ def write_failure(err: BaseException) -> WriteFailed | None:
     if code is None:
         match = re.search(r"\berrno = (\d+)", message)
         code = int(match.group(1)) if match else None
-    if isinstance(err, RuntimeError) and code is None and not _IO_WORDS.search(message):
+    if code is None:
         return None
     match = re.search(r"error message = '([^']*)'", message)
     reason = match.group(1) if match else (getattr(err, "strerror", None) or message)
