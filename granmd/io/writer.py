@@ -7,19 +7,61 @@ every flushed frame readable (SWMR is not used: its files do not open in plain r
 crash). Nothing wall-clock-dependent is written, so a scene and seed give identical contents.
 A resumed run reopens the file (:meth:`H5MDWriter.reopen`), cuts every series back to the rows a
 checkpoint counts (:meth:`H5MDWriter.truncate`) and appends from there (``granmd.io.checkpoint``).
+The file is written through a :class:`~granmd.io.guarded.GuardedFile`, so a write the system
+refuses is raised by :meth:`H5MDWriter.check` as :class:`WriteFailed`, never inside HDF5.
 """
 
 from __future__ import annotations
+
+import os
+import re
 
 import numpy as np
 import h5py
 
 from granmd import __version__
 from granmd.io import layout
+from granmd.io.guarded import GuardedFile
 
 #: Bytes aimed at per chunk of a time series (HDF5 recommends chunks of 10 KiB–1 MiB); at most
 #: 4096 rows a chunk, so a short run's scalar series do not each reserve a large chunk.
 CHUNK_BYTES = 1 << 18
+
+
+class WriteFailed(Exception):
+    """A write to an output file that the operating system or HDF5 refused (no space, quota,
+    file size limit, read-only or failing disk). ``errno`` is the system's code (None when
+    HDF5 did not name one), ``reason`` its words."""
+
+    def __init__(self, errno: int | None, reason: str):
+        super().__init__(reason)
+        self.errno, self.reason = errno, reason
+
+    @property
+    def cause(self) -> str:
+        """``no space left on device``: what the system said, for a sentence."""
+        text = os.strerror(self.errno) if self.errno else self.reason
+        return text[:1].lower() + text[1:]
+
+
+def write_failure(err: BaseException) -> WriteFailed | None:
+    """The :class:`WriteFailed` that ``err`` is, or None when ``err`` is no I/O failure: an
+    OS error of the file itself (creating, renaming it) or an HDF5 error that names the
+    system's errno (``errno = 28``); an HDF5 error without one is a misuse, not the disk."""
+    if isinstance(err, WriteFailed):
+        return err
+    if not isinstance(err, (OSError, RuntimeError)):
+        return None
+    message = str(err)
+    code = getattr(err, "errno", None)
+    if code is None:
+        match = re.search(r"\berrno = (\d+)", message)
+        code = int(match.group(1)) if match else None
+    if code is None:
+        return None
+    match = re.search(r"error message = '([^']*)'", message)
+    reason = match.group(1) if match else (getattr(err, "strerror", None) or message)
+    return WriteFailed(code, " ".join(str(reason).split()))
 
 
 def _chunk_rows(shape: tuple, dtype) -> int:
@@ -111,7 +153,14 @@ class H5MDWriter:
         """``series``: the observables' (name, dtype, attrs) — attrs (unit, description,
         budget_sign) go on the series' group; ``event_logs``: the scene's EventLogs."""
         self.path = path
-        self.file = h5py.File(path, mode, libver="earliest", track_order=True)
+        self._open(path, mode, track_order=True)
+        try:
+            self._lay_out(scene, series, silo, n, hist_edges, speed_edges, event_logs)
+        except BaseException:
+            self.abandon()  # a new file that could not be laid out is removed by the caller
+            raise
+
+    def _lay_out(self, scene, series, silo, n, hist_edges, speed_edges, event_logs) -> None:
         f = self.file
         h5 = f.create_group("h5md")
         h5.attrs["version"] = np.array([1, 1], dtype=np.int32)
@@ -159,7 +208,7 @@ class H5MDWriter:
         """Open an existing output file to continue it (``granmd run --resume``)."""
         self = cls.__new__(cls)
         self.path = path
-        self.file = h5py.File(path, "r+", libver="earliest")
+        self._open(path, "r+")
         f = self.file
         self.frames = _Clocked.existing(f, {"position": layout.POSITION,
                                             "velocity": layout.VELOCITY})
@@ -167,6 +216,22 @@ class H5MDWriter:
                                                  for name in observables})
         self.event_logs = [(layout.event_log(log.name), log.value) for log in event_logs]
         return self
+
+    def _open(self, path: str, mode: str, **options) -> None:
+        """The file through a :class:`~granmd.io.guarded.GuardedFile` (see there why)."""
+        self.disk = GuardedFile(path, create=mode != "r+", exclusive=mode in ("w-", "x"))
+        try:
+            self.file = h5py.File(self.disk, "r+" if mode == "r+" else "w", libver="earliest",
+                                  **options)
+        except BaseException:
+            self.disk.close()
+            raise
+
+    def check(self) -> None:
+        """Raise WriteFailed once the system has refused a write to the file."""
+        err = self.disk.failure
+        if err is not None:
+            raise WriteFailed(err.errno, err.strerror or str(err))
 
     def sizes(self) -> dict[str, int]:
         """Rows of the frame series, the observable series and each event log."""
@@ -235,6 +300,19 @@ class H5MDWriter:
         self.file.flush()
 
     def close(self) -> None:
+        """Flush and close; WriteFailed when the system refused a write (then or before)."""
         if self.file.id.valid:
             self.file.flush()
             self.file.close()
+        self.disk.close()
+        self.check()
+
+    def abandon(self) -> None:
+        """Close the file after a refused write; nothing more reaches the disk (HDF5's last
+        writes went to the guarded file's memory), so it keeps what it held at the refusal."""
+        try:
+            if self.file.id.valid:
+                self.file.close()
+        except (OSError, RuntimeError):
+            pass
+        self.disk.close()
