@@ -144,6 +144,44 @@ def _set_attrs(obj, values: dict) -> None:
         attrs[k] = v
 
 
+def _lay_out_fixed(f, scene, silo, n, hist_edges, speed_edges, event_logs) -> None:
+    """What a new file holds besides its time series: the H5MD header, the box, the grain ids,
+    the parameters, the histograms, the summary groups and the (empty) event logs."""
+    h5 = f.create_group("h5md")
+    h5.attrs["version"] = np.array([1, 1], dtype=np.int32)
+    h5.create_group("author").attrs["name"] = "granmd"
+    creator = h5.create_group("creator")
+    creator.attrs["name"] = "granmd"
+    creator.attrs["version"] = __version__
+    part = f.create_group("particles/all")
+    box = part.create_group("box")
+    box.attrs["dimension"] = np.int32(2)
+    boundary = ["none", "none"] if silo else ["periodic", "periodic"]
+    box.attrs["boundary"] = np.array(boundary, dtype=h5py.string_dtype())
+    box.create_dataset("edges", data=np.array([scene.system.lx, scene.system.ly]))
+    f.create_dataset(layout.ID, data=np.arange(n, dtype=np.int64))  # time-independent: frames
+    # always list the grains in this order, whatever their order in the engine's memory
+    params = f.create_group(layout.PARAMETERS)
+    _set_attrs(params, scene.flat())
+    params.create_dataset("scene_toml", data=scene.to_toml(), dtype=h5py.string_dtype())
+    hist = f.create_group(layout.HISTOGRAMS)
+    for name in layout.HISTOGRAM_NAMES:
+        g = hist.create_group(name)
+        edges = speed_edges if name == "speed" else hist_edges
+        g.create_dataset("edges", data=edges)
+        g.create_dataset("counts", data=np.zeros(len(edges) - 1, dtype=np.int64))
+        _set_attrs(g, {"underflow": 0, "overflow": 0, "samples": 0})
+    f.create_group(layout.SUMMARY).attrs["status"] = "running"
+    f.create_group(layout.NEIGHBORS)
+    f.create_group(layout.COUNTERS)
+    f.create_group(layout.EVENTS)
+    for log in event_logs:
+        g = f.create_group(layout.event_log(log.name))
+        g.attrs["description"] = log.description
+        for name, dt in (("step", np.int64), ("particle", np.int64), (log.value, np.float64)):
+            g.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dt, chunks=(1024,))
+
+
 class H5MDWriter:
     """Create an output file for a scene and append to it as the run goes."""
 
@@ -162,45 +200,13 @@ class H5MDWriter:
 
     def _lay_out(self, scene, series, silo, n, hist_edges, speed_edges, event_logs) -> None:
         f = self.file
-        h5 = f.create_group("h5md")
-        h5.attrs["version"] = np.array([1, 1], dtype=np.int32)
-        h5.create_group("author").attrs["name"] = "granmd"
-        creator = h5.create_group("creator")
-        creator.attrs["name"] = "granmd"
-        creator.attrs["version"] = __version__
-        part = f.create_group("particles/all")
-        box = part.create_group("box")
-        box.attrs["dimension"] = np.int32(2)
-        boundary = ["none", "none"] if silo else ["periodic", "periodic"]
-        box.attrs["boundary"] = np.array(boundary, dtype=h5py.string_dtype())
-        box.create_dataset("edges", data=np.array([scene.system.lx, scene.system.ly]))
-        f.create_dataset(layout.ID, data=np.arange(n, dtype=np.int64))  # time-independent: frames
-        # always list the grains in this order, whatever their order in the engine's memory
+        _lay_out_fixed(f, scene, silo, n, hist_edges, speed_edges, event_logs)
         self.frames = _Clocked(f, {"position": (layout.POSITION, (n, 2), np.float64),
                                    "velocity": (layout.VELOCITY, (n, 2), np.float64)})
         self.observables = _Clocked(f, {name: (layout.observable(name), (), dtype)
                                         for name, dtype, _ in series})
         for name, _, attrs in series:
             _set_attrs(f[layout.observable(name)], attrs)
-        params = f.create_group(layout.PARAMETERS)
-        _set_attrs(params, scene.flat())
-        params.create_dataset("scene_toml", data=scene.to_toml(), dtype=h5py.string_dtype())
-        hist = f.create_group(layout.HISTOGRAMS)
-        for name in layout.HISTOGRAM_NAMES:
-            g = hist.create_group(name)
-            edges = speed_edges if name == "speed" else hist_edges
-            g.create_dataset("edges", data=edges)
-            g.create_dataset("counts", data=np.zeros(len(edges) - 1, dtype=np.int64))
-            _set_attrs(g, {"underflow": 0, "overflow": 0, "samples": 0})
-        f.create_group(layout.SUMMARY).attrs["status"] = "running"
-        f.create_group(layout.NEIGHBORS)
-        f.create_group(layout.COUNTERS)
-        f.create_group(layout.EVENTS)
-        for log in event_logs:
-            g = f.create_group(layout.event_log(log.name))
-            g.attrs["description"] = log.description
-            for name, dt in (("step", np.int64), ("particle", np.int64), (log.value, np.float64)):
-                g.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dt, chunks=(1024,))
         self.event_logs = [(layout.event_log(log.name), log.value) for log in event_logs]
 
     @classmethod

@@ -138,3 +138,18 @@ def compile_notice(quiet: bool, tty: bool, echo, log) -> Notice:
         return Notice(tty=True, log=log)
     return Notice(say=echo)
 
+
+def opening_lines(scene, sim, resuming, path: str) -> tuple[list[str], list[str]]:
+    """The lines a run starts with: those shown unless quiet (what γ means, how the initial
+    state was made) and those also logged under quiet (what --resume found and does)."""
+    from granmd.restitution import describe
+
+    shown = [describe(scene)]
+    if sim.initial.note and not resuming.active:
+        shown.append(f"initial state: {sim.initial.note}")
+    said = [resuming.note] if resuming.note else []
+    if resuming.active:
+        said.append(f"resuming {path} from its checkpoint at step {resuming.checkpoint.step} "
+                    f"(t = {sim.time:.6g}); rows written after it are discarded")
+    return shown, said
+

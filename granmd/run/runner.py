@@ -29,31 +29,20 @@ same file as one that was never interrupted (``granmd.io.checkpoint``).
 
 from __future__ import annotations
 
-import errno
-import os
 import time
 
 from granmd.engine import Status
-from granmd.errors import OutputError, RunFault
-from granmd.io import checkpoint
+from granmd.errors import RunFault
 from granmd.io.writer import WriteFailed
+from granmd.run.failure import room_to_resume, write_failed
 from granmd.run.lock import OutputLock
 from granmd.run.output import RunOutput, check_output_path
-from granmd.run.progress import Reporter, compile_notice
+from granmd.run.progress import Reporter, compile_notice, opening_lines
 from granmd.run.result import RunResult, ending, pause
 from granmd.run.resume import Resumption, already_complete
 from granmd.run.schedule import Schedule
 from granmd.run.signals import StopSignals
 from granmd.simulation import Simulation, steps_per_second_guess
-
-#: What to do about a refused write, by errno, before running again.
-REMEDY = {errno.ENOSPC: "free space", errno.EDQUOT: "free space or raise the quota",
-          errno.EFBIG: "raise the file size limit (or write elsewhere)",
-          errno.EROFS: "make the file system writable"}
-#: Bytes ``--resume`` wants free (and below the file size limit) before it touches the file:
-#: with less it would fail at its first flush, so it refuses with the file untouched.
-RESUME_ROOM = 1 << 20
-
 
 class Run:
     """One ``granmd run``: owns the lock, the simulation, the output file and the checkpoints.
@@ -62,7 +51,6 @@ class Run:
     run, a complete one is left alone). ``max_wall`` (seconds; None: ``run.max_wall``) counts
     from ``started`` (a ``time.monotonic()`` reading; None: now). ``resume_hint`` is the command
     that continues the run, for the message after a pause. ``log`` receives every line too.
-
     Constructing it does step 1 above (refusals); :meth:`execute` does steps 2 to 4."""
 
     def __init__(self, scene, force: bool = False, quiet: bool = False, tty: bool = False,
@@ -118,66 +106,17 @@ class Run:
                 self.output.close()
                 return result
             except WriteFailed as err:
-                raise self._write_failed(err) from None
+                step = self.sim.step if self.sim is not None else 0
+                raise write_failed(err, self.path, step, self.output,
+                                   self.sim.kernel if self.sim is not None else None) from None
         finally:
             self.output.release()
             self.lock.release()
 
-    def _write_failed(self, err: WriteFailed) -> OutputError:
-        """The one line for a write the system refused, once the appender is stopped and the
-        file closed without writing more; it names the checkpoint the file holds now."""
-        step = self.sim.step if self.sim is not None else 0
-        published = self.output.published
-        self.output.abandon()
-        where = f"{err.cause} writing {self.path} at step {step}"
-        remedy = REMEDY.get(err.errno, "fix the cause")
-        if not published:
-            return OutputError(f"{where}, before its first checkpoint: nothing was kept "
-                               f"({self.path}.new removed); {remedy} and run again")
-        return OutputError(f"{where}; {self._kept()}; {remedy} and run with --resume")
-
-    def _kept(self) -> str:
-        """What the closed file holds: its checkpoint read back as ``--resume`` reads it."""
-        try:
-            import h5py
-
-            with h5py.File(self.path, "r") as f:
-                ck = checkpoint.read(f, self.sim.kernel)
-        except Exception as err:  # the line must come out whatever the file became
-            return f"its checkpoint cannot be read back ({' '.join(str(err).split())[:200]})"
-        if ck is None:
-            return "it holds no whole checkpoint"
-        return f"the last checkpoint (step {ck.step}) is intact"
-
-    def _room_to_resume(self) -> None:
-        """Refuse ``--resume`` before touching the file when its file system is (nearly) full
-        or the file is at the file size limit: the first flush would fail."""
-        step = self.resuming.checkpoint.step
-        tail = (f"the last checkpoint (step {step}) is untouched; {{remedy}} and run with "
-                f"--resume")
-        try:
-            st = os.statvfs(os.path.dirname(os.path.abspath(self.path)))
-            free = st.f_bavail * st.f_frsize
-        except (OSError, AttributeError):
-            free = None
-        if free is not None and free < RESUME_ROOM:
-            raise OutputError(f"no space left on device for {self.path} ({free} bytes free); "
-                              + tail.format(remedy=REMEDY[errno.ENOSPC]))
-        try:
-            import resource
-
-            limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
-            size = os.path.getsize(self.path)
-        except (ImportError, OSError, ValueError):
-            return
-        if limit != resource.RLIM_INFINITY and size + RESUME_ROOM > limit:
-            raise OutputError(f"file too large: {self.path} ({size} bytes) is at the file size "
-                              f"limit ({limit} bytes); " + tail.format(remedy=REMEDY[errno.EFBIG]))
-
     def _execute(self) -> RunResult:
         t_wall = time.monotonic()
         if self.resuming.active:
-            self._room_to_resume()
+            room_to_resume(self.path, self.resuming.checkpoint.step)
         self._announce()
         self._start_or_restore()
         reporter = Reporter(self.scene.run.steps, self.quiet, self.tty, self.status_every,
@@ -191,19 +130,12 @@ class Run:
         return self._finish(status, stop, time.monotonic() - t_wall)
 
     def _announce(self) -> None:
-        sim, resuming = self.sim, self.resuming
+        shown, said = opening_lines(self.scene, self.sim, self.resuming, self.path)
         if not self.quiet:
-            from granmd.restitution import describe
-
-            self.echo(describe(self.scene))
-            if sim.initial.note and not resuming.active:
-                self.echo(f"initial state: {sim.initial.note}")
-        if resuming.note:
-            self._say(resuming.note)
-        if resuming.active:
-            self._say(f"resuming {self.path} from its checkpoint at step "
-                      f"{resuming.checkpoint.step} (t = {sim.time:.6g}); rows written after it "
-                      f"are discarded")
+            for line in shown:
+                self.echo(line)
+        for line in said:
+            self._say(line)
 
     # -- 2. step 0 and a new file, or the checkpoint's state and the file cut back to it ---------
     def _start_or_restore(self) -> None:
