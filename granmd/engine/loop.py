@@ -35,6 +35,15 @@ from granmd.engine.status import (END, EVENTS_FULL, FAULT_KE_JUMP, FAULT_REFEED,
 from granmd.jit import jit
 
 
+@jit
+def copy_positions(x, out):
+    """out = x, as a loop (a slice assignment compiles a shape-mismatch error message: seconds
+    of the first compile)."""
+    for i in range(x.shape[0]):
+        out[i, 0] = x[i, 0]
+        out[i, 1] = x[i, 1]
+
+
 def make_relist(build_list, sort_and_build, slots, width: int, parallel: bool, sort: bool):
     """Return ``(relist, lay_out)``: build the list (sorting first where the scene sorts) and lay
     it out as the pair array; both return the Lists, with arrays widened where they outgrew."""
@@ -89,7 +98,7 @@ def make_loop(hooks, slots, parts, parallel: bool, sort: bool):
     def init(grains, lists, scratch, books, records):
         prm, icnt, facc = books.prm, books.icnt, books.facc
         lists = relist(grains, lists, prm, icnt)
-        grains.xb[:] = grains.x
+        copy_positions(grains.x, grains.xb)
         compute_forces(grains, lists, scratch, prm, icnt)
         second_half(grains, scratch, prm, 0.0)  # v unchanged; fills the grains' dt limits
         lim = reduce_forces(scratch, prm, icnt)
@@ -147,7 +156,7 @@ def make_loop(hooks, slots, parts, parallel: bool, sort: bool):
                 rebuild = False
             if rebuild:
                 lists = relist(grains, lists, prm, icnt)
-                grains.xb[:] = x
+                copy_positions(x, grains.xb)
                 icnt[C_SINCE] = 0
             # 5-6. forces at x(n+1), v(n+1/2); second half kick
             compute_forces(grains, lists, scratch, prm, icnt)

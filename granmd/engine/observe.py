@@ -125,16 +125,12 @@ def make_observers(hooks, slots, extra: tuple, sort: bool):
         k = icnt[C_FRAMES]
         fstep[k] = icnt[C_STEP]
         ftime[k] = time_now(icnt, facc)
-        if sort:
-            for i in range(x.shape[0]):
-                g = ids[i]
-                fx[k, g, 0] = x[i, 0]
-                fx[k, g, 1] = x[i, 1]
-                fv[k, g, 0] = v[i, 0]
-                fv[k, g, 1] = v[i, 1]
-        else:
-            fx[k, :, :] = x
-            fv[k, :, :] = v
+        for i in range(x.shape[0]):  # a loop, not fx[k] = x: a slice assignment compiles a
+            g = ids[i] if sort else i  # shape-mismatch error message (3 s of the first compile)
+            fx[k, g, 0] = x[i, 0]
+            fx[k, g, 1] = x[i, 1]
+            fv[k, g, 0] = v[i, 0]
+            fv[k, g, 1] = v[i, 1]
         icnt[C_FRAMES] = k + 1
 
     @jit
