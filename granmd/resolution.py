@@ -70,12 +70,13 @@ BRACKET = (1e-3, 1.0 - 1e-12)
 def closest_approach(energy: float, rc: float) -> float:
     """r_min of a head-on pair with ``energy`` in its centre-of-mass frame: U_sf(r_min) = energy.
 
-    Bisection on a fixed bracket: bounded work for any energy; an energy too small to tell from
-    rounding at the bracket's outer end turns there, one beyond its inner end at the inner end."""
+    Bisection on a fixed bracket, U_sf decreasing on it, to 1e-14 (absolute and relative, as a
+    root finder's tolerance would be): bounded work for any energy (at most ~60 halvings); an
+    energy too small to tell from rounding at the bracket's outer end turns there, one beyond
+    its inner end at the inner end. Written out rather than scipy's brentq: importing
+    scipy.optimize costs ~0.1 s at every start, and this runs at every start."""
     if energy <= 0.0:
         return rc
-    from scipy.optimize import brentq  # imported here: 0.3 s, not needed by most commands
-
     lo, hi = BRACKET[0], rc * BRACKET[1]
 
     def excess(r):
@@ -85,7 +86,13 @@ def closest_approach(energy: float, rc: float) -> float:
         return hi
     if excess(lo) <= 0.0:
         return lo
-    return brentq(excess, lo, hi, xtol=1e-14, rtol=1e-14)
+    while hi - lo > 1e-14 + 1e-14 * hi:
+        mid = 0.5 * (lo + hi)
+        if excess(mid) > 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
 
 
 def collision_omega(energy: float, rc: float) -> tuple[float, float]:
