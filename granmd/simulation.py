@@ -67,12 +67,8 @@ class Simulation:
         self.notice = notice if notice is not None else Notice()
         self.compiled: bool | None = None
         self.compile_seconds = 0.0
-        threads = scene.run.threads if threads is None else threads
-        if threads == 0:
-            threads = numba.config.NUMBA_NUM_THREADS
-        self.threads = threads
-        if parallel is None:
-            parallel = threads > 1 and scene.system.n_particles >= PARALLEL_FROM
+        self.threads, parallel = kernel_choice(scene, threads, parallel)
+        threads = self.threads
         self.kernel = engine.kernel_for(scene, parallel=parallel)
         if parallel and threads > 1:
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
@@ -364,6 +360,22 @@ class Simulation:
     def memory_bytes(self) -> int:
         groups = (self.grains, self.lists, self.scratch, self.books, self.records)
         return int(sum(a.nbytes for g in groups for a in g))
+
+
+def kernel_choice(scene, threads: int | None = None, parallel: bool | None = None):
+    """(threads, parallel) a Simulation of ``scene`` uses: ``run.threads`` (0: all cores), and
+    the parallel kernel with more than one thread from PARALLEL_FROM grains on."""
+    threads = scene.run.threads if threads is None else threads
+    if threads == 0:
+        threads = numba.config.NUMBA_NUM_THREADS
+    if parallel is None:
+        parallel = threads > 1 and scene.system.n_particles >= PARALLEL_FROM
+    return threads, parallel
+
+
+def kernel_key(scene):
+    """The structure of the kernel a Simulation of ``scene`` compiles (its cache key)."""
+    return engine.structure_of(scene, kernel_choice(scene)[1])
 
 
 def steps_per_second_guess(n: int) -> float:

@@ -166,6 +166,13 @@ def test_local_cluster_of_two_workers_runs_every_point(local_sweep):
     assert [o.name for o in report.outcomes] == NAMES
     assert all(o.action == "ran" and o.status == "complete" and o.ok for o in report.outcomes)
     assert report.exit_code == 0
+    # One kind of scene (the grid varies numbers only): compiled, or found cached, once, here,
+    # before the points fan out.
+    first = lines.index("compiling the kernels of the sweep's kinds of scene first (the workers "
+                        "load them from the cache):")
+    kinds = [ln for ln in lines[first + 1:] if ln.startswith("  the step kernel")]
+    assert len(kinds) == 1 and "(lj, damping, gravity, walls, refeed; closed box, serial)" in kinds[0]
+    assert lines[first + 2].startswith("sweep ")
     # Each point ran in a worker process, not in the client.
     assert all(not o.worker.endswith(f":{os.getpid()}") for o in report.outcomes)
     assert sorted(_stamps(out)) == sorted(f"{n}.h5" for n in NAMES)

@@ -113,6 +113,18 @@ class _Cluster:
             self.cluster.close()
 
 
+def _compile_first(tasks: list[PointTask], echo, remote: bool) -> None:
+    """Compile each kind of scene among the points once, here, before they fan out: the workers
+    of this machine then load the kernels from numba's disk cache instead of compiling the same
+    one side by side."""
+    from granmd.run.compile import compile_kinds
+
+    where = ("(workers elsewhere use their own cache unless it is shared)" if remote else
+             "(the workers load them from the cache)")
+    echo(f"compiling the kernels of the sweep's kinds of scene first {where}:")
+    compile_kinds([t.scene for t in tasks], echo=lambda line: echo("  " + line))
+
+
 def _progress_line(done: int, total: int, outcome: PointOutcome, elapsed: float) -> str:
     what = outcome.action + (f" ({outcome.status})" if outcome.status else "")
     detail = ""
@@ -184,8 +196,9 @@ def run_sweep(spec, out_dir: Path, scheduler: str | None = None, workers: int | 
     outcomes_by_name: dict[str, PointOutcome] = {}
     if valid:
         n = min(workers or cores(), len(valid))
-        cluster = _Cluster(scheduler, n)
+        cluster = _Cluster(scheduler, n)  # first: a scheduler that does not answer fails at once
         try:
+            _compile_first(valid, echo, remote=scheduler is not None)
             echo(f"sweep {spec.path}: {total} point(s), {len(valid)} to run or check, into "
                  f"{out_dir}/ on {cluster.where}")
             outcomes_by_name = _submit_all(cluster, valid, echo, len(invalid), total, t0)
