@@ -117,6 +117,11 @@ def make_fire(kernel):
                 most = h
         return most
 
+    @jit(inline="always")
+    def forces(grains, lists, scratch, prm, icnt):
+        compute_forces(grains.x, grains.v, grains.f, grains.fd, lists.pairs, lists.links,
+                       lists.terms, scratch.pe, scratch.dtl, scratch.ncl, prm, icnt)
+
     @jit
     def fire(grains, lists, scratch, prm, icnt, dt, dt_max, f_tol, max_iter):
         x, v, f, xb = grains.x, grains.v, grains.f, grains.xb
@@ -125,7 +130,7 @@ def make_fire(kernel):
         ly = prm[P_LY]
         half_skin2 = prm[P_HS2]
         lists = relist(grains, lists, prm, icnt)
-        compute_forces(grains, lists, scratch, prm, icnt)
+        forces(grains, lists, scratch, prm, icnt)
         fmax = largest_force(f)
         fmax0 = fmax
         u0 = np.sum(scratch.pe)
@@ -159,7 +164,7 @@ def make_fire(kernel):
                 moved = max(moved, ddx * ddx + ddy * ddy)
             if moved > half_skin2:
                 lists = relist(grains, lists, prm, icnt)
-            compute_forces(grains, lists, scratch, prm, icnt)
+            forces(grains, lists, scratch, prm, icnt)
             for i in range(n):
                 v[i, 0] += 0.5 * dt * f[i, 0]
                 v[i, 1] += 0.5 * dt * f[i, 1]

@@ -179,7 +179,9 @@ class Simulation:
                            self.lists.nnb)
         self.grains.xb[:] = self.x
         self.lists = k.lay_out(self.lists._replace(nbr=nbr), self.books.icnt)
-        k.compute_forces(self.grains, self.lists, self.scratch, prm, self.books.icnt)
+        g, li, s = self.grains, self.lists, self.scratch
+        k.compute_forces(g.x, g.v, g.f, g.fd, li.pairs, li.links, li.terms, s.pe, s.dtl, s.ncl,
+                         prm, self.books.icnt)
         return self.grains.f.copy(), float(self.scratch.pe.sum()), self.grains.fd.copy()
 
     def _take(self, counter: str, buffer: np.ndarray) -> np.ndarray:

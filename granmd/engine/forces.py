@@ -29,9 +29,13 @@ def terms_width(hooks) -> int:
 
 def make_forces(hooks, displacement, slots, parallel: bool):
     """Return ``(compute_forces, reduce_forces)``:
-    ``compute_forces(grains, lists, scratch, prm, icnt)`` fills f, fd, pe, dtl, ncl;
-    ``reduce_forces(scratch, prm, icnt) -> dt limit`` reduces them in a fixed order (the
-    filtered pairs go to the counter the filtering effect names)."""
+    ``compute_forces(x, v, f, fd, pairs, links, terms, pe, dtl, ncl, prm, icnt)`` fills f, fd,
+    pe, dtl, ncl; ``reduce_forces(dtl, ncl, prm, icnt) -> dt limit`` reduces them in a fixed
+    order (the filtered pairs go to the counter the filtering effect names).
+
+    The calls of every step take their arrays one by one, not the state groups: a function that
+    receives a group takes and drops a reference to each of its arrays at every call, used or
+    not (150–300 more instructions a call; 4 % per step at N = 64, ``scripts/bench_ab.py``)."""
     store_grain, pair_term_at = _make_grain_and_pair(hooks, displacement)
     loop = _make_parallel if parallel else _make_serial
     return loop(hooks, slots, store_grain, pair_term_at), _make_reduce(hooks, slots)
@@ -113,10 +117,7 @@ def _make_parallel(hooks, slots, store_grain, pair_term_at):
     T_FILT = 5 + HAS_PAIR_DT
 
     @jit(parallel=True)
-    def forces_parallel(grains, lists, scratch, prm, icnt):
-        x, v, f, fd = grains.x, grains.v, grains.f, grains.fd
-        pairs, links, terms = lists.pairs, lists.links, lists.terms
-        pe, dtl, ncl = scratch.pe, scratch.dtl, scratch.ncl
+    def forces_parallel(x, v, f, fd, pairs, links, terms, pe, dtl, ncl, prm, icnt):
         n = x.shape[0]
         npairs = icnt[C_PAIRS]
         lx = prm[P_LX]
@@ -180,10 +181,7 @@ def _make_serial(hooks, slots, store_grain, pair_term_at):
     C_PAIRS = slots.counter["pairs"]
 
     @jit
-    def forces_serial(grains, lists, scratch, prm, icnt):
-        x, v, f, fd = grains.x, grains.v, grains.f, grains.fd
-        pairs = lists.pairs
-        pe, dtl, ncl = scratch.pe, scratch.dtl, scratch.ncl
+    def forces_serial(x, v, f, fd, pairs, links, terms, pe, dtl, ncl, prm, icnt):
         n = x.shape[0]
         npairs = icnt[C_PAIRS]
         lx = prm[P_LX]
@@ -237,9 +235,8 @@ def _make_reduce(hooks, slots):
     C_FILTERED = hooks.filtered_counter
 
     @jit
-    def reduce_forces(scratch, prm, icnt):
+    def reduce_forces(dtl, ncl, prm, icnt):
         """Serial reductions (fixed order, independent of threads): dt limit, filtered pairs."""
-        dtl, ncl = scratch.dtl, scratch.ncl
         n = dtl.shape[0]
         lim = np.inf
         if HAS_DT_LIMIT:

@@ -22,7 +22,9 @@ from granmd.jit import jit
 
 
 def make_passes(hooks, displacement, wrap, slots, parallel: bool):
-    """Return ``(first_half, second_half)`` (see the module docstring)."""
+    """Return ``first_half(x, v, f, fd, xb, d2, wd, flag, prm, dt) -> (largest squared
+    displacement, bad grain, its fault, dissipated work)`` and ``second_half(v, f, fd, wd, dtl,
+    prm, dt) -> dissipated work`` (the arrays one by one, as in ``forces.make_forces``)."""
     wall, particle_dt_limit = hooks.wall, hooks.particle_dt_limit
     HAS_DISSIPATION, HAS_WALLS = hooks.dissipative, hooks.has_walls
     HAS_PAIR_DT, HAS_PARTICLE_DT = hooks.has_pair_dt, hooks.has_particle_dt
@@ -85,9 +87,7 @@ def make_passes(hooks, displacement, wrap, slots, parallel: bool):
         return s
 
     @jit(parallel=True)
-    def first_half_parallel(grains, scratch, prm, dt):
-        x, v, f, fd, xb = grains.x, grains.v, grains.f, grains.fd, grains.xb
-        d2, wd, flag = scratch.d2, scratch.wd, scratch.flag
+    def first_half_parallel(x, v, f, fd, xb, d2, wd, flag, prm, dt):
         lx = prm[P_LX]
         ly = prm[P_LY]
         for i in prange(x.shape[0]):
@@ -108,9 +108,7 @@ def make_passes(hooks, displacement, wrap, slots, parallel: bool):
         return most, bad, kind, total(wd) if HAS_DISSIPATION else 0.0
 
     @jit
-    def first_half_serial(grains, scratch, prm, dt):
-        x, v, f, fd, xb = grains.x, grains.v, grains.f, grains.fd, grains.xb
-        flag = scratch.flag
+    def first_half_serial(x, v, f, fd, xb, d2, wd, flag, prm, dt):
         lx = prm[P_LX]
         ly = prm[P_LY]
         most = 0.0
@@ -134,17 +132,13 @@ def make_passes(hooks, displacement, wrap, slots, parallel: bool):
         return most, bad, kind, wsum
 
     @jit(parallel=True)
-    def second_half_parallel(grains, scratch, prm, dt):
-        v, f, fd = grains.v, grains.f, grains.fd
-        wd, dtl = scratch.wd, scratch.dtl
+    def second_half_parallel(v, f, fd, wd, dtl, prm, dt):
         for i in prange(v.shape[0]):
             wd[i] = half_kick_grain(i, v, f, fd, dtl, prm, 0.5 * dt)
         return total(wd) if HAS_DISSIPATION else 0.0
 
     @jit
-    def second_half_serial(grains, scratch, prm, dt):
-        v, f, fd = grains.v, grains.f, grains.fd
-        dtl = scratch.dtl
+    def second_half_serial(v, f, fd, wd, dtl, prm, dt):
         wsum = 0.0
         for i in range(v.shape[0]):
             wsum += half_kick_grain(i, v, f, fd, dtl, prm, 0.5 * dt)

@@ -99,9 +99,11 @@ def make_loop(hooks, slots, parts, parallel: bool, sort: bool):
         prm, icnt, facc = books.prm, books.icnt, books.facc
         lists = relist(grains, lists, prm, icnt)
         copy_positions(grains.x, grains.xb)
-        compute_forces(grains, lists, scratch, prm, icnt)
-        second_half(grains, scratch, prm, 0.0)  # v unchanged; fills the grains' dt limits
-        lim = reduce_forces(scratch, prm, icnt)
+        g, s = grains, scratch
+        compute_forces(g.x, g.v, g.f, g.fd, lists.pairs, lists.links, lists.terms, s.pe, s.dtl,
+                       s.ncl, prm, icnt)
+        second_half(g.v, g.f, g.fd, s.wd, s.dtl, prm, 0.0)  # v unchanged; fills the dt limits
+        lim = reduce_forces(s.dtl, s.ncl, prm, icnt)
         facc[A_DT] = min(prm[P_DT], lim)
         facc[A_LASTKE] = observe(grains, scratch, books, records)
         store_frame(grains, books, records)
@@ -109,9 +111,14 @@ def make_loop(hooks, slots, parts, parallel: bool, sort: bool):
 
     @jit(nogil=True)  # the runner's appender writes the previous chunk meanwhile
     def run_chunk(grains, lists, scratch, books, records, end_step):
-        x, v, ids = grains.x, grains.v, grains.ids
+        x, v, ids, f, fd, xb = grains.x, grains.v, grains.ids, grains.f, grains.fd, grains.xb
         prm, icnt, facc, rng, events = books.prm, books.icnt, books.facc, books.rng, books.events
-        flag = scratch.flag
+        pe, wd, dtl, d2, ncl, flag = (scratch.pe, scratch.wd, scratch.dtl, scratch.d2,
+                                      scratch.ncl, scratch.flag)
+        # the arrays as plain locals, read once per chunk (a read through a group in the loop
+        # takes and drops a reference at every step) and passed one by one to the step's calls
+        pairs, links, terms = lists.pairs, lists.links, lists.terms
+        frame_rows, obs_rows, event_rows = records.fx.shape[0], records.obs.shape[0], events.shape[0]
         n = x.shape[0]
         lx = prm[P_LX]
         ly = prm[P_LY]
@@ -120,15 +127,15 @@ def make_loop(hooks, slots, parts, parallel: bool, sort: bool):
         frame_every = int(prm[P_FRAME])
         dt0 = prm[P_DT]
         while icnt[C_STEP] < end_step:
-            if icnt[C_EVENTS] + n > events.shape[0]:
+            if icnt[C_EVENTS] + n > event_rows:
                 return EVENTS_FULL, lists
-            if icnt[C_FRAMES] >= records.fx.shape[0]:  # not drained since it filled
+            if icnt[C_FRAMES] >= frame_rows:  # not drained since it filled
                 return FRAMES_FULL, lists
-            if icnt[C_OBS] >= records.obs.shape[0]:
+            if icnt[C_OBS] >= obs_rows:
                 return OBS_FULL, lists
             dt = facc[A_DT]
             # 1-2. half kick, drift, boundary
-            most, bad, kind, wsum = first_half(grains, scratch, prm, dt)
+            most, bad, kind, wsum = first_half(x, v, f, fd, xb, d2, wd, flag, prm, dt)
             if HAS_DISSIPATION:
                 facc[A_DISS] += wsum
             if bad >= 0:
@@ -156,14 +163,15 @@ def make_loop(hooks, slots, parts, parallel: bool, sort: bool):
                 rebuild = False
             if rebuild:
                 lists = relist(grains, lists, prm, icnt)
-                copy_positions(x, grains.xb)
+                pairs, links, terms = lists.pairs, lists.links, lists.terms
+                copy_positions(x, xb)
                 icnt[C_SINCE] = 0
             # 5-6. forces at x(n+1), v(n+1/2); second half kick
-            compute_forces(grains, lists, scratch, prm, icnt)
-            wsum = second_half(grains, scratch, prm, dt)
+            compute_forces(x, v, f, fd, pairs, links, terms, pe, dtl, ncl, prm, icnt)
+            wsum = second_half(v, f, fd, wd, dtl, prm, dt)
             if HAS_DISSIPATION:
                 facc[A_DISS] += wsum
-            lim = reduce_forces(scratch, prm, icnt)
+            lim = reduce_forces(dtl, ncl, prm, icnt)
             # 7. end-of-step hooks; events name grains by their original index
             step = icnt[C_STEP] + 1
             if HAS_END:
@@ -196,11 +204,11 @@ def make_loop(hooks, slots, parts, parallel: bool, sort: bool):
                 ke = observe(grains, scratch, books, records)
                 if ke / n <= prm[P_STOP]:
                     status = STOP_TEMPERATURE
-                elif icnt[C_OBS] == records.obs.shape[0]:
+                elif icnt[C_OBS] == obs_rows:
                     status = OBS_FULL
             if do_frame:
                 store_frame(grains, books, records)
-                if status < 0 and icnt[C_FRAMES] == records.fx.shape[0]:
+                if status < 0 and icnt[C_FRAMES] == frame_rows:
                     status = FRAMES_FULL
             if status >= 0:
                 return status, lists
