@@ -468,6 +468,7 @@ def readonly_dir(tmp_path):
         subprocess.run(["umount", str(d)], check=True)
 
 
+#: Every command that writes results, with its target in the directory ``ro``.
 READONLY_TARGETS = {
     "analyze --csv into it": lambda src, ro: ["analyze", src, "--csv", str(ro / "csv")],
     "analyze --csv it": lambda src, ro: ["analyze", src, "--csv", str(ro)],
@@ -501,15 +502,8 @@ def full_dir(tmp_path):
         subprocess.run(["umount", str(d)], check=True)
 
 
-FULL_TARGETS = {
-    "analyze --csv into it": lambda src, d: ["analyze", src, "--csv", str(d / "csv")],
-    "analyze --csv it": lambda src, d: ["analyze", src, "--csv", str(d)],
-    "analyze --plots into it": lambda src, d: ["analyze", src, "--plots", str(d / "p")],
-    "export gsd": lambda src, d: ["export", src, str(d / "x.gsd")],
-    "export mdanalysis": lambda src, d: ["export", src, str(d / "x.h5md"), "--mdanalysis"],
-    "render gif": lambda src, d: ["render", src, str(d / "x.gif"), "--no-progress"],
-    "render dashboard": lambda src, d: ["render", src, str(d / "x.png"), "--dashboard"],
-}
+#: The same result commands, into a full file system.
+FULL_TARGETS = READONLY_TARGETS
 
 
 @pytest.mark.parametrize("target", FULL_TARGETS.values(), ids=FULL_TARGETS.keys())
