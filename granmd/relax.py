@@ -84,7 +84,7 @@ def conservative_scene(scene):
     """The scene with every force but the pair potential switched off by its number (γ = 0,
     g = 0, close_distance = 0: the close cutoff filters nothing)."""
     return scene.model_copy(update={
-        "dynamics": scene.dynamics.model_copy(update={"damping": 0.0}),
+        "dynamics": scene.dynamics.model_copy(update={"damping": 0.0, "restitution": 0.0}),
         "silo": scene.silo.model_copy(update={"gravity": 0.0}),
         "safeguards": scene.safeguards.model_copy(update={"close_distance": 0.0})})
 

@@ -110,7 +110,17 @@ def cross_check(scene: Scene, where: str) -> None:
                 f"the densest start lattice of {s.n_particles} grains in {s.lx:g} × {s.ly:g} has "
                 f"spacing {spacing:.4g} < r_c = {scene.cutoff:.4g}; enlarge system.lx/system.ly "
                 f"or lower system.n_particles")
-    gdt = d.damping * d.dt
+    if d.restitution > 0.0:
+        default = Dynamics.model_fields["damping"].default
+        if d.damping != default:
+            raise ConfigError(
+                f"{where}: dynamics.restitution = {d.restitution:g} and dynamics.damping = "
+                f"{d.damping:g} both set: give one (restitution chooses the damping γ)")
+        if d.restitution_speed == 0.0 and s.initial_ke == 0.0:
+            raise ConfigError(
+                f"{where}: dynamics.restitution = {d.restitution:g} needs an impact speed: set "
+                f"dynamics.restitution_speed > 0 (system.initial_ke = 0 gives none)")
+    gdt = d.damping * d.dt if d.restitution == 0.0 else 0.0
     if gdt > MAX_GAMMA_DT:
         raise ConfigError(
             f"{where}: dynamics.damping·dynamics.dt = {gdt:g} exceeds the explicit damping's stability "

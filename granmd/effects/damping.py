@@ -3,6 +3,8 @@
 F_i = −γ((v_i − v_j)·r̂_ij) r̂_ij: a dashpot along the line of centres, dissipating the power
 γ((v_i − v_j)·r̂_ij)² per pair; the engine books the work it does in each half kick. Evaluated with x(n+1) and the half-step velocity v(n+1/2), the
 order of LAMMPS ``fix nve`` with ``pair_style dpd/ext/tstat`` at T = 0 (which is this force).
+γ is ``dynamics.damping``, or the one chosen for ``dynamics.restitution``
+(:func:`granmd.restitution.damping_gamma`).
 """
 
 import numpy as np
@@ -18,10 +20,12 @@ class PairDamping(Effect):
 
     @staticmethod
     def enabled(scene):
-        return scene.dynamics.damping > 0.0
+        return scene.dynamics.damping > 0.0 or scene.dynamics.restitution > 0.0
 
     def parameter_values(self, scene):
-        return {"gamma": scene.dynamics.damping}
+        from granmd.restitution import damping_gamma
+
+        return {"gamma": damping_gamma(scene)}
 
     def pair_term(self, s, scene):
         I_GAMMA = s.prm["gamma"]

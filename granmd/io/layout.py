@@ -35,6 +35,10 @@ write the same places. H5MD: https://www.nongnu.org/h5md/h5md.html (version 1.1)
         relax                          attrs (only with initial.relax): method = "FIRE",
                                        iterations, max_force, energy, initial_max_force,
                                        initial_energy, force_tolerance, max_iterations
+        restitution                    attrs (only with dynamics.restitution): restitution,
+                                       achieved, speed, relative_speed, gamma, dt,
+                                       table_speed_factor, table_speed, table_e,
+                                       reachable_min, reachable_max, method, pairs
         checkpoint                     the resumable state (see granmd.io.checkpoint)
 
 The energy identity stored in the budget terms, constant to integration accuracy:
@@ -60,6 +64,7 @@ COUNTERS = "/granmd/counters"
 EVENTS = "/granmd/events"
 CHECKPOINT = "/granmd/checkpoint"
 RELAX = "/granmd/relax"
+RESTITUTION = "/granmd/restitution"
 
 #: Scalar time series written for every scene.
 CORE_OBSERVABLES = ("temperature", "kinetic_energy", "potential_energy", "total_energy")

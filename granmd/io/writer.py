@@ -293,6 +293,10 @@ class H5MDWriter:
             _set_attrs(g, {"underflow": int(hist[a, 0]), "overflow": int(hist[a, -1]),
                            "samples": int(hist[a].sum())})
 
+    def write_restitution(self, record: dict) -> None:
+        """The γ chosen for ``dynamics.restitution`` (:meth:`granmd.restitution.Chosen.record`)."""
+        _set_attrs(self.file.require_group(layout.RESTITUTION), record)
+
     def write_relaxation(self, record: dict) -> None:
         """What ``initial.relax`` did (:meth:`granmd.relax.Relaxation.record`)."""
         _set_attrs(self.file.require_group(layout.RELAX), record)

@@ -86,6 +86,10 @@ class RunOutput:
         self.checkpoints = checkpoint.CheckpointWriter(self.writer.file, sim.kernel)
         if sim.initial.relaxation is not None:
             self.writer.write_relaxation(sim.initial.relaxation.record())
+        if self.scene.dynamics.restitution > 0.0:
+            from granmd.restitution import choose_gamma
+
+            self.writer.write_restitution(choose_gamma(self.scene).record())
         self.drain(sim)
 
     @_writes

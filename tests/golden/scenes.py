@@ -40,7 +40,8 @@ SCENE_TOML = "/parameters/scene_toml"
 #: Scene keys added since the reference, at their defaults: the stored scene TOML is digested
 #: without them when it holds them at that default (a new key at its default changes no
 #: trajectory; at another value it stays in, and the scene differs).
-ADDED_KEYS = {"initial.relax": False}
+ADDED_KEYS = {"initial.relax": False, "dynamics.restitution": 0.0,
+              "dynamics.restitution_speed": 0.0}
 ATTR_GROUPS = ("/granmd/summary", "/granmd/counters", "/granmd/neighbors")
 
 

@@ -51,8 +51,12 @@ class Plan:
     """
 
     def __init__(self, scene, horizon: float, dt_factors):
+        from granmd.restitution import fixed_damping
         from granmd.simulation import Simulation
 
+        # a restitution scene runs every setting with the γ chosen at its own dt: the same
+        # equations at every dt, so the study measures the step's error alone
+        scene = fixed_damping(scene)
         # the coarse steps of the ladder are measurements of what a step costs in accuracy: the
         # resolution check (granmd.resolution), which refuses such a step for a run, is off
         self.scene = scene.model_copy(update={
