@@ -220,7 +220,7 @@ def choose_gamma(scene) -> Chosen:
 
 def _search(scene) -> Chosen:
     from granmd.config import MAX_GAMMA_DT
-    from granmd.errors import ConfigError, GranmdError
+    from granmd.errors import ConfigError
 
     target, u, dt = scene.dynamics.restitution, impact_speed(scene), scene.dynamics.dt
     seen = []  # (γ, e) measured, to check e decreases with γ
@@ -229,10 +229,12 @@ def _search(scene) -> Chosen:
         e = kernel_restitution(scene, gamma, u)
         seen.append((gamma, e))
         ordered = sorted(seen)
-        if any(b[1] > a[1] + E_TOLERANCE for a, b in zip(ordered, ordered[1:])):
-            g = [f"e({a:.6g}) = {ea:.7f}" for a, ea in ordered]
-            raise GranmdError(f"dynamics.restitution: e does not decrease with γ here "
-                              f"({', '.join(g)}); choose dynamics.damping instead")
+        for a, b in zip(ordered, ordered[1:]):
+            if b[1] > a[1] + E_TOLERANCE:
+                raise ConfigError(
+                    f"dynamics.restitution = {target:g}: the scheme's e rises with γ at dt = "
+                    f"{dt:g} (e({a[0]:.6g}) = {a[1]:.7f} < e({b[0]:.6g}) = {b[1]:.7f}), so no "
+                    f"unique γ: a smaller dynamics.dt, or set dynamics.damping")
         return e
 
     g_max = MAX_GAMMA_DT / dt
