@@ -62,7 +62,8 @@ def _writes(method):
 
 
 class RunOutput:
-    """The writer, the checkpoint writer and the appender of one run's output file."""
+    """The writer, the checkpoint writer and the appender of one run's output file. (About 150
+    lines: every write of a run passes through its one guard against a refused write.)"""
 
     def __init__(self, scene):
         self.scene = scene
