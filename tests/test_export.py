@@ -76,7 +76,8 @@ def test_mdanalysis_export_layout(run_file, tmp_path):
 
 
 def test_mdanalysis_opens_the_export(run_file, tmp_path):
-    mda = pytest.importorskip("MDAnalysis")
+    mda = pytest.importorskip("MDAnalysis", reason="MDAnalysis not importable: "
+                              "pip install '.[clients]'")
     path, made = run_file
     out = tmp_path / "run.h5md"
     assert _cli("export", path, out, "--mdanalysis").exit_code == 0
@@ -89,7 +90,8 @@ def test_mdanalysis_opens_the_export(run_file, tmp_path):
 
 
 def test_freud_reads_the_gsd_box_as_2d(run_file, tmp_path):
-    freud = pytest.importorskip("freud")
+    freud = pytest.importorskip("freud", reason="freud not importable: "
+                                "pip install '.[clients]' (freud-analysis)")
     import gsd.hoomd
 
     path, made = run_file

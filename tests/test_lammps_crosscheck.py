@@ -1,7 +1,7 @@
 """LAMMPS reference of issue 9: LAMMPS-side properties now, the granmd cross-check once wired.
 
-Skips when the ``lammps`` module (``pip install "lammps[mpi]"``, the ``[bench]`` extra) cannot be
-imported. The scene tests need only numpy and scipy.
+Skips when the ``lammps`` module (``pip install "lammps[mpi]"``, in the ``[clients]`` and ``[bench]``
+extras) cannot be imported. The scene tests need only numpy and scipy.
 """
 
 import sys
@@ -13,7 +13,9 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
 import lammps_reference as ref  # noqa: E402
 
-needs_lammps = pytest.mark.skipif(not ref.lammps_available(), reason="lammps not importable")
+needs_lammps = pytest.mark.skipif(not ref.lammps_available(),
+                                  reason="lammps not importable: pip install '.[clients]' "
+                                         "(lammps[mpi], with its MPI library)")
 
 def granmd_runner(positions, velocities, box, periodic, cutoff_factor, gamma, dt, steps, skin,
                   neigh_every, seed, **_):
@@ -150,7 +152,6 @@ def test_crosscheck_machinery_against_lammps_itself():
         assert case["ok"], case
 
 
-@needs_lammps
 @needs_lammps
 def test_granmd_agrees_with_lammps():
     """Same start, 1000 steps, γ = 0 and 100, N = 64 and 1024: |Δx| ≤ 1e-8, |Δv| ≤ 1e-6 (round-off
