@@ -1,9 +1,11 @@
-"""Shared helpers for the tests: build scenes from overrides and run them to a file."""
+"""Shared helpers for the tests: build scenes from overrides and run them to a file; the CI
+guard (`ci_guard`: under GRANMD_CI=1 a skip is a failure)."""
 
 from __future__ import annotations
 
 import pytest
 
+from ci_guard import pytest_make_collect_report, pytest_runtest_makereport  # noqa: F401
 from granmd import config
 from rows import COLUMNS, wide  # noqa: F401  (re-exported for the tests)
 

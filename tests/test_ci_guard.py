@@ -1,0 +1,63 @@
+"""The CI guard of ``tests/ci_guard.py``: under GRANMD_CI=1 a skip fails with its reason, without
+it a skip stays a skip. Run in a pytest of its own on a small file of skips."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+TESTS = Path(__file__).resolve().parent
+
+SKIPS = '''
+import pytest
+
+@pytest.mark.skip(reason="a marker's reason")
+def test_marker():
+    pass
+
+def test_call():
+    pytest.skip("a call's reason")
+
+def test_import():
+    pytest.importorskip("granmd_no_such_module", reason="an import's reason")
+
+@pytest.mark.xfail(reason="expected", strict=True)
+def test_expected_failure():
+    assert False
+
+def test_runs():
+    pass
+'''
+
+
+def _pytest(tmp_path, ci: str | None) -> subprocess.CompletedProcess:
+    (tmp_path / "test_skips.py").write_text(SKIPS)
+    env = {k: v for k, v in os.environ.items() if k != "GRANMD_CI"}
+    if ci is not None:
+        env["GRANMD_CI"] = ci
+    env["PYTHONPATH"] = os.pathsep.join([str(TESTS), env.get("PYTHONPATH", "")])
+    return subprocess.run([sys.executable, "-m", "pytest", "-p", "ci_guard", "-p",
+                           "no:cacheprovider", "-rA", "-c", os.devnull, str(tmp_path)],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+
+
+def test_under_granmd_ci_a_skip_fails_naming_its_reason(tmp_path):
+    r = _pytest(tmp_path, "1")
+    assert r.returncode == 1, r.stdout
+    last = r.stdout.strip().splitlines()[-1]
+    assert "2 failed" in last and "1 error" in last and "1 passed" in last, last  # marker: setup
+    assert "1 xfailed" in last and "skipped" not in last, last
+    for reason in ("a marker's reason", "a call's reason", "an import's reason"):
+        assert f"skipped under GRANMD_CI=1, where every test must run: Skipped: {reason}" \
+            in r.stdout, r.stdout
+
+
+def test_without_it_a_skip_stays_a_skip(tmp_path):
+    for ci in (None, "0"):
+        r = _pytest(tmp_path, ci)
+        assert r.returncode == 0, r.stdout
+        last = r.stdout.strip().splitlines()[-1]
+        assert "3 skipped" in last and "1 passed" in last and "1 xfailed" in last, last
+        assert "GRANMD_CI" not in r.stdout
