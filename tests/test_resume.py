@@ -133,9 +133,14 @@ def cli(cwd, *args, scene="scene.toml"):
 
 
 class Live:
-    """A ``granmd run`` in the background whose stdout lines can be waited for."""
+    """A ``granmd run`` in the background whose stdout lines can be waited for.
 
-    def __init__(self, cwd, *args, scene="scene.toml"):
+    ``stop_at``: the reader stops the process (SIGSTOP) the moment it reads a line starting so,
+    before the test even sees the line, so the run cannot end while the test acts on it (a
+    signal sent while it is stopped is handled when it goes on: :meth:`go_on`)."""
+
+    def __init__(self, cwd, *args, scene="scene.toml", stop_at: str | None = None):
+        self.stop_at = stop_at
         self.p = subprocess.Popen([sys.executable, "-m", "granmd", "run", scene,
                                    "--status-every", "0", *args], cwd=cwd,
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -147,6 +152,9 @@ class Live:
 
     def _pump(self):
         for line in self.p.stdout:
+            if self.stop_at is not None and line.startswith(self.stop_at):
+                self.p.send_signal(signal.SIGSTOP)
+                self.stop_at = None
             self.out.append(line)
             self.lines.put(line)
         self.lines.put(None)
@@ -159,6 +167,9 @@ class Live:
                 return False
             if line.startswith(prefix):
                 return True
+
+    def go_on(self):
+        self.p.send_signal(signal.SIGCONT)
 
     def finish(self):
         rc = self.p.wait(timeout=TIMEOUT)
@@ -225,18 +236,19 @@ def test_stale_lock_of_a_dead_process_is_taken_over(reference, work):
 
 
 def test_sigterm_checkpoints_exits_143_and_a_second_writer_is_refused(reference, work):
-    live = Live(work)
-    assert live.wait_for("step ")
+    # stopped at its first status line (step 1000 of 60 000): the second writer is tried and
+    # SIGTERM sent while the run is alive and mid-run, however long the try takes
+    live = Live(work, stop_at="step 1000/")
+    assert live.wait_for("step 1000/")
     before = (work / "out.h5").stat().st_size
     other = cli(work, "--force")  # another process; would overwrite the file: refused
     assert other.returncode == 2
     assert f"is being written by process {live.p.pid} on {socket.gethostname()}" in other.stderr
     assert (work / "out.h5").exists() and (work / "out.h5").stat().st_size >= before
     live.p.send_signal(signal.SIGTERM)
+    live.go_on()
     rc, out, err = live.finish()
-    if rc == 0:
-        pytest.skip("the run ended before SIGTERM reached it")
-    assert rc == 143
+    assert rc == 143, (rc, out, err)
     assert out.strip().splitlines()[-1].startswith("granmd: status=paused steps=")
     lines = [ln for ln in err.splitlines() if ln]
     assert len(lines) == 1 and "by SIGTERM, checkpoint written; continue with: " in lines[0]
@@ -253,13 +265,12 @@ def test_sigterm_checkpoints_exits_143_and_a_second_writer_is_refused(reference,
 
 
 def test_sigint_exits_130_and_a_second_sigint_stops_at_once(reference, work):
-    live = Live(work)
-    assert live.wait_for("step ")
+    live = Live(work, stop_at="step 1000/")  # mid-run when SIGINT comes (as SIGTERM's test)
+    assert live.wait_for("step 1000/")
     live.p.send_signal(signal.SIGINT)
+    live.go_on()
     rc, out, err = live.finish()
-    if rc == 0:
-        pytest.skip("the run ended before SIGINT reached it")
-    assert rc == 130
+    assert rc == 130, (rc, out, err)
     assert "by SIGINT, checkpoint written" in err
     live = Live(work, "--resume")
     assert live.wait_for("resuming ")
