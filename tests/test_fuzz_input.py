@@ -470,6 +470,9 @@ def readonly_dir(tmp_path):
 
 #: Every command that writes results, with its target in the directory ``ro``.
 READONLY_TARGETS = {
+    "run into it": lambda src, ro: ["run", str(Path(__file__).parent.parent / "configs" /
+                                               "default.toml"), "--set", "run.steps=10",
+                                    "-o", str(ro / "x.h5")],
     "analyze --csv into it": lambda src, ro: ["analyze", src, "--csv", str(ro / "csv")],
     "analyze --csv it": lambda src, ro: ["analyze", src, "--csv", str(ro)],
     "analyze --plots into it": lambda src, ro: ["analyze", src, "--plots", str(ro / "p")],

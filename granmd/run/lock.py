@@ -9,6 +9,9 @@ import socket
 
 from granmd.errors import GranmdError, OutputError
 
+#: errno of a file system that refuses to store: read-only, full, over quota, failing.
+WRITE_REFUSED = (errno.EROFS, errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EFBIG)
+
 
 def _pid_alive(pid: int) -> bool:
     try:
@@ -53,9 +56,10 @@ class OutputLock:
         for _ in range(20):
             try:
                 fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
-            except OSError as err:
-                raise GranmdError(f"cannot create the lock file {self.path}: "
-                                  f"{err.strerror}") from None
+            except OSError as err:  # a file system that refuses writes is exit 4, like a full disk
+                kind = OutputError if err.errno in WRITE_REFUSED else GranmdError
+                raise kind(f"cannot {'write' if kind is OutputError else 'create'} the lock file "
+                           f"{self.path}: {err.strerror}") from None
             holder = self._holder(fd)
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
