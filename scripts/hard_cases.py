@@ -184,10 +184,7 @@ def _timed_run(overrides, steps: int) -> dict:
     sim.start()  # compiles or loads the kernel; not timed
     tally = cases.Tally()
     t0 = time.perf_counter()
-    while sim.step < steps:
-        sim.advance(steps)
-        tally.add(sim.take_observables())
-        sim.take_frames()
+    sim.run_until(steps, lambda batch: tally.add(cases.wide(sim, batch.rows)))
     wall = time.perf_counter() - t0
     slowed = sim.counter("slowed_steps") if sc.dynamics.adaptive else 0
     return {"wall": wall, "time": sim.time, "slowed": slowed, "error": tally.budget_error}

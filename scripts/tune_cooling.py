@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from granmd import config
+from granmd.engine import Status
 from granmd.simulation import Simulation
 
 TARGET = 68.0
@@ -26,16 +27,13 @@ def time_to_tenth(gamma: float, seed: int) -> float:
                                   "output.steps_per_display=1000000", "output.observables_every=10"])
     sim = Simulation(sc, threads=1)
     sim.start()
-    while True:
-        status = sim.advance(2_000_000)
-        rows = sim.take_observables()
-        sim.take_frames()
-        if status == 4:  # STOP_TEMPERATURE
-            return float(rows[-1, 1])
-        if status == 0:
-            return math.inf
-        if status >= 10:
-            raise RuntimeError(f"fault at γ = {gamma}")
+    rows = []
+    status = sim.run_until(2_000_000, lambda batch: rows.append(batch.rows))
+    if status.is_fault:
+        raise RuntimeError(f"fault at γ = {gamma}: {status.description}")
+    if status != Status.STOP_TEMPERATURE:
+        return math.inf
+    return float(rows[-1][-1, sim.observable_columns.index("time")])
 
 
 def mean_time(gamma, seeds):
