@@ -7,7 +7,6 @@ order of LAMMPS ``fix nve`` with ``pair_style dpd/ext/tstat`` at T = 0 (which is
 (:func:`granmd.restitution.damping_gamma`).
 """
 
-import numpy as np
 from granmd.jit import jit
 
 from granmd.effects.base import Effect

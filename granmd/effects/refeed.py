@@ -8,7 +8,6 @@ it "as it would have with periodic boundaries". The energy the move adds,
 pair energy); ``exited`` counts the exits. The silo count drops by one per exit, as in the seed; its slope is the flow rate.
 """
 
-import numpy as np
 from granmd.jit import jit
 
 from granmd import rng as _rng

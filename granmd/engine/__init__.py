@@ -84,11 +84,11 @@ def build(structure: Structure, scene) -> Kernel:
     compute_forces, reduce_forces = forces.make_forces(h, displacement, slots, structure.parallel)
     first_half, second_half = integrate.make_passes(h, displacement, wrap, slots, structure.parallel)
     columns = observe.columns(effects, h.dissipative)
-    observe_row, store_frame, time_now, one_body = observe.make_observers(h, slots, columns, structure.sort)
+    observe_row, store_frame, one_body = observe.make_observers(h, slots, columns, structure.sort)
     init, run_chunk = loop.make_loop(h, slots, dict(
         relist=relist, compute_forces=compute_forces, reduce_forces=reduce_forces,
         first_half=first_half, second_half=second_half, observe=observe_row,
-        store_frame=store_frame, time_now=time_now), structure.parallel, structure.sort)
+        store_frame=store_frame), structure.parallel, structure.sort)
     return Kernel(structure=structure, effects=effects, slots=slots, columns=columns,
                   terms_width=width, init=init, run_chunk=run_chunk,
                   compute_forces=compute_forces, build_list=build_list, lay_out=lay_out,

@@ -73,7 +73,7 @@ def make_relist(build_list, sort_and_build, slots, width: int, parallel: bool, s
 
 def make_loop(hooks, slots, parts, parallel: bool, sort: bool):
     """Return ``(init, run_chunk)`` from the pieces the other factories made (``parts``: relist,
-    compute_forces, reduce_forces, first_half, second_half, observe, store_frame, time_now).
+    compute_forces, reduce_forces, first_half, second_half, observe, store_frame).
 
     ``init(grains, lists, scratch, books, records) -> lists``: the list, F(0), the step-0 row
     and frame. ``run_chunk(grains, lists, scratch, books, records, end_step) -> (status,

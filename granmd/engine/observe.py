@@ -53,10 +53,10 @@ def kinetic_energy(v):
 
 
 def make_observers(hooks, slots, extra: tuple, sort: bool):
-    """Return ``(observe, store_frame, time_now, one_body_potentials)``:
+    """Return ``(observe, store_frame, one_body_potentials)``:
     ``observe(grains, scratch, books, records) -> KE`` appends a row and fills the histograms;
     ``store_frame(grains, books, records)`` appends a frame, grains in their original order;
-    ``time_now(icnt, facc)`` is the simulated time at the current step."""
+    ``one_body_potentials(x, prm, out)`` each grain's one-body potential into ``out``."""
     external = hooks.external
     HAS_EXTERNAL = hooks.has_external
     P, C, A = slots.prm, slots.counter, slots.accumulator
@@ -139,4 +139,4 @@ def make_observers(hooks, slots, extra: tuple, sort: bool):
         for i in range(x.shape[0]):
             out[i] = external(x[i, 0], x[i, 1], prm)[2] if HAS_EXTERNAL else 0.0
 
-    return observe, store_frame, time_now, one_body_potentials
+    return observe, store_frame, one_body_potentials

@@ -41,9 +41,6 @@ from granmd.io import layout
 
 FORMAT = 1
 SLOTS = ("a", "b")
-#: Columns of ``sizes``: rows of the frame series, the observable series, then of each event
-#: log (in the scene's log order).
-SIZE_NAMES = ("frames", "observables", "events")
 #: Scene keys a resumed run may change: the output's name, the run's length (extend it) and
 #: the wall-clock controls. Every other key must equal the file's ``/parameters``.
 RUN_CONTROL_KEYS = ("output.path", "run.steps", "run.checkpoint_every", "run.checkpoint_wall",
@@ -230,4 +227,4 @@ def _same(stored, value) -> bool:
 
 
 __all__ = ["Checkpoint", "CheckpointWriter", "read", "differences", "run_control_changed",
-           "RUN_CONTROL_KEYS", "SIZE_NAMES"]
+           "RUN_CONTROL_KEYS"]

@@ -80,9 +80,6 @@ BUDGET_SIGNS = {
     "refeed_energy": -1.0,
 }
 
-#: Integer time series of silo scenes.
-SILO_OBSERVABLES = ("silo_count", "exited")
-
 HISTOGRAM_NAMES = ("vx", "vy", "speed")
 
 

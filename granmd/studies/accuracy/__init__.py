@@ -16,7 +16,7 @@ kernel is built by ``Simulation.start``; only ``advance`` is timed), nothing wri
 Errors, each against the reference unless stated:
 
 (a) energy, in a twin run with γ = 0 (no reference needed): the conserved budget
-    E_b(t) = E_kin + U + E_grav + W_diss + E_safeguard − E_kicks − E_refeed (``layout.BUDGET_SIGNS``)
+    E_b(t) = E_kin + U + E_grav + W_diss + E_safeguard − E_kicks − E_refeed (the effects' budget terms)
     gives the drift |slope·T|/E and the RMS fluctuation about the fitted line, std/E, with
     E = max(|E_b(0)|, max_t E_kin(t)); the order fit uses RMS(E_b(t) − E_b(0))/E.
 (b) position: RMS minimum-image distance to the reference positions at the horizon t_p. Two

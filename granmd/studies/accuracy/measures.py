@@ -27,11 +27,9 @@ def energy_errors(tr: Trajectory) -> dict:
     """Drift, fluctuation and RMS deviation of the energy budget, relative to E."""
     if not tr.ok or len(tr.obs) < 3:
         return {"energy_drift": math.inf, "energy_fluctuation": math.inf, "energy_rms": math.inf}
-    from granmd.io import layout
-
     o = tr.obs
     e = o[:, _COL["total_energy"]].copy()
-    for name, sign in layout.BUDGET_SIGNS.items():
+    for name, sign in tr.budget_signs.items():
         e += sign * o[:, _COL[name]]
     if len(tr.kick_steps):
         cum = np.concatenate([[0.0], np.cumsum(tr.kick_energy)])

@@ -46,6 +46,9 @@ class Trajectory:
     pairs: int = 0
     worst_missed: int = 0
     missed_samples: int = 0
+    #: The run's energy-budget terms and their signs, as its effects declare them (the kicks
+    #: replayed from Python are booked in ``kick_energy`` above, not here).
+    budget_signs: dict = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -148,7 +151,9 @@ def trajectory(plan: Plan, s: Setting, *, damping=None, initial=None, missed: bo
     if plan.kicks is not None:
         steps = kick_steps(len(plan.kicks[0]), plan.dt0, s.dt_factor * plan.dt0)
     events = _events(plan, s, steps, missed, samples)
-    tr = Trajectory(kick_steps=steps, kick_energy=np.zeros(len(steps)))
+    tr = Trajectory(kick_steps=steps, kick_energy=np.zeros(len(steps)),
+                    budget_signs={o.name: o.budget_sign for o in sim.observables()
+                                  if o.budget_sign is not None})
     rows = [sim.take_observables()]
     fresh = np.zeros_like(sim.nbr)
     nfresh = np.zeros(sim.n, np.int32)
