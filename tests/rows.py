@@ -1,17 +1,12 @@
-"""Observation rows in one fixed set of columns, for tests that index them by number."""
+"""Observation rows in one fixed set of columns, for tests that index them by number: the
+accuracy study's columns (a scene without an effect reads its columns as zero)."""
 
-import numpy as np
-
-#: Observation columns the tests index by number (a scene without an effect reads its columns
-#: as zero): the core columns, then every seed effect's observables.
-COLUMNS = ("step", "time", "temperature", "kinetic_energy", "potential_energy", "total_energy",
-           "gravitational_energy", "dissipated_work", "kick_energy", "safeguard_energy",
-           "refeed_energy", "silo_count", "exited")
+from granmd.studies.accuracy.runs import COLUMNS, study_rows
 
 
 def wide(sim, rows):
     """Observation rows of ``sim`` in the columns of :data:`COLUMNS`."""
-    out = np.zeros((len(rows), len(COLUMNS)))
-    for k, name in enumerate(sim.observable_columns):
-        out[:, COLUMNS.index(name)] = rows[:, k]
-    return out
+    return study_rows(rows, sim.observable_columns)
+
+
+__all__ = ["COLUMNS", "wide"]
