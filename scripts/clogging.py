@@ -3,6 +3,8 @@
     python scripts/clogging.py gaps [--docs docs/generated/clog_gaps.md]
     python scripts/clogging.py sweep DIR [--docs docs/generated/clogging_sweep.md]
                                          [--figure docs/img/clogging_avalanches.png]
+    python scripts/clogging.py silo [--docs docs/generated/clogging_silo.md]
+                                    [--figure docs/img/clogging_silo.png]
 
 ``gaps`` runs flowing silos (no clog expected; ``granmd run`` in a temporary directory) and
 tabulates the gaps between their exits; from them it chooses the clog time by the rule printed
@@ -15,6 +17,11 @@ and 5 ⟨d⟩ for 1000 τ without unclogging, and the seed's frictionless silo (
 point's clogging statistics (``granmd analyze``'s own analysis at the default clog time), the
 sweep's ⟨s⟩ table and its fit ⟨s⟩ = A(D_c − D)^(−γ) (DIR/clogging.json), and draws the
 avalanche-size distributions and ⟨s⟩(D).
+
+``silo`` runs configs/silo.toml as shipped and prints ``granmd analyze --clogging``'s clogging
+section of it verbatim; then the same scene at the small apertures where it clogs
+(``SEED_CLOGGING``), with unclogging, tabulated; the figure shows the exits against time and the
+gaps' survival with the clog time.
 """
 
 from __future__ import annotations
@@ -40,6 +47,13 @@ RARE = 1e-3
 #: A gap's exponential tail is fitted beyond this quantile of the gaps.
 TAIL_QUANTILE = 0.9
 CANDIDATES = (2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0)
+SILO = ROOT / "configs" / "silo.toml"
+#: configs/silo.toml made to clog: apertures (grain diameters) and the overrides of every run —
+#: 300 τ, blasts after 5 τ (the clog time) of 50 ε (the seed's γ = 100 damps the default 2 ε
+#: blast before it breaks an arch).
+SEED_CLOGGING = (1.6, 1.8, 2.0)
+SEED_UNCLOG = ("run.steps=300000", "silo.unclog=true", "silo.unclog_after=5.0",
+               "silo.unclog_energy=50.0")
 
 
 def _run(base: Path, out: Path, overrides: list[str]) -> None:
@@ -244,6 +258,96 @@ def chi2(table, power):
     return float(np.sum(((model - y) / w) ** 2) / max(d.size - 3, 1))
 
 
+def _section(text: str, title: str) -> str:
+    """The block of ``granmd analyze``'s text output that starts with ``title``."""
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith(title))
+    end = next((i for i in range(start + 1, len(lines))
+                if lines[i] and not lines[i].startswith(" ")), len(lines))
+    return "\n".join(lines[start:end])
+
+
+def silo(args) -> None:
+    from granmd.analysis.report import analyse_file
+
+    with tempfile.TemporaryDirectory() as tmp, Recorder(args.docs):
+        tmp = Path(tmp)
+        shipped = tmp / "silo.h5"
+        print("running configs/silo.toml …", file=sys.stderr)
+        _run(SILO, shipped, [])
+        done = subprocess.run([sys.executable, "-m", "granmd", "analyze", str(shipped),
+                               "--clogging"], capture_output=True, text=True, check=True)
+        print("`granmd run configs/silo.toml -o silo.h5` (as shipped: 64 grains, D = 5, "
+              "68 τ), then `granmd analyze silo.h5 --clogging`; its silo and clogging "
+              "sections:\n")
+        print("```")
+        print(_section(done.stdout, "silo"))
+        print(_section(done.stdout, "clogging"))
+        print("```\n")
+        runs = [("as shipped, D = 5", 5.0, shipped)]
+        for d in SEED_CLOGGING:
+            out = tmp / f"silo-{d:g}.h5"
+            print(f"running configs/silo.toml at D = {d:g} …", file=sys.stderr)
+            _run(SILO, out, [f"silo.aperture={d}", *SEED_UNCLOG])
+            runs.append((f"D = {d:g}, unclogging", d, out))
+        print("The same scene at smaller apertures, each `--set silo.aperture=D "
+              + " ".join(f"--set {o}" for o in SEED_UNCLOG) + "`:\n")
+        print("| configs/silo.toml | D | run (τ) | exits | clogs | blasts | complete avalanches "
+              "| ⟨s⟩ | median clog (τ) | W in avalanches (1/τ) | longest flowing gap (τ) |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|")
+        analyses = []
+        for label, d, path in runs:
+            a = analyse_file(path)
+            analyses.append((label, a))
+            c = a.result["clogging"]
+            mean = ("—" if c["mean_size"] is None else f"{c['mean_size']:.3g}"
+                    + (f" ± {c['mean_size_err']:.2g}" if c["mean_size_err"] is not None else ""))
+            med = c["clog_duration"]["median"]
+            blasts = c["blasts"]["blasts"] if c["blasts"] else "off"
+            print(f"| {label} | {d:g} | {a.result['summary']['time']:.0f} | {c['exits']} | "
+                  f"{c['clogs']} | {blasts} | {c['avalanches']} | {mean} | "
+                  f"{'—' if med is None else f'{med:.3g}'} | "
+                  f"{c['flow_rate']:.3g} ± {c['flow_rate_err']:.2g} | "
+                  f"{c['flowing_gaps']['max']:.3g} |")
+        if args.figure:
+            _silo_figure(analyses, args.figure)
+
+
+def _silo_figure(analyses, path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
+    colours = plt.cm.viridis(np.linspace(0, 0.9, len(analyses)))
+    clog_time = None
+    for (label, a), colour in zip(analyses, colours):
+        with RunFile(a.path) as run:
+            t, lo, hi = exit_times(run)
+        clog_time = a.result["clogging"]["clog_time"]
+        left.step(np.concatenate([[lo], t, [hi]]), np.concatenate([[0], np.arange(1, t.size + 1),
+                                                                   [t.size]]),
+                  where="post", color=colour, label=label)
+        g = np.sort(np.diff(t))
+        right.step(g, 1.0 - np.arange(g.size) / g.size, where="post", color=colour,
+                   label=f"{label}: {g.size} gaps")
+    left.set_xlabel("t / τ")
+    left.set_ylabel("grains that left")
+    left.set_title("exits (flat stretches: clogs)", fontsize="medium")
+    left.legend(fontsize="small")
+    right.axvline(clog_time, color="k", ls=":", label=f"clog time {clog_time:g} τ")
+    right.set_xscale("log")
+    right.set_yscale("log")
+    right.set_xlabel("gap between exits / τ")
+    right.set_ylabel("fraction of gaps ≥ this")
+    right.legend(fontsize="small")
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    print(f"figure: {path}", file=sys.stderr)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="what", required=True)
@@ -253,8 +357,11 @@ def main():
     s.add_argument("dir", help="the --out directory of granmd sweep configs/clogging-sweep.toml")
     s.add_argument("--docs", metavar="FILE", help="also write the output to FILE (Markdown)")
     s.add_argument("--figure", metavar="PNG", help="draw the avalanche sizes and ⟨s⟩(D) here")
+    o = sub.add_parser("silo", help="configs/silo.toml's clogging output, and at small apertures")
+    o.add_argument("--docs", metavar="FILE", help="also write the output to FILE (Markdown)")
+    o.add_argument("--figure", metavar="PNG", help="draw the exits and the gaps here")
     args = ap.parse_args()
-    {"gaps": gaps, "sweep": sweep}[args.what](args)
+    {"gaps": gaps, "sweep": sweep, "silo": silo}[args.what](args)
 
 
 if __name__ == "__main__":
