@@ -108,7 +108,8 @@ def make_fire(kernel):
         nbr = build_list(grains.x, grains.size, prm[P_LX], prm[P_LY], prm[P_RL], prm[P_RC],
                          prm[P_SKIN], lists.nbr, lists.nnb)
         grains.xb[:] = grains.x
-        return lay_out(Lists(nbr, lists.nnb, lists.pairs, lists.links, lists.terms, lists.xi),
+        return lay_out(Lists(nbr, lists.nnb, lists.pairs, lists.links, lists.terms, lists.xi,
+                             lists.cpair, lists.cterm),
                        icnt)
 
     @jit

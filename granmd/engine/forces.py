@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import prange
+from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from granmd.jit import jit
 
@@ -28,16 +29,30 @@ def terms_width(hooks) -> int:
     return 5 + hooks.has_pair_dt + hooks.has_filter + 4 * hooks.rotating
 
 
+#: Rows of ``cterm``, a serial kernel's contacts of one step (rotating grains): r_ij,
+#: v_i − v_j, a_i ω_i + a_j ω_j, (F + F_d)·r_ij, the history; the radii a_i, a_j (several
+#: sizes). The tangential terms — force on i, torques on i and j — overwrite the first four
+#: rows (C_FTX … C_TQJ), the new history the old.
+C_DX, C_DY, C_DVX, C_DVY, C_ROLL, C_FDOT, C_XI, C_AI, C_AJ = range(9)
+C_FTX, C_FTY, C_TQI, C_TQJ = C_DX, C_DY, C_DVX, C_DVY
+
+
+def contact_columns(sized: bool) -> int:
+    """Rows of ``cterm`` (its columns are the contacts)."""
+    return 9 if sized else 7
+
+
 def make_forces(hooks, displacement, slots, parallel: bool, sized: bool = False):
     """Return ``(compute_forces, reduce_forces, forces_on)``:
     ``compute_forces(x, v, f, fd, pairs, links, terms, pe, dtl, ncl, prm, icnt)`` fills f, fd,
     pe, dtl, ncl — with grains of several sizes ``compute_forces(x, v, size, mass, f, …)``,
     each pair's terms at its own contact distance and the one-body force (a field, per unit
     mass) times the grain's mass; with rotating grains (``hooks.rotating``)
-    ``compute_forces(x, v, size, mass, omega, f, fd, ft, tq, wxi, pairs, links, terms, xi, pe,
-    dtl, ncl, prm, icnt, dt)`` adds each contact's tangential force (``ft`` its part of f) and
-    torques (``tq``), updating its history ``xi``, and the contacts with fixed bodies (``wxi``
-    their histories); ``reduce_forces(dtl, ncl, prm, icnt) -> dt limit``
+    ``compute_forces(x, v, size, mass, omega, f, fd, ft, tq, wxi, pairs, links, terms, xi, cpair,
+    cterm, pe, dtl, ncl, prm, icnt, dt)`` adds each contact's tangential force (``ft`` its part
+    of f) and torques (``tq``), updating its history ``xi`` (``cpair``, ``cterm``: the serial
+    kernel's contacts of the step, :func:`contact_columns`), and the contacts with fixed bodies
+    (``wxi`` their histories); ``reduce_forces(dtl, ncl, prm, icnt) -> dt limit``
     reduces them in a fixed order (the filtered pairs go to the counter the filtering effect
     names); ``forces_on(grains, lists, scratch, prm, icnt, dt)`` calls compute_forces on the
     state groups (inlined; for callers outside the step loop).
@@ -47,27 +62,28 @@ def make_forces(hooks, displacement, slots, parallel: bool, sized: bool = False)
     not (150–300 more instructions a call; 4 % per step at N = 64, ``scripts/bench_ab.py``); a
     kernel of one size does not take the size and mass arrays at all."""
     rotating = hooks.rotating
-    store_grain, pair_term_at = _make_grain_and_pair(hooks, displacement, sized, slots)
+    pieces = _make_grain_and_pair(hooks, displacement, sized, slots)
     loop = _make_parallel if parallel else _make_serial
-    body = loop(hooks, slots, store_grain, pair_term_at)
+    body = loop(hooks, slots, sized, *pieces)
 
     if rotating:
         @jit
         def compute_forces(x, v, size, mass, omega, f, fd, ft, tq, wxi, pairs, links, terms, xi,
-                           pe, dtl, ncl, prm, icnt, dt):
-            body(x, v, size, mass, omega, f, fd, ft, tq, wxi, pairs, links, terms, xi, pe, dtl,
-                 ncl, prm, icnt, dt)
+                           cpair, cterm, pe, dtl, ncl, prm, icnt, dt):
+            body(x, v, size, mass, omega, f, fd, ft, tq, wxi, pairs, links, terms, xi, cpair,
+                 cterm, pe, dtl, ncl, prm, icnt, dt)
 
         @jit(inline="always")
         def forces_on(g, li, s, prm, icnt, dt):
             compute_forces(g.x, g.v, g.size, g.mass, g.omega, g.f, g.fd, g.ft, g.tq, g.wxi,
-                           li.pairs, li.links, li.terms, li.xi, s.pe, s.dtl, s.ncl, prm, icnt, dt)
+                           li.pairs, li.links, li.terms, li.xi, li.cpair, li.cterm, s.pe, s.dtl,
+                           s.ncl, prm, icnt, dt)
     elif sized:
         @jit
         def compute_forces(x, v, size, mass, f, fd, pairs, links, terms, pe, dtl, ncl, prm,
                            icnt):
-            body(x, v, size, mass, pe, f, fd, fd, pe, fd, pairs, links, terms, pe, pe, dtl, ncl,
-                 prm, icnt, 0.0)
+            body(x, v, size, mass, pe, f, fd, fd, pe, fd, pairs, links, terms, pe, ncl, terms,
+                 pe, dtl, ncl, prm, icnt, 0.0)
 
         @jit(inline="always")
         def forces_on(g, li, s, prm, icnt, dt):
@@ -76,8 +92,8 @@ def make_forces(hooks, displacement, slots, parallel: bool, sized: bool = False)
     else:
         @jit
         def compute_forces(x, v, f, fd, pairs, links, terms, pe, dtl, ncl, prm, icnt):
-            body(x, v, pe, pe, pe, f, fd, fd, pe, fd, pairs, links, terms, pe, pe, dtl, ncl, prm,
-                 icnt, 0.0)  # (no size, mass or rotation is read: pe and fd stand in for them)
+            body(x, v, pe, pe, pe, f, fd, fd, pe, fd, pairs, links, terms, pe, ncl, terms, pe,
+                 dtl, ncl, prm, icnt, 0.0)  # (no size, mass or rotation is read: stand-ins)
 
         @jit(inline="always")
         def forces_on(g, li, s, prm, icnt, dt):
@@ -88,8 +104,9 @@ def make_forces(hooks, displacement, slots, parallel: bool, sized: bool = False)
 
 
 def _make_grain_and_pair(hooks, displacement, sized, slots):
-    """``store_grain`` (a grain's sums plus its one-body force, stored) and ``pair_term_at`` (one
-    pair of the pair array evaluated), shared by the serial and the parallel loop."""
+    """``store_grain`` (a grain's sums plus its one-body force, stored), ``pair_term_at`` (one
+    pair of the pair array evaluated), ``contact_force`` (a contact's tangential term) and
+    ``radii``, shared by the serial and the parallel loop."""
     pair, pair_filter, pair_dt_limit, external = (hooks.pair, hooks.pair_filter,
                                                   hooks.pair_dt_limit, hooks.external)
     tangential, body_contact = hooks.tangential, hooks.body_contact
@@ -144,14 +161,13 @@ def _make_grain_and_pair(hooks, displacement, sized, slots):
         return torque
 
     @jit(inline="always")
-    def pair_term_at(p, pairs, x, v, size, omega, xi, lx, ly, rc2, prm, dt):
+    def pair_term_at(p, pairs, x, v, size, lx, ly, rc2, prm):
         """Pair p of the pair array: its grains i < j, the pair term on i masked beyond its
         contact distance s_ij·r_c, s_ij = (size_i + size_j)/2 (1 for one size)
         (F_x, F_y, U, F_d,x, F_d,y; ×1 inside, ×0 outside), the pair's dt limit, and its state:
         0 evaluated, 1 beyond r_c in a branching kernel (nothing evaluated), 2 dropped by the
-        pair filter (dt limit evaluated, no term). Rotating grains: also the tangential force on
-        i (htx, hty) and the torques on i and j (ti, tj) of a contact (granmd/effects/
-        friction.py), its history xi[p] updated (0 out of contact)."""
+        pair filter (dt limit evaluated, no term); then what a contact's tangential term needs
+        (:func:`contact_force`): the mask m, r_ij, r², v_i − v_j and (F + F_d)·r_ij."""
         i = pairs[p, 0]
         j = pairs[p, 1]
         dx, dy = displacement(x[i, 0], x[i, 1], x[j, 0], x[j, 1], lx, ly)
@@ -166,23 +182,18 @@ def _make_grain_and_pair(hooks, displacement, sized, slots):
         ady = 0.0
         lp = np.inf
         state = 0
-        htx = 0.0
-        hty = 0.0
-        ti = 0.0
-        tj = 0.0
+        dvx = 0.0
+        dvy = 0.0
+        fdot = 0.0
         if BRANCHY and not inside:
             state = 1
-            if ROT:
-                xi[p] = 0.0
-        else:  # (rotating grains: beyond contact m = 0 makes v_t, F_n, ξ and so F_t exactly 0)
+        else:
             dvx = v[i, 0] - v[j, 0]
             dvy = v[i, 1] - v[j, 1]
             if HAS_PAIR_DT:
                 lp = pair_dt_limit(dx, dy, r2, dvx, dvy, sij, prm)
             if HAS_FILTER and pair_filter(dx, dy, sij, prm):
                 state = 2
-                if ROT:
-                    xi[p] = 0.0
             else:
                 ax, ay, au, adx, ady = pair(dx, dy, r2, dvx, dvy, sij, prm)
                 ax *= m
@@ -191,27 +202,35 @@ def _make_grain_and_pair(hooks, displacement, sized, slots):
                 adx *= m
                 ady *= m
                 if ROT:
-                    r = np.sqrt(r2)
-                    ir = 1.0 / r
-                    nx = dx * ir
-                    ny = dy * ir
-                    hrc = 0.5 * prm[P_RC]
-                    ai = size[i] * hrc if sized else hrc
-                    aj = size[j] * hrc if sized else hrc
-                    vt = (-dvx * ny + dvy * nx - (ai * omega[i] + aj * omega[j])) * m
-                    fn = max(((ax + adx) * dx + (ay + ady) * dy) * ir, 0.0)
-                    fts, xi[p] = tangential(vt, fn, xi[p] * m, dt, prm)
-                    half_overlap = 0.5 * (ai + aj - r)
-                    htx = -fts * ny
-                    hty = fts * nx
-                    ti = -(ai - half_overlap) * fts
-                    tj = -(aj - half_overlap) * fts
-        return i, j, ax, ay, au, adx, ady, lp, state, htx, hty, ti, tj
+                    fdot = (ax + adx) * dx + (ay + ady) * dy
+        return i, j, ax, ay, au, adx, ady, lp, state, m, dx, dy, r2, dvx, dvy, fdot
 
-    return store_grain, pair_term_at
+    @jit(inline="always")
+    def contact_force(m, dx, dy, r2, dvx, dvy, roll, ai, aj, fdot, xi, prm, dt):
+        """The tangential term of a contact (granmd/effects/friction.py): from r_ij, r²,
+        v_i − v_j, roll = a_i ω_i + a_j ω_j, (F + F_d)·r_ij and the history ξ, the tangential
+        force on i (htx, hty), the torques on i and j and the new ξ; × the mask m (0 out of
+        contact makes v_t, F_n, ξ and so every output exactly 0)."""
+        r = np.sqrt(r2)
+        ir = 1.0 / r
+        nx = dx * ir
+        ny = dy * ir
+        vt = (-dvx * ny + dvy * nx - roll) * m
+        fn = max(fdot * ir, 0.0)
+        fts, xi = tangential(vt, fn, xi * m, dt, prm)
+        half_overlap = 0.5 * (ai + aj - r)
+        return -fts * ny, fts * nx, -(ai - half_overlap) * fts, -(aj - half_overlap) * fts, xi
+
+    @jit(inline="always")
+    def radii(i, j, size, prm):
+        """a_i, a_j (= d/2 = size·r_c/2)."""
+        hrc = 0.5 * prm[P_RC]
+        return (size[i] * hrc, size[j] * hrc) if sized else (hrc, hrc)
+
+    return store_grain, pair_term_at, contact_force, radii
 
 
-def _make_parallel(hooks, slots, store_grain, pair_term_at):
+def _make_parallel(hooks, slots, sized, store_grain, pair_term_at, contact_force, radii):
     """Each pair's term once into ``terms`` (threads write only their own pairs and their own
     contact's history), then each grain sums its terms in the serial loop's order."""
     HAS_DISSIPATION, HAS_FILTER, HAS_PAIR_DT = hooks.dissipative, hooks.has_filter, hooks.has_pair_dt
@@ -224,15 +243,15 @@ def _make_parallel(hooks, slots, store_grain, pair_term_at):
 
     @jit(parallel=True)
     def forces_parallel(x, v, size, mass, omega, f, fd, ft, tq, wxi, pairs, links, terms, xi,
-                        pe, dtl, ncl, prm, icnt, dt):
+                        cpair, cterm, pe, dtl, ncl, prm, icnt, dt):
         n = x.shape[0]
         npairs = icnt[C_PAIRS]
         lx = prm[P_LX]
         ly = prm[P_LY]
         rc2 = prm[P_RC2]
         for p in prange(npairs):
-            i, j, ax, ay, au, adx, ady, lp, state, htx, hty, ti, tj = pair_term_at(
-                p, pairs, x, v, size, omega, xi, lx, ly, rc2, prm, dt)
+            i, j, ax, ay, au, adx, ady, lp, state, m, dx, dy, r2, dvx, dvy, fdot = pair_term_at(
+                p, pairs, x, v, size, lx, ly, rc2, prm)
             terms[p, 0] = ax
             terms[p, 1] = ay
             terms[p, 2] = au
@@ -243,6 +262,17 @@ def _make_parallel(hooks, slots, store_grain, pair_term_at):
             if HAS_FILTER:
                 terms[p, T_FILT] = 1.0 if state == 2 else 0.0
             if ROT:
+                htx = 0.0
+                hty = 0.0
+                ti = 0.0
+                tj = 0.0
+                if state == 0:  # (masked: a pair out of contact gets exact zeros)
+                    ai, aj = radii(i, j, size, prm)
+                    htx, hty, ti, tj, xi[p] = contact_force(
+                        m, dx, dy, r2, dvx, dvy, ai * omega[i] + aj * omega[j], ai, aj, fdot,
+                        xi[p], prm, dt)
+                else:
+                    xi[p] = 0.0
                 terms[p, T_ROT] = htx
                 terms[p, T_ROT + 1] = hty
                 terms[p, T_ROT + 2] = ti
@@ -301,16 +331,43 @@ def _make_parallel(hooks, slots, store_grain, pair_term_at):
     return forces_parallel
 
 
-def _make_serial(hooks, slots, store_grain, pair_term_at):
-    """Each pair once, Newton's third law."""
+def _make_serial(hooks, slots, sized, store_grain, pair_term_at, contact_force, radii):
+    """Each pair once, Newton's third law. Rotating grains: the pair loop gathers this step's
+    contacts into ``cpair`` and the columns of ``cterm`` (branch-free: every pair is written at
+    the next slot, which advances only for a contact), then one loop over the contacts computes
+    their tangential terms from the columns alone (no gathers, so it vectorises) and a last one
+    adds them to the grains in ascending pair order — the order, and so the sums, of one loop
+    over all pairs (a pair out of contact adds exact zeros there)."""
     HAS_DISSIPATION, HAS_FILTER, HAS_PAIR_DT = hooks.dissipative, hooks.has_filter, hooks.has_pair_dt
     ROT = hooks.rotating
-    P_LX, P_LY, P_RC2 = slots.prm["lx"], slots.prm["ly"], slots.prm["rc2"]
+    P_LX, P_LY, P_RC2, P_RC = slots.prm["lx"], slots.prm["ly"], slots.prm["rc2"], slots.prm["rc"]
     C_PAIRS = slots.counter["pairs"]
+    NPRM = len(slots.prm)
 
     @jit(inline="always")
-    def forces_serial(x, v, size, mass, omega, f, fd, ft, tq, wxi, pairs, links, terms, xi, pe,
-                      dtl, ncl, prm, icnt, dt):
+    def contact_terms(cterm, nc, prm_array, dt):
+        """The tangential terms of the nc contacts in ``cterm``, in place. The numbers are read
+        as a tuple: the loop writes an array, so reads from the ``prm`` array would be kept
+        inside it (they might alias), and it would not vectorise (2.2 against 9 ns a contact)."""
+        prm = to_fixed_tuple(prm_array, NPRM)
+        hrc = 0.5 * prm[P_RC]
+        for c in range(nc):
+            ai = cterm[C_AI, c] if sized else hrc
+            aj = cterm[C_AJ, c] if sized else hrc
+            dx = cterm[C_DX, c]
+            dy = cterm[C_DY, c]
+            htx, hty, ti, tj, xin = contact_force(
+                1.0, dx, dy, dx * dx + dy * dy, cterm[C_DVX, c], cterm[C_DVY, c],
+                cterm[C_ROLL, c], ai, aj, cterm[C_FDOT, c], cterm[C_XI, c], prm, dt)
+            cterm[C_FTX, c] = htx
+            cterm[C_FTY, c] = hty
+            cterm[C_TQI, c] = ti
+            cterm[C_TQJ, c] = tj
+            cterm[C_XI, c] = xin
+
+    @jit(inline="always")
+    def forces_serial(x, v, size, mass, omega, f, fd, ft, tq, wxi, pairs, links, terms, xi,
+                      cpair, cterm, pe, dtl, ncl, prm, icnt, dt):
         n = x.shape[0]
         npairs = icnt[C_PAIRS]
         lx = prm[P_LX]
@@ -331,9 +388,26 @@ def _make_serial(hooks, slots, store_grain, pair_term_at):
                 ft[i, 0] = 0.0
                 ft[i, 1] = 0.0
                 tq[i] = 0.0
+        nc = 0
         for p in range(npairs):
-            i, j, ax, ay, au, adx, ady, lp, state, htx, hty, ti, tj = pair_term_at(
-                p, pairs, x, v, size, omega, xi, lx, ly, rc2, prm, dt)
+            i, j, ax, ay, au, adx, ady, lp, state, m, dx, dy, r2, dvx, dvy, fdot = pair_term_at(
+                p, pairs, x, v, size, lx, ly, rc2, prm)
+            if ROT:
+                if state == 0:
+                    ai, aj = radii(i, j, size, prm)
+                    cpair[nc] = p
+                    cterm[C_DX, nc] = dx
+                    cterm[C_DY, nc] = dy
+                    cterm[C_DVX, nc] = dvx
+                    cterm[C_DVY, nc] = dvy
+                    cterm[C_ROLL, nc] = ai * omega[i] + aj * omega[j]
+                    cterm[C_FDOT, nc] = fdot
+                    cterm[C_XI, nc] = xi[p]
+                    if sized:
+                        cterm[C_AI, nc] = ai
+                        cterm[C_AJ, nc] = aj
+                    nc += 1 if m == 1.0 else 0
+                xi[p] = 0.0  # (a contact's new history is written below)
             if state == 1:
                 continue
             if HAS_PAIR_DT:
@@ -354,13 +428,21 @@ def _make_serial(hooks, slots, store_grain, pair_term_at):
                 fd[i, 1] += ady
                 fd[j, 0] += -adx
                 fd[j, 1] += -ady
-            if ROT:
+        if ROT:
+            contact_terms(cterm, nc, prm, dt)
+            for c in range(nc):  # added to the grains in ascending pair order
+                p = cpair[c]
+                i = pairs[p, 0]
+                j = pairs[p, 1]
+                htx = cterm[C_FTX, c]
+                hty = cterm[C_FTY, c]
                 ft[i, 0] += htx
                 ft[i, 1] += hty
                 ft[j, 0] += -htx
                 ft[j, 1] += -hty
-                tq[i] += ti
-                tq[j] += tj
+                tq[i] += cterm[C_TQI, c]
+                tq[j] += cterm[C_TQJ, c]
+                xi[p] = cterm[C_XI, c]
         for i in range(n):
             torque = store_grain(i, x[i, 0], x[i, 1], f[i, 0], f[i, 1],
                                  fd[i, 0] if HAS_DISSIPATION else 0.0,

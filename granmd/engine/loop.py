@@ -50,11 +50,11 @@ def copy_positions(x, out):
 
 
 def make_relist(build_list, sort_and_build, slots, width: int, parallel: bool, sort: bool,
-                rotating: bool = False):
+                rotating: bool = False, contact_rows: int = 0):
     """Return ``(relist, lay_out)``: build the list (sorting first where the scene sorts) and lay
-    it out as the pair array; both return the Lists, with arrays widened where they outgrew.
-    Rotating grains: the contact histories are carried over by the grains' original ids
-    (:mod:`granmd.engine.contacts`)."""
+    it out as the pair array; both return the Lists, with arrays widened where they outgrew
+    (``contact_rows``: the rows of the serial kernel's contact buffer ``cterm``).
+    Rotating grains: the contact histories are carried over (:mod:`granmd.engine.contacts`)."""
     P, C = slots.prm, slots.counter
     P_LX, P_LY, P_RL, P_RC, P_SKIN = P["lx"], P["ly"], P["r_list"], P["rc"], P["skin"]
     C_PAIRS = C["pairs"]
@@ -65,17 +65,20 @@ def make_relist(build_list, sort_and_build, slots, width: int, parallel: bool, s
         terms = lists.terms
         if parallel and terms.shape[0] < pairs.shape[0]:
             terms = np.empty((pairs.shape[0], width))
-        xi = lists.xi
+        xi, cpair, cterm = lists.xi, lists.cpair, lists.cterm
         if rotating and xi.shape[0] < pairs.shape[0]:
             xi = np.zeros(pairs.shape[0])
-        return Lists(lists.nbr, lists.nnb, pairs, lists.links, terms, xi)
+        if rotating and not parallel and cpair.shape[0] < pairs.shape[0]:
+            cpair = np.zeros(pairs.shape[0], np.int64)
+            cterm = np.zeros((contact_rows, pairs.shape[0]))
+        return Lists(lists.nbr, lists.nnb, pairs, lists.links, terms, xi, cpair, cterm)
 
     @jit
     def relist(grains, lists, prm, icnt):
         n = grains.x.shape[0]
-        if rotating:  # the histories by original id, before the grains may be reordered
-            start, partner, value = contacts.collect(lists.pairs, icnt[C_PAIRS], lists.xi,
-                                                     grains.ids, n)
+        if rotating:  # the histories, and where each grain was, before it may be reordered
+            start, partner, value = contacts.collect(lists.pairs, icnt[C_PAIRS], lists.xi, n)
+            where = contacts.memory_index(grains.ids)
         if sort:
             nbr = sort_and_build(grains.x, grains.v, grains.ids, grains.size, grains.mass,
                                  grains.omega, grains.theta, grains.wxi, prm[P_LX], prm[P_LY],
@@ -83,10 +86,11 @@ def make_relist(build_list, sort_and_build, slots, width: int, parallel: bool, s
         else:
             nbr = build_list(grains.x, grains.size, prm[P_LX], prm[P_LY], prm[P_RL], prm[P_RC],
                              prm[P_SKIN], lists.nbr, lists.nnb)
-        out = lay_out(Lists(nbr, lists.nnb, lists.pairs, lists.links, lists.terms, lists.xi),
-                      icnt)
+        out = lay_out(Lists(nbr, lists.nnb, lists.pairs, lists.links, lists.terms, lists.xi,
+                            lists.cpair, lists.cterm), icnt)
         if rotating:
-            contacts.restore(out.pairs, icnt[C_PAIRS], out.xi, grains.ids, start, partner, value)
+            before = contacts.indices_before(where, grains.ids)
+            contacts.restore(out.pairs, icnt[C_PAIRS], out.xi, before, start, partner, value)
         return out
 
     return relist, lay_out
@@ -151,6 +155,7 @@ def make_loop(hooks, slots, parts, parallel: bool, sort: bool, sized: bool = Fal
         # the arrays as plain locals, read once per chunk (a read through a group in the loop
         # takes and drops a reference at every step) and passed one by one to the step's calls
         pairs, links, terms, xi = lists.pairs, lists.links, lists.terms, lists.xi
+        cpair, cterm = lists.cpair, lists.cterm
         frame_rows, obs_rows, event_rows = records.fx.shape[0], records.obs.shape[0], events.shape[0]
         n = x.shape[0]
         lx = prm[P_LX]
@@ -208,12 +213,13 @@ def make_loop(hooks, slots, parts, parallel: bool, sort: bool, sized: bool = Fal
             if rebuild:
                 lists = relist(grains, lists, prm, icnt)
                 pairs, links, terms, xi = lists.pairs, lists.links, lists.terms, lists.xi
+                cpair, cterm = lists.cpair, lists.cterm
                 copy_positions(x, xb)
                 icnt[C_SINCE] = 0
             # 5-6. forces at x(n+1), v(n+1/2); second half kick
             if ROT:
                 compute_forces(x, v, size, mass, omega, f, fd, ft, tq, wxi, pairs, links, terms,
-                               xi, pe, dtl, ncl, prm, icnt, dt)
+                               xi, cpair, cterm, pe, dtl, ncl, prm, icnt, dt)
                 wsum, wfric = second_half(v, mass, size, omega, f, fd, ft, tq, wd, wf, dtl, prm,
                                           dt)
                 facc[A_FRIC] += wfric

@@ -80,8 +80,10 @@ Grains = namedtuple("Grains", ["x", "v", "ids", "f", "fd", "xb", "size", "mass",
                                "theta", "tq", "ft", "wxi"])
 #: The neighbour list (rows ``nbr[i, :nnb[i]]``) and what is derived from it at each build: the
 #: flat pair array, each grain's pairs and the per-pair term buffer (parallel kernel).
-#: With rotating grains ``xi`` holds each listed pair's contact history (aligned with ``pairs``).
-Lists = namedtuple("Lists", ["nbr", "nnb", "pairs", "links", "terms", "xi"])
+#: With rotating grains ``xi`` holds each listed pair's contact history (aligned with ``pairs``),
+#: and the serial kernel's buffers of a step's contacts, ``cpair`` (their pair indices) and
+#: ``cterm`` (their terms, ``forces.contact_columns`` rows), are as long as the pair array.
+Lists = namedtuple("Lists", ["nbr", "nnb", "pairs", "links", "terms", "xi", "cpair", "cterm"])
 #: Per-grain work arrays of one step: pair energy ½ΣU (read by the observation), dissipated
 #: work, dt limit, squared displacement, filtered-pair count, boundary flag, friction work
 #: (rotating grains; empty otherwise).
@@ -108,7 +110,8 @@ def new_lists(n: int, capacity: int, terms_width: int) -> Lists:
     first build)."""
     return Lists(nbr=np.zeros((n, capacity), np.int32), nnb=np.zeros(n, np.int32),
                  pairs=np.zeros((0, 3), np.int32), links=np.zeros((2, n + 1), np.int64),
-                 terms=np.zeros((0, terms_width)), xi=np.zeros(0))
+                 terms=np.zeros((0, terms_width)), xi=np.zeros(0), cpair=np.zeros(0, np.int64),
+                 cterm=np.zeros((0, 0)))
 
 
 def new_scratch(n: int, rotating: bool) -> Scratch:
