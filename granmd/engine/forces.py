@@ -11,6 +11,11 @@ Candidates beyond r_c: where no hook branches on the pair (no dt limit, no filte
 is evaluated anyway and multiplied by m = 0 (no branch to mispredict: about half the candidates
 of a 0.3·r_c skin are outside r_c; −25 % of the force time at N = 16 384, ρ = 0.7); ×1 and +0
 are exact, so the sums equal the branching ones.
+
+Rotating grains: the serial kernel gathers the step's contacts in the pair loop and computes
+their tangential terms in a loop of their own, which vectorises (``_make_serial``); the parallel
+kernel computes them masked within its pair loop. Both add them in the same order, so they
+agree bit for bit.
 """
 
 from __future__ import annotations
