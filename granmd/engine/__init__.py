@@ -52,13 +52,19 @@ class Kernel:
 
     def pack_params(self, scene, extra: dict) -> np.ndarray:
         """``prm`` for ``scene``: the engine's numbers ``extra`` and each effect's own."""
-        values = dict(extra)
-        for e in self.effects:
-            values.update(e.parameter_values(scene))
-        prm = np.zeros(len(self.slots.prm))
-        for name, i in self.slots.prm.items():
-            prm[i] = values[name]
-        return prm
+        return pack_params(self.effects, self.slots, scene, extra)
+
+
+def pack_params(effects, slots, scene, extra: dict) -> np.ndarray:
+    """``prm`` of ``effects`` laid out by ``slots`` for ``scene``: the engine's numbers
+    ``extra`` and each effect's own (no kernel needed: the fields' pair pass uses it too)."""
+    values = dict(extra)
+    for e in effects:
+        values.update(e.parameter_values(scene))
+    prm = np.zeros(len(slots.prm))
+    for name, i in slots.prm.items():
+        prm[i] = values[name]
+    return prm
 
 
 _KERNELS: dict = {}
@@ -101,5 +107,5 @@ def build(structure: Structure, scene) -> Kernel:
                   lay_out=lay_out, one_body_potentials=one_body)
 
 
-__all__ = ["Kernel", "Status", "kernel_for", "build", "structure_of", "Grains", "Lists",
-           "Scratch", "Books", "Records"]
+__all__ = ["Kernel", "Status", "kernel_for", "build", "pack_params", "structure_of", "Grains",
+           "Lists", "Scratch", "Books", "Records"]
