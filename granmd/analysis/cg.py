@@ -10,17 +10,26 @@ Along a periodic axis the node index is taken modulo the grid (so a grain near a
 the nodes across it, and a kernel wider than the box adds each of its images); along a closed
 axis nodes beyond the grid — beyond the silo's walls — get nothing.
 
-A deposit is separable: the Gaussian factor of each node row and column is computed once per
-deposit by a recurrence (two exponentials per axis), and the nodes of each row within the cut
-disc are one contiguous run, so a grain's share costs one multiply-add per node and charge.
+Deposits. A deposit adds Σ_k w_k φ(node − p_k)·q to the nodes: one point (a grain: p = r_i, one
+weight 1) or the K quadrature points of a branch vector (a contact, below), over the box of
+nodes within the cut of any point. The Gaussian is separable: each point's factor of every node
+column and row of the box is computed once by a recurrence (two exponentials per axis), and a
+point's nodes within the cut in one row are one contiguous run. Each row of the box then gets
+its weights — a vector loop over the box's whole width (padded to whole vectors of
+``LANES``), each point adding its factor inside its run and 0 outside — and adds them to the
+grid node by node, each node's charges in one vector multiply and add (:func:`_add_scaled`).
+Loops of the box's width, not of each run's, are what make this fast: their trip counts do not
+change from row to row, so their branches are predicted; the zeros added outside the runs leave
+every sum as it is, so the nodes' values are those of adding each run alone.
 
 Contacts. The pair force is the engine's own: :func:`make_contact_pass` takes the scene's
 assembled hooks (:func:`granmd.engine.hooks.assemble`) and calls ``hooks.pair`` (and
-``hooks.pair_filter``) inside its cell-list loop, the terms the engine sums, with ``prm`` as the
-engine packs it. The contact stress of pair i, j — force f_ij on i from j, branch vector
-r_ij = r_i − r_j — is spread along the branch vector by Weinhart's line integral
-∫₀¹ φ(r − r_i + s r_ij) ds, evaluated by K-point Gauss–Legendre quadrature in s
-(:func:`line_nodes` chooses K): each node is a deposit of weight w_k at r_i − s_k r_ij.
+``hooks.pair_filter``) on the pairs of the engine's own neighbour builder, the terms the engine
+sums, with ``prm`` as the engine packs it; it lists each contact (:data:`CONTACT_COLUMNS`).
+The contact stress of pair i, j — force f_ij on i from j, branch vector r_ij = r_i − r_j — is
+spread along the branch vector by Weinhart's line integral ∫₀¹ φ(r − r_i + s r_ij) ds,
+evaluated by K-point Gauss–Legendre quadrature in s (:func:`line_nodes` chooses K): the points
+r_i − s_k r_ij with weights w_k, one deposit (:func:`line_pass`).
 """
 
 from __future__ import annotations
@@ -28,6 +37,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
 
 from granmd.engine.neighbors import make_builder
 from granmd.engine.space import make_space
@@ -37,6 +49,13 @@ from granmd.jit import jit
 GRAIN_CHARGES = 8
 #: Charges of a contact: f_x r_x, f_x r_y, f_y r_y, 1 (the contact count).
 CONTACT_CHARGES = 4
+#: A contact as :func:`make_contact_pass` lists it: x_i, y_i, r_ij (x, y), then its charges.
+CONTACT_COLUMNS = 4 + CONTACT_CHARGES
+#: The deposit box's rows are computed in whole vectors of this many nodes.
+LANES = 4
+#: A grain's deposit: one point, weight 1.
+_ONE_POINT = np.zeros(1)
+_ONE_WEIGHT = np.ones(1)
 
 
 def normalisation(width: float, cut: float) -> float:
@@ -44,49 +63,73 @@ def normalisation(width: float, cut: float) -> float:
     return 1.0 / (2.0 * math.pi * width * width * (1.0 - math.exp(-0.5 * (cut / width) ** 2)))
 
 
-def axis_buffer(cut: float, spacing: float) -> int:
-    """Most nodes along one axis a deposit can reach (the buffers' length)."""
-    return int(math.ceil(2.0 * cut / spacing)) + 3
+@intrinsic
+def _add_scaled(typingctx, flat, start, w, q):
+    """flat[start + k] += w·q[k] for each k of the tuple q, as one vector multiply and one vector
+    add: each lane is the scalar multiply and add, so the result is the scalar loop's."""
+    lanes = q.count
+
+    def codegen(context, builder, sig, args):
+        flat_v, start_v, w_v, q_v = args
+        data = context.make_array(sig.args[0])(context, builder, flat_v).data
+        vec = ir.VectorType(ir.DoubleType(), lanes)
+        qv = ir.Constant(vec, ir.Undefined)
+        wv = ir.Constant(vec, ir.Undefined)
+        for k in range(lanes):
+            lane = ir.Constant(ir.IntType(32), k)
+            qv = builder.insert_element(qv, builder.extract_value(q_v, k), lane)
+            wv = builder.insert_element(wv, w_v, lane)
+        ptr = builder.bitcast(builder.gep(data, [start_v]), vec.as_pointer())
+        total = builder.fadd(builder.load(ptr, align=8), builder.fmul(wv, qv))
+        builder.store(total, ptr, align=8)
+        return context.get_dummy_value()
+
+    return types.void(flat, start, w, q), codegen
 
 
 @jit(inline="always")
-def _axis(c, o, h, n, cut, inv2w2, q, wrap, idx, g):
-    """The nodes a (o + (a + ½)h within ``cut`` of c) of one axis of n nodes: their index
-    (modulo n when ``wrap``, clipped to the grid otherwise) into ``idx``, their factor
-    exp(−(o + (a + ½)h − c)²/(2w²)) into ``g`` by recurrence (q = exp(−h²/w²)); returns how many
-    and the first a."""
-    lo = int(math.ceil((c - cut - o) / h - 0.5))
-    hi = int(math.floor((c + cut - o) / h - 0.5))
+def _buffer(extent, spacing):
+    """Room for the nodes of a deposit box ``extent`` wide, padded to whole vectors."""
+    return int(math.ceil(extent / spacing)) + 3 + LANES
+
+
+@jit(inline="always")
+def _span(c_lo, c_hi, o, h, n, cut, wrap):
+    """The nodes a with o + (a + ½)h within ``cut`` of [c_lo, c_hi] along one axis of n nodes
+    (clipped to the grid unless ``wrap``): (first a, how many)."""
+    lo = int(math.ceil((c_lo - cut - o) / h - 0.5))
+    hi = int(math.floor((c_hi + cut - o) / h - 0.5))
     if not wrap:
         lo = max(lo, 0)
         hi = min(hi, n - 1)
-    m = hi - lo + 1
-    if m <= 0:
-        return 0, lo
-    u = o + (lo + 0.5) * h - c
-    e = math.exp(-u * u * inv2w2)
-    r = math.exp(-(2.0 * u * h + h * h) * inv2w2)
-    a = lo % n if wrap else lo  # one division; the rest steps and wraps
-    for k in range(m):
-        g[k] = e
-        idx[k] = a
-        a += 1
-        if a == n:
-            a = 0
-        e *= r
-        r *= q
-    return m, lo
+    return lo, hi - lo + 1
 
 
 @jit(inline="always")
 def _indices(idx, lo, m, n, wrap):
-    """idx[k] = lo + k for k < m, modulo n when ``wrap`` (one division, then steps)."""
-    a = lo % n if wrap else lo
+    """idx[k] = lo + k for k < m, modulo n when ``wrap`` (a division only when lo is off the
+    grid, then steps)."""
+    a = lo
+    if wrap and (a < 0 or a >= n):
+        a = lo % n
     for k in range(m):
         idx[k] = a
         a += 1
         if a == n:
             a = 0
+
+
+@jit(inline="always")
+def _factors(g, k, c, o, lo, h, m, inv2w2, q):
+    """g[k, a] = exp(−(o + (lo + a + ½)h − c)²/(2w²)) for a < m, by recurrence
+    (q = exp(−h²/w²))."""
+    u = o + (lo + 0.5) * h - c
+    e = math.exp(-u * u * inv2w2)
+    r = math.exp(-(2.0 * u * h + h * h) * inv2w2)
+    for a in range(m):
+        g[k, a] = e
+        e *= r
+        r *= q
 
 
 @jit(inline="always")
@@ -104,187 +147,181 @@ def _run(u0, half, ihx, m):
 
 
 @jit(inline="always")
-def _deposit_grain(G, px, py, q, wt, ox, oy, hx, hy, wrap_x, wrap_y, cut, inv2w2, qx, qy, ix, gx,
-                   iy, gy):
-    """Add wt·φ(node − (px, py))·q[k] to G[b, a, k], k < GRAIN_CHARGES, for every node within
-    the cut (the charges held in registers, so the eight adds of a node are independent)."""
-    mx, ax0 = _axis(px, ox, hx, G.shape[1], cut, inv2w2, qx, wrap_x, ix, gx)
-    if mx == 0:
-        return
-    my, by0 = _axis(py, oy, hy, G.shape[0], cut, inv2w2, qy, wrap_y, iy, gy)
-    q0, q1, q2, q3, q4, q5, q6, q7 = q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7]
-    cut2 = cut * cut
-    u0 = ox + (ax0 + 0.5) * hx - px  # the first node's offset, in [−cut, −cut + h)
-    ihx = 1.0 / hx
-    for kb in range(my):
-        dy = oy + (by0 + kb + 0.5) * hy - py
+def _runs(first, last, k, u0, cy, oy, blo, hy, my, cut2, ihx, mx):
+    """first[k, b], last[k, b]: the run of box row b (of my) within the cut of point k, whose
+    first column node is at offset u0 and whose y is cy (last < first: none)."""
+    for b in range(my):
+        dy = oy + (blo + b + 0.5) * hy - cy
         rem = cut2 - dy * dy
-        if rem < 0.0:
-            continue
-        a_lo, a_hi = _run(u0, math.sqrt(rem), ihx, mx)
-        wy = wt * gy[kb]
-        b = iy[kb]
-        for ka in range(a_lo, a_hi + 1):
-            w = wy * gx[ka]
-            a = ix[ka]
-            G[b, a, 0] += w * q0
-            G[b, a, 1] += w * q1
-            G[b, a, 2] += w * q2
-            G[b, a, 3] += w * q3
-            G[b, a, 4] += w * q4
-            G[b, a, 5] += w * q5
-            G[b, a, 6] += w * q6
-            G[b, a, 7] += w * q7
+        a_lo, a_hi = _run(u0, math.sqrt(max(rem, 0.0)), ihx, mx)
+        first[k, b] = a_lo
+        last[k, b] = a_hi if rem >= 0.0 else -1
 
 
 @jit(inline="always")
-def _deposit_line(G, px, py, dx, dy, s_nodes, s_weights, c, wt, ox, oy, hx, hy, wrap_x, wrap_y,
-                  cut, inv2w2, qx, qy, ix, gx, iy, gy, row):
-    """Add wt·Σ_k w_k φ(node − (p − s_k d))·c[k'] to G[b, a, k'], k' < CONTACT_CHARGES: the K
-    quadrature points of one branch vector as one deposit over the union of their cut discs
-    (each row's weights summed over the points first, then added to the grid once). ``gx``,
-    ``gy`` hold K rows of buffers; ``row`` one row of weights."""
-    nk = s_nodes.shape[0]
-    # the union's node ranges: the points' extremes ± cut
-    x_lo = min(px, px - dx)
-    x_hi = max(px, px - dx)
-    y_lo = min(py, py - dy)
-    y_hi = max(py, py - dy)
-    lo = int(math.ceil((x_lo - cut - ox) / hx - 0.5))
-    hi = int(math.floor((x_hi + cut - ox) / hx - 0.5))
-    blo = int(math.ceil((y_lo - cut - oy) / hy - 0.5))
-    bhi = int(math.floor((y_hi + cut - oy) / hy - 0.5))
-    if not wrap_x:
-        lo = max(lo, 0)
-        hi = min(hi, G.shape[1] - 1)
-    if not wrap_y:
-        blo = max(blo, 0)
-        bhi = min(bhi, G.shape[0] - 1)
-    mx = hi - lo + 1
-    my = bhi - blo + 1
-    if mx <= 0 or my <= 0:
-        return
-    _indices(ix, lo, mx, G.shape[1], wrap_x)
-    _indices(iy, blo, my, G.shape[0], wrap_y)
-    for k in range(nk):  # each point's Gaussian factors over the union's nodes, by recurrence
-        cx = px - s_nodes[k] * dx
-        cy = py - s_nodes[k] * dy
-        u = ox + (lo + 0.5) * hx - cx
-        e = math.exp(-u * u * inv2w2)
-        r = math.exp(-(2.0 * u * hx + hx * hx) * inv2w2)
-        for a in range(mx):
-            gx[k, a] = e
-            e *= r
-            r *= qx
-        u = oy + (blo + 0.5) * hy - cy
-        e = math.exp(-u * u * inv2w2)
-        r = math.exp(-(2.0 * u * hy + hy * hy) * inv2w2)
-        for b in range(my):
-            gy[k, b] = e
-            e *= r
-            r *= qy
-    c0, c1, c2, c3 = c[0], c[1], c[2], c[3]
-    cut2 = cut * cut
-    ihx = 1.0 / hx
+def _row_factors(wy, k, wk, gy, my):
+    """wy[k, b] = wk·gy[k, b], b < my: point k's weight times its row factors."""
     for b in range(my):
-        yb = oy + (blo + b + 0.5) * hy
-        first = mx
-        last = -1
-        for a in range(mx):
-            row[a] = 0.0
-        for k in range(nk):
-            cx = px - s_nodes[k] * dx
-            dyk = yb - (py - s_nodes[k] * dy)
-            rem = cut2 - dyk * dyk
-            if rem < 0.0:
+        wy[k, b] = wk * gy[k, b]
+
+
+@jit(inline="always")
+def _scratch(nk, nbx, nby):
+    """The deposits' buffers: column and row indices, each point's column and row factors, row
+    runs (first, last) and row weights, and one row of the box."""
+    return (np.empty(nbx, np.int64), np.empty(nby, np.int64), np.empty((nk, nbx)),
+            np.empty((nk, nby)), np.empty((nk, nby), np.int64), np.empty((nk, nby), np.int64),
+            np.empty((nk, nby)), np.empty(nbx))
+
+
+@jit(inline="always")
+def _grain_charges(items, p):
+    return (items[p, 4], items[p, 5], items[p, 6], items[p, 7], items[p, 8], items[p, 9],
+            items[p, 10], items[p, 11])
+
+
+@jit(inline="always")
+def _contact_charges(items, p):
+    return items[p, 4], items[p, 5], items[p, 6], items[p, 7]
+
+
+def _deposit_pass(charges):
+    """``deposits(items, s_nodes, s_weights, G, ox, oy, hx, hy, wrap_x, wrap_y, width, cut,
+    norm)``: for each row (x₀, y₀, b_x, b_y, then the charges q, read by ``charges``) of
+    ``items``, norm·Σ_k s_weights[k]·φ(node − p_k)·q added onto ``G``, p_k = (x₀, y₀) −
+    s_nodes[k]·(b_x, b_y): over the box of nodes within the cut of the segment, row by row
+    (module docstring). The per-row steps are written out in the loop: as inlined functions
+    taking the buffers, numba counts references to each buffer at every row (an atomic add
+    and a call each), which doubled the cost of a deposit."""
+
+    @jit
+    def deposits(items, s_nodes, s_weights, G, ox, oy, hx, hy, wrap_x, wrap_y, width, cut,
+                 norm):
+        ny, nx = G.shape[0], G.shape[1]
+        flat = G.reshape(-1)
+        nk = s_nodes.shape[0]
+        inv2w2 = 0.5 / (width * width)
+        qx = math.exp(-2.0 * hx * hx * inv2w2)
+        qy = math.exp(-2.0 * hy * hy * inv2w2)
+        cut2 = cut * cut
+        ihx = 1.0 / hx
+        reach_x = 0.0
+        reach_y = 0.0
+        for p in range(items.shape[0]):
+            reach_x = max(reach_x, abs(items[p, 2]))
+            reach_y = max(reach_y, abs(items[p, 3]))
+        ix, iy, gx, gy, first, last, wy, row = _scratch(nk, _buffer(2.0 * cut + reach_x, hx),
+                                                        _buffer(2.0 * cut + reach_y, hy))
+        for p in range(items.shape[0]):
+            x0, y0, bx, by = items[p, 0], items[p, 1], items[p, 2], items[p, 3]
+            q = charges(items, p)
+            c = len(q)
+            lo, mx = _span(min(x0, x0 - bx), max(x0, x0 - bx), ox, hx, nx, cut, wrap_x)
+            blo, my = _span(min(y0, y0 - by), max(y0, y0 - by), oy, hy, ny, cut, wrap_y)
+            if mx <= 0 or my <= 0:
                 continue
-            a_lo, a_hi = _run(ox + (lo + 0.5) * hx - cx, math.sqrt(rem), ihx, mx)
-            first = min(first, a_lo)
-            last = max(last, a_hi)
-            wy = wt * s_weights[k] * gy[k, b]
-            for a in range(a_lo, a_hi + 1):
-                row[a] += wy * gx[k, a]
-        gb = iy[b]
-        for a in range(first, last + 1):
-            w = row[a]
-            ga = ix[a]
-            G[gb, ga, 0] += w * c0
-            G[gb, ga, 1] += w * c1
-            G[gb, ga, 2] += w * c2
-            G[gb, ga, 3] += w * c3
+            tx = (mx + LANES - 1) // LANES * LANES
+            _indices(ix, lo, tx, nx, wrap_x)
+            _indices(iy, blo, my, ny, wrap_y)
+            for k in range(nk):
+                cx = x0 - s_nodes[k] * bx
+                cy = y0 - s_nodes[k] * by
+                _factors(gx, k, cx, ox, lo, hx, tx, inv2w2, qx)
+                _factors(gy, k, cy, oy, blo, hy, my, inv2w2, qy)
+                _runs(first, last, k, ox + (lo + 0.5) * hx - cx, cy, oy, blo, hy, my, cut2,
+                      ihx, mx)
+                _row_factors(wy, k, norm * s_weights[k], gy, my)
+            straight = ix[0] + mx <= nx  # the columns run on without wrapping
+            for b in range(my):
+                # the row's weights: each point adds its factor inside its run, 0 outside
+                filled = False
+                for k in range(nk):
+                    a_lo = first[k, b]
+                    a_hi = last[k, b]
+                    w = wy[k, b]
+                    filled |= a_lo <= a_hi
+                    if k == 0:
+                        for a in range(tx):
+                            row[a] = w * gx[k, a] if (a >= a_lo) & (a <= a_hi) else 0.0
+                    else:
+                        for a in range(tx):
+                            row[a] += w * gx[k, a] if (a >= a_lo) & (a <= a_hi) else 0.0
+                if not filled:
+                    continue
+                # row[a]·q onto node (iy[b], ix[a])
+                base = c * nx * iy[b]
+                if straight:
+                    start = base + c * ix[0]
+                    for a in range(mx):
+                        _add_scaled(flat, start + c * a, row[a], q)
+                else:
+                    for a in range(mx):
+                        _add_scaled(flat, base + c * ix[a], row[a], q)
+
+    return deposits
+
+
+_grain_deposits = _deposit_pass(_grain_charges)
+#: ``line_pass(contacts, s_nodes, s_weights, G, ox, oy, hx, hy, wrap_x, wrap_y, width, cut,
+#: norm)``: each contact (a row of :func:`make_contact_pass`'s list) spread along its branch
+#: vector at the quadrature nodes s_nodes (weights s_weights) onto ``G``.
+line_pass = _deposit_pass(_contact_charges)
 
 
 @jit
-def grains_pass(x, v, mass, area, G, ox, oy, hx, hy, wrap_x, wrap_y, width, cut, norm):
-    """Each grain's charges (GRAIN_CHARGES) added onto ``G`` (one frame)."""
-    inv2w2 = 0.5 / (width * width)
-    qx = math.exp(-2.0 * hx * hx * inv2w2)
-    qy = math.exp(-2.0 * hy * hy * inv2w2)
-    nbx = int(math.ceil(2.0 * cut / hx)) + 3
-    nby = int(math.ceil(2.0 * cut / hy)) + 3
-    ix = np.empty(nbx, np.int64)
-    gx = np.empty(nbx)
-    iy = np.empty(nby, np.int64)
-    gy = np.empty(nby)
-    q = np.empty(GRAIN_CHARGES)
+def _grain_items(x, v, mass, area):
+    """The deposits of the grains: x, y, 0, 0, then their charges."""
+    items = np.zeros((x.shape[0], 4 + GRAIN_CHARGES))
     for i in range(x.shape[0]):
         m = mass[i]
         vx = v[i, 0]
         vy = v[i, 1]
-        q[0] = 1.0
-        q[1] = m
-        q[2] = m * vx
-        q[3] = m * vy
-        q[4] = m * vx * vx
-        q[5] = m * vx * vy
-        q[6] = m * vy * vy
-        q[7] = area[i]
-        _deposit_grain(G, x[i, 0], x[i, 1], q, norm, ox, oy, hx, hy, wrap_x, wrap_y, cut, inv2w2,
-                       qx, qy, ix, gx, iy, gy)
+        items[i, 0] = x[i, 0]
+        items[i, 1] = x[i, 1]
+        items[i, 4] = 1.0
+        items[i, 5] = m
+        items[i, 6] = m * vx
+        items[i, 7] = m * vy
+        items[i, 8] = m * vx * vx
+        items[i, 9] = m * vx * vy
+        items[i, 10] = m * vy * vy
+        items[i, 11] = area[i]
+    return items
+
+
+def grains_pass(x, v, mass, area, G, ox, oy, hx, hy, wrap_x, wrap_y, width, cut, norm):
+    """Each grain's charges (GRAIN_CHARGES) added onto ``G`` (one frame)."""
+    _grain_deposits(_grain_items(x, v, mass, area), _ONE_POINT, _ONE_WEIGHT, G, ox, oy,
+                    hx, hy, wrap_x, wrap_y, width, cut, norm)
 
 
 def make_contact_pass(hooks, periodic: bool, sized: bool):
-    """``contact_pass(x, v, size, prm, rc, lx, ly, G, ox, oy, hx, hy, width, cut, norm, s_nodes,
-    s_weights, out)``: every pair in contact (r < s_ij·r_c, s_ij = (size_i + size_j)/2, 1 for
-    one size; not dropped by the scene's pair filter) found by the engine's own neighbour builder
-    (engine/neighbors.py, skin 0), its force
-    f_ij = conservative + dissipative part of ``hooks.pair`` (the engine's assembled pair term),
-    its charges (CONTACT_CHARGES) spread along r_ij at the quadrature nodes onto ``G``; adds
-    Σ f_ij·r_ij to out[0] and the number of contacts to out[1]. ``size`` is d_i/r_c (unread for
-    one size)."""
+    """``contact_pass(x, v, size, prm, rc, lx, ly, out) -> contacts``: every pair in
+    contact (r < s_ij·r_c, s_ij = (size_i + size_j)/2, 1 for one size; not dropped by the scene's
+    pair filter) found by the engine's own neighbour builder (engine/neighbors.py, skin 0), its
+    force f_ij = conservative + dissipative part of ``hooks.pair`` (the engine's assembled pair
+    term); ``contacts``: one row per contact (:data:`CONTACT_COLUMNS`); adds Σ f_ij·r_ij to
+    out[0] and the number of contacts to out[1]. ``size`` is d_i/r_c (unread for one size)."""
     displacement, _ = make_space(periodic)
     build, _ = make_builder(displacement, periodic, False, sized)
     pair, pair_filter = hooks.pair, hooks.pair_filter
     HAS_FILTER = hooks.has_filter
-    PERIODIC, SIZED = periodic, sized
+    SIZED = sized
 
     @jit
-    def contact_pass(x, v, size, prm, rc, lx, ly, G, ox, oy, hx, hy, width, cut, norm, s_nodes,
-                     s_weights, out):
+    def contact_pass(x, v, size, prm, rc, lx, ly, out):
         n = x.shape[0]
-        inv2w2 = 0.5 / (width * width)
-        qx = math.exp(-2.0 * hx * hx * inv2w2)
-        qy = math.exp(-2.0 * hy * hy * inv2w2)
-        c = np.empty(CONTACT_CHARGES)
         smax = 1.0
         if SIZED:
             for i in range(n):
                 smax = max(smax, size[i])
-        side = rc * smax
         rc2 = rc * rc
-        nk = s_nodes.shape[0]
-        nbx = int(math.ceil((2.0 * cut + side) / hx)) + 3
-        nby = int(math.ceil((2.0 * cut + side) / hy)) + 3
-        ix = np.empty(nbx, np.int64)
-        gx = np.empty((nk, nbx))
-        iy = np.empty(nby, np.int64)
-        gy = np.empty((nk, nby))
-        row = np.empty(nbx)
         # the pairs within contact distance: the engine's own cell list (rows of j > i)
         nnb = np.zeros(n, np.int32)
-        nbr = build(x, size, lx, ly, side, rc, 0.0, np.empty((n, 8), np.int32), nnb)
+        nbr = build(x, size, lx, ly, rc * smax, rc, 0.0, np.empty((n, 8), np.int32), nnb)
+        contacts = np.empty((np.sum(nnb), CONTACT_COLUMNS))
         virial = 0.0
-        contacts = 0
+        m = 0
         for i in range(n):
             xi = x[i, 0]
             yi = x[i, 1]
@@ -301,18 +338,19 @@ def make_contact_pass(hooks, periodic: bool, sized: bool):
                                            v[i, 1] - v[j, 1], sij, prm)
                 fx += fdx
                 fy += fdy
-                c[0] = fx * dx
-                c[1] = fx * dy
-                c[2] = fy * dy
-                c[3] = 1.0
+                contacts[m, 0] = xi
+                contacts[m, 1] = yi
+                contacts[m, 2] = dx
+                contacts[m, 3] = dy
+                contacts[m, 4] = fx * dx
+                contacts[m, 5] = fx * dy
+                contacts[m, 6] = fy * dy
+                contacts[m, 7] = 1.0
                 virial += fx * dx + fy * dy
-                contacts += 1
-                if nk > 0:
-                    _deposit_line(G, xi, yi, dx, dy, s_nodes, s_weights, c, norm, ox, oy,
-                                  hx, hy, PERIODIC, PERIODIC, cut, inv2w2, qx, qy, ix,
-                                  gx, iy, gy, row)
+                m += 1
         out[0] += virial
-        out[1] += contacts
+        out[1] += m
+        return contacts[:m]
 
     return contact_pass
 

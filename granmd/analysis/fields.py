@@ -209,8 +209,9 @@ class CoarseGrainedFields:
         for t, step, pos, vel in run.frames(indices):
             cg.grains_pass(pos, vel, mass, area, grains, 0.0, 0.0, hx, hy, periodic, periodic, w,
                            cut, norm)
-            contact_pass(pos, vel, size, prm, rc, lx, ly, contacts, 0.0, 0.0, hx, hy, w, cut, norm,
-                         s_nodes, s_weights, sums)
+            found = contact_pass(pos, vel, size, prm, rc, lx, ly, sums)
+            cg.line_pass(found, s_nodes, s_weights, contacts, 0.0, 0.0, hx, hy, periodic, periodic,
+                         w, cut, norm)
             kinetic += float(np.sum(mass * np.sum(vel * vel, axis=1)))
             if profile is not None:
                 cg.grains_pass(pos, vel, mass, area, profile["grid"], profile["ox"],
