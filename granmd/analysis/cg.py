@@ -22,6 +22,12 @@ Loops of the box's width, not of each run's, are what make this fast: their trip
 change from row to row, so their branches are predicted; the zeros added outside the runs leave
 every sum as it is, so the nodes' values are those of adding each run alone.
 
+Order. The grains, and so the contacts listed from them, are taken in the order of
+:func:`cell_order` (cells of side ``cut``, row by row): successive deposits then land on nodes
+still in cache whatever the order of the grains in the file. The order is a counting sort of
+the positions alone, so a frame's fields do not depend on how the grains are numbered beyond
+the rounding of sums taken in another order.
+
 Contacts. The pair force is the engine's own: :func:`make_contact_pass` takes the scene's
 assembled hooks (:func:`granmd.engine.hooks.assemble`) and calls ``hooks.pair`` (and
 ``hooks.pair_filter``) on the pairs of the engine's own neighbour builder, the terms the engine
@@ -269,39 +275,67 @@ line_pass = _deposit_pass(_contact_charges)
 
 
 @jit
-def _grain_items(x, v, mass, area):
-    """The deposits of the grains: x, y, 0, 0, then their charges."""
-    items = np.zeros((x.shape[0], 4 + GRAIN_CHARGES))
-    for i in range(x.shape[0]):
+def cell_order(x, side, ox, oy, lx, ly):
+    """The grains in order of the cells of side ≥ ``side`` over [ox, ox + lx) × [oy, oy + ly)
+    (row by row, each cell's grains by index; positions beyond it count in the edge cells): a
+    counting sort."""
+    n = x.shape[0]
+    ncx = max(int(lx / side), 1)
+    ncy = max(int(ly / side), 1)
+    wx = lx / ncx
+    wy = ly / ncy
+    cell = np.empty(n, np.int64)
+    start = np.zeros(ncx * ncy + 1, np.int64)
+    for i in range(n):
+        cx = min(max(int((x[i, 0] - ox) / wx), 0), ncx - 1)
+        cy = min(max(int((x[i, 1] - oy) / wy), 0), ncy - 1)
+        cell[i] = cy * ncx + cx
+        start[cell[i] + 1] += 1
+    for c in range(ncx * ncy):
+        start[c + 1] += start[c]
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        order[start[cell[i]]] = i
+        start[cell[i]] += 1
+    return order
+
+
+@jit
+def _grain_items(x, v, mass, area, order):
+    """The deposits of the grains in ``order``: x, y, 0, 0, then their charges."""
+    items = np.zeros((order.shape[0], 4 + GRAIN_CHARGES))
+    for p in range(order.shape[0]):
+        i = order[p]
         m = mass[i]
         vx = v[i, 0]
         vy = v[i, 1]
-        items[i, 0] = x[i, 0]
-        items[i, 1] = x[i, 1]
-        items[i, 4] = 1.0
-        items[i, 5] = m
-        items[i, 6] = m * vx
-        items[i, 7] = m * vy
-        items[i, 8] = m * vx * vx
-        items[i, 9] = m * vx * vy
-        items[i, 10] = m * vy * vy
-        items[i, 11] = area[i]
+        items[p, 0] = x[i, 0]
+        items[p, 1] = x[i, 1]
+        items[p, 4] = 1.0
+        items[p, 5] = m
+        items[p, 6] = m * vx
+        items[p, 7] = m * vy
+        items[p, 8] = m * vx * vx
+        items[p, 9] = m * vx * vy
+        items[p, 10] = m * vy * vy
+        items[p, 11] = area[i]
     return items
 
 
-def grains_pass(x, v, mass, area, G, ox, oy, hx, hy, wrap_x, wrap_y, width, cut, norm):
-    """Each grain's charges (GRAIN_CHARGES) added onto ``G`` (one frame)."""
-    _grain_deposits(_grain_items(x, v, mass, area), _ONE_POINT, _ONE_WEIGHT, G, ox, oy,
+def grains_pass(x, v, mass, area, order, G, ox, oy, hx, hy, wrap_x, wrap_y, width, cut, norm):
+    """Each grain's charges (GRAIN_CHARGES) added onto ``G`` (one frame), grains in ``order``."""
+    _grain_deposits(_grain_items(x, v, mass, area, order), _ONE_POINT, _ONE_WEIGHT, G, ox, oy,
                     hx, hy, wrap_x, wrap_y, width, cut, norm)
 
 
 def make_contact_pass(hooks, periodic: bool, sized: bool):
-    """``contact_pass(x, v, size, prm, rc, lx, ly, out) -> contacts``: every pair in
+    """``contact_pass(x, v, size, prm, rc, lx, ly, order, out) -> contacts``: every pair in
     contact (r < s_ij·r_c, s_ij = (size_i + size_j)/2, 1 for one size; not dropped by the scene's
     pair filter) found by the engine's own neighbour builder (engine/neighbors.py, skin 0), its
     force f_ij = conservative + dissipative part of ``hooks.pair`` (the engine's assembled pair
-    term); ``contacts``: one row per contact (:data:`CONTACT_COLUMNS`); adds Σ f_ij·r_ij to
-    out[0] and the number of contacts to out[1]. ``size`` is d_i/r_c (unread for one size)."""
+    term); ``contacts``: one row per contact (:data:`CONTACT_COLUMNS`), grains i in ``order``,
+    each one's neighbours in the builder's order; adds Σ f_ij·r_ij to out[0] and the number of
+    contacts to out[1]. ``size`` is d_i/r_c (unread for one size)."""
     displacement, _ = make_space(periodic)
     build, _ = make_builder(displacement, periodic, False, sized)
     pair, pair_filter = hooks.pair, hooks.pair_filter
@@ -309,7 +343,7 @@ def make_contact_pass(hooks, periodic: bool, sized: bool):
     SIZED = sized
 
     @jit
-    def contact_pass(x, v, size, prm, rc, lx, ly, out):
+    def contact_pass(x, v, size, prm, rc, lx, ly, order, out):
         n = x.shape[0]
         smax = 1.0
         if SIZED:
@@ -322,7 +356,8 @@ def make_contact_pass(hooks, periodic: bool, sized: bool):
         contacts = np.empty((np.sum(nnb), CONTACT_COLUMNS))
         virial = 0.0
         m = 0
-        for i in range(n):
+        for p in range(n):
+            i = order[p]
             xi = x[i, 0]
             yi = x[i, 1]
             for k in range(nnb[i]):

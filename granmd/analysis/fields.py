@@ -207,14 +207,15 @@ class CoarseGrainedFields:
         profile = self._profile_grid(run, scene, slots, prm, h) if not periodic else None
         times, steps = [], []
         for t, step, pos, vel in run.frames(indices):
-            cg.grains_pass(pos, vel, mass, area, grains, 0.0, 0.0, hx, hy, periodic, periodic, w,
-                           cut, norm)
-            found = contact_pass(pos, vel, size, prm, rc, lx, ly, sums)
+            order = cg.cell_order(pos, cut, 0.0, 0.0, lx, ly)
+            cg.grains_pass(pos, vel, mass, area, order, grains, 0.0, 0.0, hx, hy, periodic,
+                           periodic, w, cut, norm)
+            found = contact_pass(pos, vel, size, prm, rc, lx, ly, order, sums)
             cg.line_pass(found, s_nodes, s_weights, contacts, 0.0, 0.0, hx, hy, periodic, periodic,
                          w, cut, norm)
             kinetic += float(np.sum(mass * np.sum(vel * vel, axis=1)))
             if profile is not None:
-                cg.grains_pass(pos, vel, mass, area, profile["grid"], profile["ox"],
+                cg.grains_pass(pos, vel, mass, area, order, profile["grid"], profile["ox"],
                                profile["oy"], profile["hx"], profile["hy"], False, False, w, cut,
                                norm)
             times.append(t)
