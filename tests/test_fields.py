@@ -34,7 +34,8 @@ import pytest
 from click.testing import CliRunner
 
 from granmd.analysis import cg
-from granmd.analysis.fields import LINE_TOLERANCE, CoarseGrainedFields
+from granmd.analysis.fields import (LINE_TOLERANCE, CoarseGrainedFields, contact_pass_for,
+                                    pair_setup)
 from granmd.effects.lj import shifted_force_force
 from granmd.errors import InputFileError
 from granmd.io import layout
@@ -200,6 +201,86 @@ def test_line_nodes_reach_their_tolerance():
         mid = (np.arange(200000) + 0.5) / 200000  # midpoint rule: error ~ 1e-12 here
         direct = np.array([np.mean(np.exp(-((q + mid * beta) ** 2 + 0.25) / 2)) for q in p])
         assert exact == pytest.approx(direct, rel=1e-9)
+
+
+def _every_image(points, weights, nx, ny, h, box, periodic, w, c):
+    """Σ_k weights[k]·φ(node − points[k]) at the nodes ((a + ½)h, (b + ½)h) of an ny × nx grid,
+    directly in numpy: over the images of each point up to 3 boxes away when ``periodic``."""
+    gx, gy = np.meshgrid((np.arange(nx) + 0.5) * h, (np.arange(ny) + 0.5) * h)
+    shifts = range(-3, 4) if periodic else (0,)
+    out = np.zeros((ny, nx))
+    for (px, py), wk in zip(points, weights):
+        for i in shifts:
+            for j in shifts:
+                d2 = (gx - px - i * box[0]) ** 2 + (gy - py - j * box[1]) ** 2
+                out += wk * np.where(d2 <= c * c, np.exp(-d2 / (2 * w * w)), 0.0)
+    return out * cg.normalisation(w, c)
+
+
+@pytest.mark.parametrize("box, periodic", [((10.0, 8.0), True), ((4.0, 10.0), True),
+                                           ((10.0, 8.0), False)])
+def test_deposits_wrap_across_the_edges_as_the_sum_of_every_image(box, periodic):
+    """Grains and a contact at the corners of the grid: each node's value is the sum over every
+    image (periodic; the box 4 wide is narrower than the cut disc, so one deposit reaches a node
+    through several images; a grain beyond the box counts at its images too) or over the nodes
+    inside (closed), against the direct sum, to round-off."""
+    w, c, h = 1.0, 3.0, 0.4
+    nx, ny = round(box[0] / h), round(box[1] / h)
+    x = np.array([[0.3, box[1] - 0.1], [box[0] + 2.9, -0.2]])
+    v = np.array([[0.5, -1.0], [0.5, -1.0]])
+    mass, area = np.array([2.0, 2.0]), np.array([0.7, 0.7])
+    grains = np.zeros((ny, nx, cg.GRAIN_CHARGES))
+    cg.grains_pass(x, v, mass, area, np.arange(2), grains, 0.0, 0.0, h, h, periodic, periodic, w,
+                   c, cg.normalisation(w, c))
+    want = _every_image(x, [1.0, 1.0], nx, ny, h, box, periodic, w, c)
+    charges = [1.0, 2.0, 1.0, -2.0, 0.5, -1.0, 2.0, 0.7]
+    for k, q in enumerate(charges):
+        assert grains[..., k] == pytest.approx(q * want, rel=1e-12, abs=1e-14)
+    s, wt = np.array([0.2, 0.8]), np.array([0.5, 0.5])
+    contact = np.array([[0.2, 0.5, 0.9, 0.7, 1.5, -0.5, 2.0, 1.0]])  # r_j = r_i − r_ij beyond 0
+    lines = np.zeros((ny, nx, cg.CONTACT_CHARGES))
+    cg.line_pass(contact, s, wt, lines, 0.0, 0.0, h, h, periodic, periodic, w, c,
+                 cg.normalisation(w, c))
+    points = [(0.2 - sk * 0.9, 0.5 - sk * 0.7) for sk in s]
+    want = _every_image(points, wt, nx, ny, h, box, periodic, w, c)
+    for k, q in enumerate(contact[0, 4:]):
+        assert lines[..., k] == pytest.approx(q * want, rel=1e-12, abs=1e-14)
+
+
+def test_fields_do_not_depend_on_the_order_of_the_grains(runs):
+    """The grains in file order, in cell order and shuffled: the same fields to round-off
+    (cell_order is a permutation, and both passes take every grain and contact once)."""
+    with RunFile(runs["mixture"]) as run:
+        scene = run.scene()
+        lx, ly = run.box
+        _, _, x, v = run.frame(run.n_frames - 1)
+        size = run.diameters() / scene.cutoff
+        mass, area = run.masses(), 0.25 * math.pi * run.diameters() ** 2
+    hooks, _, prm = pair_setup(scene, float(size.max()))
+    contact_pass = contact_pass_for(scene, hooks, True)
+    w, h = 1.0, 0.5
+    nx, ny = round(lx / h), round(ly / h)
+    s, wt, _, _ = cg.line_nodes(scene.cutoff * size.max() / w, LINE_TOLERANCE)
+    n = len(x)
+    cells = cg.cell_order(x, 3 * w, 0.0, 0.0, lx, ly)
+    assert sorted(cells) == list(range(n)) and not np.array_equal(cells, np.arange(n))
+    fields = []
+    for order in (np.arange(n), cells, np.random.default_rng(5).permutation(n)):
+        grains = np.zeros((ny, nx, cg.GRAIN_CHARGES))
+        contacts = np.zeros((ny, nx, cg.CONTACT_CHARGES))
+        sums = np.zeros(2)
+        cg.grains_pass(x, v, mass, area, order, grains, 0.0, 0.0, lx / nx, ly / ny, True, True,
+                       w, 3 * w, cg.normalisation(w, 3 * w))
+        found = contact_pass(x, v, size, prm, scene.cutoff, lx, ly, order, sums)
+        cg.line_pass(found, s, wt, contacts, 0.0, 0.0, lx / nx, ly / ny, True, True, w, 3 * w,
+                     cg.normalisation(w, 3 * w))
+        fields.append((grains, contacts, sums))
+    assert fields[0][2][1] > 100  # contacts enough to matter
+    for grains, contacts, sums in fields[1:]:
+        assert grains == pytest.approx(fields[0][0], rel=1e-12, abs=1e-12 * grains.max())
+        assert contacts == pytest.approx(fields[0][1], rel=1e-12,
+                                         abs=1e-12 * np.abs(contacts).max())
+        assert sums == pytest.approx(fields[0][2], rel=1e-12)
 
 
 def test_silo_at_rest_carries_the_weight_above(runs):
