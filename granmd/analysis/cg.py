@@ -239,19 +239,25 @@ def _deposit_pass(charges):
                 _row_factors(wy, k, norm * s_weights[k], gy, my)
             straight = ix[0] + mx <= nx  # the columns run on without wrapping
             for b in range(my):
-                # the row's weights: each point adds its factor inside its run, 0 outside
-                filled = False
-                for k in range(nk):
-                    a_lo = first[k, b]
-                    a_hi = last[k, b]
-                    w = wy[k, b]
+                # the row's weights: each point adds its factor inside its run, 0 outside, in
+                # the points' order (the first two in one loop)
+                l0, h0, w0 = first[0, b], last[0, b], wy[0, b]
+                filled = l0 <= h0
+                if nk == 1:
+                    for a in range(tx):
+                        row[a] = w0 * gx[0, a] if (a >= l0) & (a <= h0) else 0.0
+                else:
+                    l1, h1, w1 = first[1, b], last[1, b], wy[1, b]
+                    filled |= l1 <= h1
+                    for a in range(tx):
+                        t0 = w0 * gx[0, a] if (a >= l0) & (a <= h0) else 0.0
+                        t1 = w1 * gx[1, a] if (a >= l1) & (a <= h1) else 0.0
+                        row[a] = t0 + t1
+                for k in range(2, nk):
+                    a_lo, a_hi, w = first[k, b], last[k, b], wy[k, b]
                     filled |= a_lo <= a_hi
-                    if k == 0:
-                        for a in range(tx):
-                            row[a] = w * gx[k, a] if (a >= a_lo) & (a <= a_hi) else 0.0
-                    else:
-                        for a in range(tx):
-                            row[a] += w * gx[k, a] if (a >= a_lo) & (a <= a_hi) else 0.0
+                    for a in range(tx):
+                        row[a] += w * gx[k, a] if (a >= a_lo) & (a <= a_hi) else 0.0
                 if not filled:
                     continue
                 # row[a]·q onto node (iy[b], ix[a])
