@@ -69,6 +69,15 @@ def normalisation(width: float, cut: float) -> float:
     return 1.0 / (2.0 * math.pi * width * width * (1.0 - math.exp(-0.5 * (cut / width) ** 2)))
 
 
+def zeros(shape) -> np.ndarray:
+    """A grid of zeros (float64) whose data starts on a 64-byte boundary: a node of up to eight
+    charges then never straddles two cache lines."""
+    n = int(np.prod(shape))
+    buf = np.zeros(n + 8)
+    skip = (-buf.ctypes.data % 64) // 8
+    return buf[skip:skip + n].reshape(shape)
+
+
 @intrinsic
 def _add_scaled(typingctx, flat, start, w, q):
     """flat[start + k] += w·q[k] for each k of the tuple q, as one vector multiply and one vector

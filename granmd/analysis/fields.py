@@ -200,8 +200,8 @@ class CoarseGrainedFields:
         norm = cg.normalisation(w, cut)
         s_nodes, s_weights, k, err = cg.line_nodes(rc * float(size.max()) / w,
                                                     LINE_TOLERANCE)
-        grains = np.zeros((ny, nx, cg.GRAIN_CHARGES))
-        contacts = np.zeros((ny, nx, cg.CONTACT_CHARGES))
+        grains = cg.zeros((ny, nx, cg.GRAIN_CHARGES))
+        contacts = cg.zeros((ny, nx, cg.CONTACT_CHARGES))
         sums = np.zeros(2)
         kinetic = 0.0
         profile = self._profile_grid(run, scene, slots, prm, h) if not periodic else None
@@ -295,7 +295,7 @@ class CoarseGrainedFields:
         lx = run.box[0]
         span = 3.0 * half  # 1.5 D, centred
         hx = span / PROFILE_NODES
-        return {"grid": np.zeros((1, PROFILE_NODES, cg.GRAIN_CHARGES)),
+        return {"grid": cg.zeros((1, PROFILE_NODES, cg.GRAIN_CHARGES)),
                 "ox": 0.5 * lx - 0.5 * span, "oy": -0.5 * h, "hx": hx, "hy": h,
                 "half": half, "centre": 0.5 * lx}
 
