@@ -200,20 +200,22 @@ class CoarseGrainedFields:
         norm = cg.normalisation(w, cut)
         s_nodes, s_weights, k, err = cg.line_nodes(rc * float(size.max()) / w,
                                                     LINE_TOLERANCE)
-        grains = np.zeros((ny, nx, cg.GRAIN_CHARGES))
-        contacts = np.zeros((ny, nx, cg.CONTACT_CHARGES))
+        grains = cg.zeros((ny, nx, cg.GRAIN_CHARGES))
+        contacts = cg.zeros((ny, nx, cg.CONTACT_CHARGES))
         sums = np.zeros(2)
         kinetic = 0.0
         profile = self._profile_grid(run, scene, slots, prm, h) if not periodic else None
         times, steps = [], []
         for t, step, pos, vel in run.frames(indices):
-            cg.grains_pass(pos, vel, mass, area, grains, 0.0, 0.0, hx, hy, periodic, periodic, w,
-                           cut, norm)
-            contact_pass(pos, vel, size, prm, rc, lx, ly, contacts, 0.0, 0.0, hx, hy, w, cut, norm,
-                         s_nodes, s_weights, sums)
+            order = cg.cell_order(pos, cut, 0.0, 0.0, lx, ly)
+            cg.grains_pass(pos, vel, mass, area, order, grains, 0.0, 0.0, hx, hy, periodic,
+                           periodic, w, cut, norm)
+            found = contact_pass(pos, vel, size, prm, rc, lx, ly, order, sums)
+            cg.line_pass(found, s_nodes, s_weights, contacts, 0.0, 0.0, hx, hy, periodic, periodic,
+                         w, cut, norm)
             kinetic += float(np.sum(mass * np.sum(vel * vel, axis=1)))
             if profile is not None:
-                cg.grains_pass(pos, vel, mass, area, profile["grid"], profile["ox"],
+                cg.grains_pass(pos, vel, mass, area, order, profile["grid"], profile["ox"],
                                profile["oy"], profile["hx"], profile["hy"], False, False, w, cut,
                                norm)
             times.append(t)
@@ -293,7 +295,7 @@ class CoarseGrainedFields:
         lx = run.box[0]
         span = 3.0 * half  # 1.5 D, centred
         hx = span / PROFILE_NODES
-        return {"grid": np.zeros((1, PROFILE_NODES, cg.GRAIN_CHARGES)),
+        return {"grid": cg.zeros((1, PROFILE_NODES, cg.GRAIN_CHARGES)),
                 "ox": 0.5 * lx - 0.5 * span, "oy": -0.5 * h, "hx": hx, "hy": h,
                 "half": half, "centre": 0.5 * lx}
 
