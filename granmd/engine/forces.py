@@ -35,16 +35,16 @@ def terms_width(hooks) -> int:
 
 
 #: Rows of ``cterm``, a serial kernel's contacts of one step (rotating grains): r_ij,
-#: v_i − v_j, a_i ω_i + a_j ω_j, (F + F_d)·r_ij, the history; the radii a_i, a_j (several
-#: sizes). The tangential terms — force on i, torques on i and j — overwrite the first four
-#: rows (C_FTX … C_TQJ), the new history the old.
-C_DX, C_DY, C_DVX, C_DVY, C_ROLL, C_FDOT, C_XI, C_AI, C_AJ = range(9)
-C_FTX, C_FTY, C_TQI, C_TQJ = C_DX, C_DY, C_DVX, C_DVY
+#: r_ij × (v_i − v_j), a_i ω_i + a_j ω_j, (F + F_d)·r_ij, the history; the radii a_i, a_j
+#: (several sizes). The tangential terms — force on i, torques on i and j — overwrite the
+#: first four rows (C_FTX … C_TQJ), the new history the old.
+C_DX, C_DY, C_CROSS, C_ROLL, C_FDOT, C_XI, C_AI, C_AJ = range(8)
+C_FTX, C_FTY, C_TQI, C_TQJ = C_DX, C_DY, C_CROSS, C_ROLL
 
 
 def contact_columns(sized: bool) -> int:
     """Rows of ``cterm`` (its columns are the contacts)."""
-    return 9 if sized else 7
+    return 8 if sized else 6
 
 
 def make_forces(hooks, displacement, slots, parallel: bool, sized: bool = False):
@@ -211,16 +211,16 @@ def _make_grain_and_pair(hooks, displacement, sized, slots):
         return i, j, ax, ay, au, adx, ady, lp, state, m, dx, dy, r2, dvx, dvy, fdot
 
     @jit(inline="always")
-    def contact_force(m, dx, dy, r2, dvx, dvy, roll, ai, aj, fdot, xi, prm, dt):
+    def contact_force(m, dx, dy, r2, cross, roll, ai, aj, fdot, xi, prm, dt):
         """The tangential term of a contact (granmd/effects/friction.py): from r_ij, r²,
-        v_i − v_j, roll = a_i ω_i + a_j ω_j, (F + F_d)·r_ij and the history ξ, the tangential
-        force on i (htx, hty), the torques on i and j and the new ξ; × the mask m (0 out of
-        contact makes v_t, F_n, ξ and so every output exactly 0)."""
+        cross = r_ij × (v_i − v_j), roll = a_i ω_i + a_j ω_j, (F + F_d)·r_ij and the history ξ,
+        the tangential force on i (htx, hty), the torques on i and j and the new ξ; × the mask
+        m (0 out of contact makes v_t, F_n, ξ and so every output exactly 0)."""
         r = np.sqrt(r2)
         ir = 1.0 / r
         nx = dx * ir
         ny = dy * ir
-        vt = (-dvx * ny + dvy * nx - roll) * m
+        vt = (cross * ir - roll) * m  # (v_i − v_j)·t̂ − roll, t̂ = ẑ × n̂
         fn = max(fdot * ir, 0.0)
         fts, xi = tangential(vt, fn, xi * m, dt, prm)
         half_overlap = 0.5 * (ai + aj - r)
@@ -274,8 +274,8 @@ def _make_parallel(hooks, slots, sized, store_grain, pair_term_at, contact_force
                 if state == 0:  # (masked: a pair out of contact gets exact zeros)
                     ai, aj = radii(i, j, size, prm)
                     htx, hty, ti, tj, xi[p] = contact_force(
-                        m, dx, dy, r2, dvx, dvy, ai * omega[i] + aj * omega[j], ai, aj, fdot,
-                        xi[p], prm, dt)
+                        m, dx, dy, r2, dx * dvy - dy * dvx, ai * omega[i] + aj * omega[j], ai,
+                        aj, fdot, xi[p], prm, dt)
                 else:
                     xi[p] = 0.0
                 terms[p, T_ROT] = htx
@@ -362,8 +362,8 @@ def _make_serial(hooks, slots, sized, store_grain, pair_term_at, contact_force, 
             dx = cterm[C_DX, c]
             dy = cterm[C_DY, c]
             htx, hty, ti, tj, xin = contact_force(
-                1.0, dx, dy, dx * dx + dy * dy, cterm[C_DVX, c], cterm[C_DVY, c],
-                cterm[C_ROLL, c], ai, aj, cterm[C_FDOT, c], cterm[C_XI, c], prm, dt)
+                1.0, dx, dy, dx * dx + dy * dy, cterm[C_CROSS, c], cterm[C_ROLL, c], ai, aj,
+                cterm[C_FDOT, c], cterm[C_XI, c], prm, dt)
             cterm[C_FTX, c] = htx
             cterm[C_FTY, c] = hty
             cterm[C_TQI, c] = ti
@@ -403,8 +403,7 @@ def _make_serial(hooks, slots, sized, store_grain, pair_term_at, contact_force, 
                     cpair[nc] = p
                     cterm[C_DX, nc] = dx
                     cterm[C_DY, nc] = dy
-                    cterm[C_DVX, nc] = dvx
-                    cterm[C_DVY, nc] = dvy
+                    cterm[C_CROSS, nc] = dx * dvy - dy * dvx
                     cterm[C_ROLL, nc] = ai * omega[i] + aj * omega[j]
                     cterm[C_FDOT, nc] = fdot
                     cterm[C_XI, nc] = xi[p]

@@ -74,8 +74,8 @@ def make_builder(displacement, periodic: bool, parallel: bool = False, sized: bo
     nnb) -> nbr`` for one boundary kind. One size (``sized`` False): every pair within r_list
     (``size``, ``mass``, ``rc`` and ``skin`` unread). Several: pair i, j within
     ½(size_i + size_j)·rc + skin, cells of side r_list, and sorting moves ``size`` and ``mass``
-    with the grains; rotating grains: sorting moves ``omega``, ``theta`` and the wall histories
-    ``wxi`` too. (Over 150 lines:
+    with the grains; rotating grains: sorting moves ``omega``, ``theta`` and, in a closed box,
+    the wall histories ``wxi`` too (a periodic box has no walls). (Over 150 lines:
     its jitted pieces close over the same boundary functions and grid; as one factory they are
     compiled, and read, as one builder.)"""
 
@@ -215,6 +215,8 @@ def make_builder(displacement, periodic: bool, parallel: bool = False, sized: bo
         return rows(x, lx, ly, r_list, nbr, nnb, order, cell_start, cell_of, ncx, ncy,
                     False, size, rc, skin)
 
+    WALL_HISTORIES = rotating and not periodic
+
     @jit
     def sort_and_build(x, v, ids, size, mass, omega, theta, wxi, lx, ly, r_list, rc, skin, nbr,
                        nnb):
@@ -234,6 +236,7 @@ def make_builder(displacement, periodic: bool, parallel: bool = False, sized: bo
         if rotating:
             ws = omega.copy()
             ts = theta.copy()
+        if WALL_HISTORIES:
             hs = wxi.copy()
         for p in range(n):
             i = order[p]
@@ -250,6 +253,7 @@ def make_builder(displacement, periodic: bool, parallel: bool = False, sized: bo
             if rotating:
                 omega[p] = ws[i]
                 theta[p] = ts[i]
+            if WALL_HISTORIES:
                 for k in range(hs.shape[1]):
                     wxi[p, k] = hs[i, k]
         return rows(x, lx, ly, r_list, nbr, nnb, order, cell_start, cell_of, ncx, ncy,
