@@ -60,7 +60,6 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 
@@ -109,9 +108,9 @@ def _positive(name: str, value, option: str) -> float | None:
 
 def pair_setup(scene, size_max: float):
     """The engine's pieces for ``scene``: its enabled effects' assembled hooks and ``prm`` as
-    :meth:`granmd.engine.Kernel.pack_params` packs it (nothing is compiled here)."""
+    :func:`granmd.engine.pack_params` packs it (nothing is compiled here)."""
     from granmd.effects import enabled_effects
-    from granmd.engine import Kernel
+    from granmd.engine import pack_params
     from granmd.engine.hooks import assemble
     from granmd.engine.structure import slot_tables
     from granmd.scene import engine_numbers
@@ -119,9 +118,7 @@ def pair_setup(scene, size_max: float):
     effects = tuple(enabled_effects(scene))
     slots = slot_tables(effects)
     hooks = assemble(effects, slots, scene)
-    # pack_params reads only the effects and the slot tables of the kernel it is called on.
-    prm = Kernel.pack_params(SimpleNamespace(effects=effects, slots=slots), scene,
-                             engine_numbers(scene, size_max))
+    prm = pack_params(effects, slots, scene, engine_numbers(scene, size_max))
     return hooks, slots, prm
 
 
