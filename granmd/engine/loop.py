@@ -75,9 +75,8 @@ def make_relist(build_list, sort_and_build, slots, width: int, parallel: bool, s
 
     @jit
     def relist(grains, lists, prm, icnt):
-        n = grains.x.shape[0]
         if rotating:  # the histories, and where each grain was, before it may be reordered
-            start, partner, value = contacts.collect(lists.pairs, icnt[C_PAIRS], lists.xi, n)
+            lower, upper, value, count = contacts.collect(lists.pairs, icnt[C_PAIRS], lists.xi)
             where = contacts.memory_index(grains.ids)
         if sort:
             nbr = sort_and_build(grains.x, grains.v, grains.ids, grains.size, grains.mass,
@@ -89,8 +88,8 @@ def make_relist(build_list, sort_and_build, slots, width: int, parallel: bool, s
         out = lay_out(Lists(nbr, lists.nnb, lists.pairs, lists.links, lists.terms, lists.xi,
                             lists.cpair, lists.cterm), icnt)
         if rotating:
-            before = contacts.indices_before(where, grains.ids)
-            contacts.restore(out.pairs, icnt[C_PAIRS], out.xi, before, start, partner, value)
+            contacts.restore(out.pairs, icnt[C_PAIRS], out.nnb, out.xi, where, grains.ids,
+                             lower, upper, value, count)
         return out
 
     return relist, lay_out
