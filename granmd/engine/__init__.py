@@ -90,7 +90,7 @@ def build(structure: Structure, scene) -> Kernel:
     width = forces.terms_width(h)
     relist, lay_out = loop.make_relist(build_list, sort_and_build, slots, width, par,
                                        structure.sort, h.rotating,
-                                       forces.contact_columns(sized))
+                                       forces.contact_rows(sized))
     compute_forces, reduce_forces, forces_on = forces.make_forces(h, displacement, slots, par,
                                                                   sized)
     first_half, second_half = integrate.make_passes(h, displacement, wrap, slots, par, sized)

@@ -42,7 +42,7 @@ C_DX, C_DY, C_CROSS, C_ROLL, C_FDOT, C_XI, C_AI, C_AJ = range(8)
 C_FTX, C_FTY, C_TQI, C_TQJ = C_DX, C_DY, C_CROSS, C_ROLL
 
 
-def contact_columns(sized: bool) -> int:
+def contact_rows(sized: bool) -> int:
     """Rows of ``cterm`` (its columns are the contacts)."""
     return 8 if sized else 6
 
@@ -56,7 +56,7 @@ def make_forces(hooks, displacement, slots, parallel: bool, sized: bool = False)
     ``compute_forces(x, v, size, mass, omega, f, fd, ft, tq, wxi, pairs, links, terms, xi, cpair,
     cterm, pe, dtl, ncl, prm, icnt, dt)`` adds each contact's tangential force (``ft`` its part
     of f) and torques (``tq``), updating its history ``xi`` (``cpair``, ``cterm``: the serial
-    kernel's contacts of the step, :func:`contact_columns`), and the contacts with fixed bodies
+    kernel's contacts of the step, :func:`contact_rows`), and the contacts with fixed bodies
     (``wxi`` their histories); ``reduce_forces(dtl, ncl, prm, icnt) -> dt limit``
     reduces them in a fixed order (the filtered pairs go to the counter the filtering effect
     names); ``forces_on(grains, lists, scratch, prm, icnt, dt)`` calls compute_forces on the

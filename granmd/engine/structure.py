@@ -82,7 +82,7 @@ Grains = namedtuple("Grains", ["x", "v", "ids", "f", "fd", "xb", "size", "mass",
 #: flat pair array, each grain's pairs and the per-pair term buffer (parallel kernel).
 #: With rotating grains ``xi`` holds each listed pair's contact history (aligned with ``pairs``),
 #: and the serial kernel's buffers of a step's contacts, ``cpair`` (their pair indices) and
-#: ``cterm`` (their terms, ``forces.contact_columns`` rows), are as long as the pair array.
+#: ``cterm`` (``forces.contact_rows`` rows of their terms), are as long as the pair array.
 Lists = namedtuple("Lists", ["nbr", "nnb", "pairs", "links", "terms", "xi", "cpair", "cterm"])
 #: Per-grain work arrays of one step: pair energy ½ΣU (read by the observation), dissipated
 #: work, dt limit, squared displacement, filtered-pair count, boundary flag, friction work
