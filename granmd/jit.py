@@ -7,7 +7,11 @@ closure contents (nested dispatchers by their own derived UUID), so the same str
 same key in every process and a second run starts from the cache, while two different functions
 (say the periodic and the closed-box displacement, same name, other code) never share one. The
 function's qualified name gets the same digest, so compiled code of different kernels never
-shares a name (and a cache file) either.
+shares a name (and a cache file) either. An intrinsic pickles with a per-process UUID too, so
+one that a cached function reaches (through the globals of any function it calls) gets a
+derived one as well (:func:`intrinsic`). numba's own intrinsics pickle their definitions by
+value with other intrinsics' per-process UUIDs inside, so a cached kernel does not call them:
+:func:`as_tuple` stands in for ``numba.np.unsafe.ndarray.to_fixed_tuple``.
 """
 
 from __future__ import annotations
@@ -16,6 +20,8 @@ import hashlib
 
 from numba import njit
 from numba.core.dispatcher import Dispatcher
+from numba.core.extending import _Intrinsic
+from numba.extending import intrinsic as _numba_intrinsic
 
 
 def _describe(value) -> str:
@@ -60,3 +66,36 @@ def jit(fn=None, **options):
         return dispatcher
 
     return wrap(fn) if fn is not None else wrap
+
+
+def intrinsic(fn):
+    """numba's ``intrinsic`` with a UUID derived from the function's module, name and code, so
+    that it pickles alike in every process (see the module docstring)."""
+    made = _numba_intrinsic(fn)
+    assert isinstance(made, _Intrinsic)
+    code = fn.__code__
+    text = f"intrinsic|{fn.__module__}|{fn.__qualname__}|{hashlib.sha256(code.co_code).hexdigest()}"
+    uid = hashlib.sha256(text.encode()).hexdigest()
+    made._set_uuid(f"{uid[:8]}-{uid[8:12]}-{uid[12:16]}-{uid[16:20]}-{uid[20:32]}")
+    return made
+
+
+@intrinsic
+def as_tuple(typingctx, array, length):
+    """``as_tuple(a, n)``: (a[0], …, a[n − 1]) as a tuple, n a compile-time constant. A loop
+    that writes arrays keeps its reads of another array inside it (they might alias) and so
+    does not vectorise; reads from a tuple it can hoist."""
+    from numba.core import types
+
+    if not isinstance(length, types.IntegerLiteral):
+        return None
+    n = length.literal_value
+    tuple_type = types.UniTuple(array.dtype, n)
+
+    def codegen(context, builder, sig, args):
+        data = context.make_array(sig.args[0])(context, builder, args[0]).data
+        items = [builder.load(builder.gep(data, [context.get_constant(types.intp, i)]))
+                 for i in range(n)]
+        return context.make_tuple(builder, sig.return_type, items)
+
+    return tuple_type(array, length), codegen

@@ -57,3 +57,32 @@ def test_compile_command(fresh_cache):
     bad = granmd("compile", str(tmp / "bad.toml"))
     assert bad.returncode == 2 and bad.stdout == ""
     assert len(bad.stderr.splitlines()) == 1 and "n_particles" in bad.stderr
+
+
+def test_a_frictional_kernel_loads_from_the_cache(fresh_cache):
+    """The frictional kernel's contact loop and the fields' passes reach intrinsics: their cache
+    keys must not change from one process to the next (an intrinsic with a per-process UUID
+    made every run compile again)."""
+    granmd, tmp = fresh_cache
+    (tmp / "friction.toml").write_text("[system]\nn_particles = 16\n[friction]\nenabled = true\n")
+    first = granmd("compile", str(tmp / "friction.toml"))
+    assert first.returncode == 0 and " compiled (" in first.stdout, first.stdout + first.stderr
+    again = granmd("compile", str(tmp / "friction.toml"))
+    assert again.returncode == 0 and "already cached (" in again.stdout, again.stdout
+
+
+def test_the_fields_passes_load_from_the_cache(fresh_cache):
+    granmd, tmp = fresh_cache
+    (tmp / "s.toml").write_text("[system]\nn_particles = 16\n")
+    run = granmd("run", str(tmp / "s.toml"), "--set", "run.steps=20", "-o", str(tmp / "a.h5"))
+    assert run.returncode == 0, run.stderr
+    saved = []
+    for k in range(2):
+        out = subprocess.run([sys.executable, "-m", "granmd", "analyze", str(tmp / "a.h5"),
+                              "--fields", str(tmp / f"fields{k}")], cwd=tmp,
+                             env=dict(os.environ, NUMBA_CACHE_DIR=str(tmp / "numba"),
+                                      NUMBA_DEBUG_CACHE="1"),
+                             capture_output=True, text=True, timeout=600)
+        assert out.returncode == 0, out.stderr
+        saved.append(out.stdout.count("data saved to"))
+    assert saved[0] > 0 and saved[1] == 0, saved

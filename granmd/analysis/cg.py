@@ -45,11 +45,10 @@ import math
 import numpy as np
 from llvmlite import ir
 from numba import types
-from numba.extending import intrinsic
 
 from granmd.engine.neighbors import make_builder
 from granmd.engine.space import make_space
-from granmd.jit import jit
+from granmd.jit import intrinsic, jit
 
 #: Charges of a grain: 1, m, m v_x, m v_y, m v_x v_x, m v_x v_y, m v_y v_y, grain area.
 GRAIN_CHARGES = 8

@@ -22,9 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 from numba import prange
-from numba.np.unsafe.ndarray import to_fixed_tuple
 
-from granmd.jit import jit
+from granmd.jit import as_tuple, jit
 
 
 def terms_width(hooks) -> int:
@@ -354,7 +353,7 @@ def _make_serial(hooks, slots, sized, store_grain, pair_term_at, contact_force, 
         """The tangential terms of the nc contacts in ``cterm``, in place. The numbers are read
         as a tuple: the loop writes an array, so reads from the ``prm`` array would be kept
         inside it (they might alias), and it would not vectorise (2.2 against 9 ns a contact)."""
-        prm = to_fixed_tuple(prm_array, NPRM)
+        prm = as_tuple(prm_array, NPRM)
         hrc = 0.5 * prm[P_RC]
         for c in range(nc):
             ai = cterm[C_AI, c] if sized else hrc
