@@ -24,6 +24,12 @@ from numba.core.extending import _Intrinsic
 from numba.extending import intrinsic as _numba_intrinsic
 
 
+def _as_uuid(hexdigest: str) -> str:
+    """A UUID-shaped string from a hex digest (numba keys dispatchers and intrinsics on one)."""
+    h = hexdigest
+    return f"{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:32]}"
+
+
 def _describe(value) -> str:
     if isinstance(value, Dispatcher):
         return "dispatcher:" + value._uuid
@@ -52,7 +58,7 @@ def jit(fn=None, **options):
                 raise RuntimeError(f"{f.__qualname__} uses {name!r} before it is defined") from None
         text = "|".join(parts)
         uid = hashlib.sha256(text.encode()).hexdigest()
-        digest = f"{uid[:8]}-{uid[8:12]}-{uid[12:16]}-{uid[16:20]}-{uid[20:32]}"
+        digest = _as_uuid(uid)
         existing = Dispatcher._memo.get(digest)
         if existing is not None:
             return existing
@@ -75,16 +81,15 @@ def intrinsic(fn):
     assert isinstance(made, _Intrinsic)
     code = fn.__code__
     text = f"intrinsic|{fn.__module__}|{fn.__qualname__}|{hashlib.sha256(code.co_code).hexdigest()}"
-    uid = hashlib.sha256(text.encode()).hexdigest()
-    made._set_uuid(f"{uid[:8]}-{uid[8:12]}-{uid[12:16]}-{uid[16:20]}-{uid[20:32]}")
+    made._set_uuid(_as_uuid(hashlib.sha256(text.encode()).hexdigest()))
     return made
 
 
 @intrinsic
 def as_tuple(typingctx, array, length):
-    """``as_tuple(a, n)``: (a[0], …, a[n − 1]) as a tuple, n a compile-time constant. A loop
-    that writes arrays keeps its reads of another array inside it (they might alias) and so
-    does not vectorise; reads from a tuple it can hoist."""
+    """``as_tuple(a, n)``: (a[0], …, a[n − 1]) of a contiguous 1-D array as a tuple, n a
+    compile-time constant. A loop that writes arrays keeps its reads of another array inside
+    it (they might alias) and so does not vectorise; reads from a tuple it can hoist."""
     from numba.core import types
 
     if not isinstance(length, types.IntegerLiteral):
