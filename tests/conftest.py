@@ -43,16 +43,21 @@ SMALL_RUNS = {
 }
 
 
-@pytest.fixture(scope="session")
-def small_runs(tmp_path_factory):
-    """The output file of each scene of SMALL_RUNS, run once a session (do not modify them)."""
-    where = tmp_path_factory.mktemp("small_runs")
+def run_scenes(specs: dict, where) -> dict:
+    """Run each scene of ``specs`` (name → overrides) to ``where/<name>.h5``, each to the end;
+    returns name → path."""
     files = {}
-    for name, overrides in SMALL_RUNS.items():
+    for name, overrides in specs.items():
         files[name] = where / f"{name}.h5"
         result = run_scene(scene(*overrides, path=files[name]))
         assert result.status == "complete", result.message
     return files
+
+
+@pytest.fixture(scope="session")
+def small_runs(tmp_path_factory):
+    """The output file of each scene of SMALL_RUNS, run once a session (do not modify them)."""
+    return run_scenes(SMALL_RUNS, tmp_path_factory.mktemp("small_runs"))
 
 
 @pytest.fixture

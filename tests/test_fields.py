@@ -52,7 +52,7 @@ def _cli(*args):
 def runs(tmp_path_factory):
     """Three small real runs, once for the module: a kicked periodic gas of one size, a
     bidisperse one, and a silo pile at rest (aperture 0.01 grain: closed)."""
-    from conftest import run_scene, scene
+    from conftest import run_scenes
 
     where = tmp_path_factory.mktemp("fields")
     gas = ("system.n_particles=400", "system.lx=30", "system.ly=30", "kicks.enabled=true",
@@ -66,12 +66,7 @@ def runs(tmp_path_factory):
                  "silo.aperture=0.01", "system.initial_ke=1", "run.steps=30000",
                  "output.steps_per_display=500", "output.observables_every=100"),
     }
-    files = {}
-    for name, overrides in specs.items():
-        files[name] = where / f"{name}.h5"
-        result = run_scene(scene(*overrides, path=files[name]))
-        assert result.status == "complete", result.message
-    return files
+    return run_scenes(specs, where)
 
 
 def brute_force_virial(run: RunFile, indices) -> tuple[float, float]:
