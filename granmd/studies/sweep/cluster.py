@@ -177,22 +177,21 @@ def _write_tables(out_dir: Path, table: pd.DataFrame, fits, clogging=()) -> list
     written = [out_dir / "sweep.csv"]
     table.to_csv(written[0], index=False)
     if clogging:
-        rows = [{**g.group, **row} for g in clogging for row in g.table.to_dict(orient="records")]
-        written.append(out_dir / "clogging.csv")
-        pd.DataFrame(rows).to_csv(written[-1], index=False)
-        written.append(out_dir / "clogging.json")
-        written[-1].write_text(json.dumps([g.as_dict() for g in clogging], indent=2,
-                                          ensure_ascii=False, default=float) + "\n",
-                               encoding="utf-8")
+        written += _write_groups(out_dir, "clogging", clogging)
     if fits:
-        rows = [{**g.group, **row} for g in fits for row in g.table.to_dict(orient="records")]
-        written.append(out_dir / "beverloo.csv")
-        pd.DataFrame(rows).to_csv(written[-1], index=False)
-        written.append(out_dir / "beverloo.json")
-        written[-1].write_text(json.dumps([g.as_dict() for g in fits], indent=2,
-                                          ensure_ascii=False, default=float) + "\n",
-                               encoding="utf-8")
+        written += _write_groups(out_dir, "beverloo", fits)
     return written
+
+
+def _write_groups(out_dir: Path, stem: str, groups) -> list[Path]:
+    """The fitted groups' tables as ``<stem>.csv`` (each row with its group's keys) and the
+    groups as ``<stem>.json``."""
+    rows = [{**g.group, **row} for g in groups for row in g.table.to_dict(orient="records")]
+    csv, js = out_dir / f"{stem}.csv", out_dir / f"{stem}.json"
+    pd.DataFrame(rows).to_csv(csv, index=False)
+    js.write_text(json.dumps([g.as_dict() for g in groups], indent=2, ensure_ascii=False,
+                             default=float) + "\n", encoding="utf-8")
+    return [csv, js]
 
 
 def run_sweep(spec, out_dir: Path, scheduler: str | None = None, workers: int | None = None,

@@ -102,6 +102,18 @@ def _averaged(rows: pd.DataFrame) -> pd.DataFrame:
                                       "flow_rate_err"])
 
 
+def _aperture_groups(frame: pd.DataFrame, keys: list[str], measured: str):
+    """The finished points with ``measured`` known, grouped by the swept keys other than
+    silo.aperture and the seed: (that group's key → value, its rows) each."""
+    done = frame[(frame["action"] != "failed") & (frame["action"] != "invalid")
+                 & frame[measured].notna()]
+    others = [k for k in keys if k not in (APERTURE, SEED)]
+    groups = done.groupby(others, sort=False, dropna=False) if others else [((), done)]
+    for values, rows in groups:
+        values = values if isinstance(values, tuple) else (values,)
+        yield dict(zip(others, values)), rows
+
+
 def beverloo_fits(frame: pd.DataFrame, keys: list[str]) -> list[BeverlooGroup]:
     """The Beverloo fit of each group of finished silo points over ``silo.aperture``."""
     from granmd.analysis.beverloo import BeverlooFit
@@ -109,20 +121,15 @@ def beverloo_fits(frame: pd.DataFrame, keys: list[str]) -> list[BeverlooGroup]:
 
     if APERTURE not in keys or FLOW not in frame.columns:
         return []
-    done = frame[(frame["action"] != "failed") & (frame["action"] != "invalid")
-                 & frame[FLOW].notna()]
-    others = [k for k in keys if k not in (APERTURE, SEED)]
-    groups = done.groupby(others, sort=False, dropna=False) if others else [((), done)]
     fits = []
-    for values, rows in groups:
-        values = values if isinstance(values, tuple) else (values,)
+    for group, rows in _aperture_groups(frame, keys, FLOW):
         table = _averaged(rows)
         fit = BeverlooFit().compute(table["aperture"], table["flow_rate"], table["flow_rate_err"])
         result = finite_or_none(fit.as_dict())
         notes = _unit_notes(rows)
         if notes:
             result["notes"] = notes
-        fits.append(BeverlooGroup(dict(zip(others, values)), table, result))
+        fits.append(BeverlooGroup(group, table, result))
     return fits
 
 
@@ -195,17 +202,12 @@ def clogging_fits(frame: pd.DataFrame, keys: list[str]) -> list[CloggingGroup]:
 
     if APERTURE not in keys or MEAN_S not in frame.columns:
         return []
-    done = frame[(frame["action"] != "failed") & (frame["action"] != "invalid")
-                 & frame[AVALANCHES].notna()]
-    others = [k for k in keys if k not in (APERTURE, SEED)]
-    groups = done.groupby(others, sort=False, dropna=False) if others else [((), done)]
     fits = []
-    for values, rows in groups:
-        values = values if isinstance(values, tuple) else (values,)
+    for group, rows in _aperture_groups(frame, keys, AVALANCHES):
         table = _pooled(rows)
         fit = CriticalApertureFit().compute(table["aperture"], table["mean_size"],
                                             table["mean_size_err"])
-        fits.append(CloggingGroup(dict(zip(others, values)), table, finite_or_none(fit.as_dict())))
+        fits.append(CloggingGroup(group, table, finite_or_none(fit.as_dict())))
     return fits
 
 
