@@ -90,7 +90,7 @@ class Simulation:
         r_list = numbers["r_list"]
         # pairs, links and terms are derived from the rows at every build (not saved)
         self.lists = new_lists(n, initial_capacity(n, n / (s.lx * s.ly), r_list),
-                               self.kernel.terms_width)
+                               self.kernel.terms_width, self.kernel.history_width)
         self.scratch = new_scratch(n, rot)
         sl = self.kernel.slots
         width, vmin, nbins = histogram_bins(scene)
@@ -315,9 +315,12 @@ class Simulation:
             self.lists = k.lay_out(lists, self.books.icnt)
             if self.rotating:
                 xi = np.asarray(state["xi"] if "xi" in state else [], dtype=np.float64)
-                if xi.shape != (self.counter("pairs"),):
+                if xi.ndim == 1:  # (written before contacts kept several floats)
+                    xi = xi[:, None]
+                need = (self.counter("pairs"), self.kernel.history_width)
+                if xi.shape != need:
                     raise InputFileError(f"checkpoint contact histories xi are {list(xi.shape)}, "
-                                         f"the list has {self.counter('pairs')} pairs")
+                                         f"the list needs {list(need)} (pairs, floats each)")
                 self.lists.xi[:len(xi)] = xi
             self.initial_temperature = float(state["initial_temperature"])
             self.advance(self.step)  # compiles (or loads) the step kernel; advances no step

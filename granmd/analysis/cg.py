@@ -343,13 +343,13 @@ def grains_pass(x, v, mass, area, order, G, ox, oy, hx, hy, wrap_x, wrap_y, widt
 
 
 def make_contact_pass(hooks, periodic: bool, sized: bool):
-    """``contact_pass(x, v, size, prm, rc, lx, ly, order, out) -> contacts``: every pair in
+    """``contact_pass(x, v, size, mass, prm, rc, lx, ly, order, out) -> contacts``: every pair in
     contact (r < s_ij·r_c, s_ij = (size_i + size_j)/2, 1 for one size; not dropped by the scene's
     pair filter) found by the engine's own neighbour builder (engine/neighbors.py, skin 0), its
     force f_ij = conservative + dissipative part of ``hooks.pair`` (the engine's assembled pair
     term); ``contacts``: one row per contact (:data:`CONTACT_COLUMNS`), grains i in ``order``,
     each one's neighbours in the builder's order; adds Σ f_ij·r_ij to out[0] and the number of
-    contacts to out[1]. ``size`` is d_i/r_c (unread for one size)."""
+    contacts to out[1]. ``size`` is d_i/r_c and ``mass`` m_i (unread for one size)."""
     displacement, _ = make_space(periodic)
     build, _ = make_builder(displacement, periodic, False, sized)
     pair, pair_filter = hooks.pair, hooks.pair_filter
@@ -357,7 +357,7 @@ def make_contact_pass(hooks, periodic: bool, sized: bool):
     SIZED = sized
 
     @jit
-    def contact_pass(x, v, size, prm, rc, lx, ly, order, out):
+    def contact_pass(x, v, size, mass, prm, rc, lx, ly, order, out):
         n = x.shape[0]
         smax = 1.0
         if SIZED:
@@ -383,8 +383,12 @@ def make_contact_pass(hooks, periodic: bool, sized: bool):
                     continue
                 if HAS_FILTER and pair_filter(dx, dy, sij, prm):
                     continue
+                ai = 0.5 * rc * (size[i] if SIZED else 1.0)
+                aj = 0.5 * rc * (size[j] if SIZED else 1.0)
+                meff = mass[i] * mass[j] / (mass[i] + mass[j]) if SIZED else 0.5
                 fx, fy, u, fdx, fdy = pair(dx, dy, r2, v[i, 0] - v[j, 0],
-                                           v[i, 1] - v[j, 1], sij, prm)
+                                           v[i, 1] - v[j, 1], sij, ai * aj / (ai + aj), meff,
+                                           prm)
                 fx += fdx
                 fy += fdy
                 contacts[m, 0] = xi

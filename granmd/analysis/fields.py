@@ -207,7 +207,7 @@ class CoarseGrainedFields:
             order = cg.cell_order(pos, cut, 0.0, 0.0, lx, ly)
             cg.grains_pass(pos, vel, mass, area, order, grains, 0.0, 0.0, hx, hy, periodic,
                            periodic, w, cut, norm)
-            found = contact_pass(pos, vel, size, prm, rc, lx, ly, order, sums)
+            found = contact_pass(pos, vel, size, mass, prm, rc, lx, ly, order, sums)
             cg.line_pass(found, s_nodes, s_weights, contacts, 0.0, 0.0, hx, hy, periodic, periodic,
                          w, cut, norm)
             kinetic += float(np.sum(mass * np.sum(vel * vel, axis=1)))

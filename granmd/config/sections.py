@@ -63,9 +63,43 @@ class Grains(_Section):
                 "equal (m_i = 1)")
 
 
+class Contact(_Section):
+    model: Literal["wca", "hooke", "hertz"] = _key(
+        "wca", "the normal contact law: wca (the seed's shifted-force Lennard-Jones repulsion "
+               "with the normal dashpot dynamics.damping), hooke (linear spring k_n·δ and "
+               "dashpot, LAMMPS pair granular hooke) or hertz (k_n·a·δ, a = √(δR_eff), with "
+               "Tsuji damping); see the Contact models page")
+    kn: float | str = _key(
+        "auto", "normal stiffness k_n of hooke (force per overlap) or hertz (force per overlap "
+                "and contact radius); auto: from contact.collision_time", unit="ε/σ²")
+    collision_time: float = _key(
+        0.05, "auto k_n: the duration of a head-on collision of two base grains (hooke: with "
+              "its damping, at any speed; hertz: the elastic one at the impact speed "
+              "dynamics.restitution_speed)", unit="τ", gt=0.0, le=1e6)
+    limit_damping: bool = _key(False, "the normal force of hooke or hertz never attracts: the "
+                                      "dashpot is cut where it would pull the grains together "
+                                      "(LAMMPS limit_damping)")
+
+    @field_validator("kn")
+    @classmethod
+    def _auto_or_stiffness(cls, value):
+        """"auto", or a number > 0 and ≤ 10¹²."""
+        if isinstance(value, str):
+            if value != "auto":
+                raise ValueError(f'expected "auto" or a number, not the text {value!r}')
+            return value
+        if not math.isfinite(value) or value <= 0.0 or value > 1e12:
+            raise ValueError(f'expected "auto" or a number > 0 and ≤ 1e12, not {value!r}')
+        return value
+
+
 class Friction(_Section):
     enabled: bool = _key(False, "tangential friction with contact history (Cundall–Strack, the "
                                 "LAMMPS linear_history form) and rotating grains")
+    model: Literal["linear_history", "mindlin"] = _key(
+        "linear_history", "tangential law: linear_history (a spring k_t on the contact's "
+                          "tangential displacement) or mindlin (k_t scaled by the contact "
+                          "radius a, LAMMPS mindlin; contact.model = hertz only)")
     mu: float = _key(0.5, "Coulomb friction coefficient between grains: |F_t| ≤ μ|F_n|", ge=0.0,
                      le=1e3)
     kt: float | str = _key(
@@ -78,6 +112,15 @@ class Friction(_Section):
                 "normal damping γ", unit="(mε)^(1/2)/σ")
     inertia_factor: float = _key(0.5, "moment of inertia I = inertia_factor·m·(d/2)² (0.5: a "
                                       "uniform disk)", gt=0.0, le=1.0)
+    rolling_mu: float = _key(0.0, "rolling resistance: Coulomb limit μ_r of the rolling force "
+                                  "(|F_r| ≤ μ_r|F_n|; 0: no rolling resistance; LAMMPS rolling "
+                                  "sds)", ge=0.0, le=1e3)
+    rolling_kr: float = _key(0.0, "rolling resistance: stiffness k_r of the rolling spring on "
+                                  "the contact's rolling displacement (R_eff times the relative "
+                                  "rotation); > 0 with rolling_mu > 0", unit="ε/σ²", ge=0.0,
+                             le=1e12)
+    rolling_gamma: float = _key(0.0, "rolling resistance: damping γ_r of the rolling velocity "
+                                     "R_eff(ω_i − ω_j)", unit="(mε)^(1/2)/σ", ge=0.0, le=1e12)
 
     @field_validator("kt", "gamma_t")
     @classmethod
@@ -104,10 +147,12 @@ class Kicks(_Section):
 class Dynamics(_Section):
     damping: float = _key(100.0, "pair damping γ between touching grains (0 turns damping off)",
                           seed="Damping Factor", unit="(mε)^(1/2)/σ", ge=0.0, le=1e8)
-    restitution: float = _key(0.0, "coefficient of restitution e of a head-on pair at "
-                                   "restitution_speed, instead of damping: γ is found from it by "
-                                   "the kernel's own two-grain run (0: not set, dynamics.damping "
-                                   "is used; see granmd/restitution.py)", ge=0.0, lt=1.0)
+    restitution: float = _key(0.0, "coefficient of restitution e of a head-on pair, instead of "
+                                   "damping: wca: γ is found from it at restitution_speed by the "
+                                   "kernel's own two-grain run (see granmd/restitution.py); "
+                                   "hooke, hertz: each pair's dashpot from e and its own reduced "
+                                   "mass, so e holds for every pair and speed (0: not set, "
+                                   "dynamics.damping is used)", ge=0.0, le=1.0)
     restitution_speed: float = _key(0.0, "impact speed of restitution: each grain's speed in the "
                                          "centre-of-mass frame of the head-on pair (they approach "
                                          "at twice it); 0: √(2·initial_ke), a grain with the "
@@ -225,6 +270,7 @@ class Scene(BaseModel):
     system: System = System()
     grains: Grains = Grains()
     kicks: Kicks = Kicks()
+    contact: Contact = Contact()
     friction: Friction = Friction()
     dynamics: Dynamics = Dynamics()
     neighbors: Neighbors = Neighbors()

@@ -13,9 +13,12 @@ from granmd.effects.close_cutoff import CloseCutoff
 from granmd.effects.damping import PairDamping
 from granmd.effects.friction import TangentialFriction
 from granmd.effects.gravity import Gravity
+from granmd.effects.hertz import HertzContact
+from granmd.effects.hooke import HookeContact
 from granmd.effects.kicks import RandomKicks
 from granmd.effects.lj import ShiftedForceLJ
 from granmd.effects.refeed import Refeed
+from granmd.effects.rolling import RollingResistance
 from granmd.effects.slow_time_down import SlowTimeDown
 from granmd.effects.temperature_reduction import TemperatureReduction
 from granmd.effects.unclog import Unclog
@@ -26,7 +29,10 @@ from granmd.effects.walls import SiloWalls
 REGISTRY: list[type[Effect]] = [
     ShiftedForceLJ,
     PairDamping,
+    HookeContact,
+    HertzContact,
     TangentialFriction,
+    RollingResistance,
     Gravity,
     SiloWalls,
     FrictionalWalls,

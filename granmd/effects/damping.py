@@ -20,7 +20,8 @@ class PairDamping(Effect):
 
     @staticmethod
     def enabled(scene):
-        return scene.dynamics.damping > 0.0 or scene.dynamics.restitution > 0.0
+        return scene.contact.model == "wca" and (scene.dynamics.damping > 0.0
+                                                 or scene.dynamics.restitution > 0.0)
 
     def parameter_values(self, scene):
         from granmd.restitution import damping_gamma
@@ -31,7 +32,7 @@ class PairDamping(Effect):
         I_GAMMA = s.prm["gamma"]
 
         @jit(inline="always")
-        def term(dx, dy, r2, dvx, dvy, sij, prm):
+        def term(dx, dy, r2, dvx, dvy, sij, reff, meff, prm):
             gamma = prm[I_GAMMA]
             inv_r2 = 1.0 / r2
             vr = dvx * dx + dvy * dy  # (v_ij · r_ij)

@@ -27,7 +27,12 @@ half kick as ``friction_work``; the rotation itself is the engine's (``fix nve/s
 Defaults: k_t = κ/(1 + κ)·U″(r_min) with κ = ``inertia_factor`` and r_min the closest approach of
 the head-on pair of base grains at the scene's impact speed (``dynamics.restitution_speed``):
 with the tangential mass of a disk contact κ/(1 + κ) of the normal one, the tangential and normal
-contact periods match (κ = 2/5, spheres: the classic k_t = 2/7·k_n); γ_t = γ/2.
+contact periods match (κ = 2/5, spheres: the classic k_t = 2/7·k_n); γ_t = γ/2. With hooke or
+hertz contacts (``contact.model``) the Coulomb bound is μ|F_n| (LAMMPS F_n,crit), k_t = κ/(1 + κ)·k_n
+and γ_t = ½·γ_n of each pair (LAMMPS ``tangential linear_history k_t 0.5 μ``);
+``friction.model = "mindlin"`` (hertz): the spring k_t·a, a = √(δR_eff) the contact radius, as
+LAMMPS ``tangential mindlin`` (R. D. Mindlin, J. Appl. Mech. 16, 259 (1949)), the Coulomb reset
+then −(F_t + γ_t v_t)/(k_t a).
 """
 
 import math
@@ -55,11 +60,15 @@ def stick_or_slide(vt, fn, xi, dt, kt, inv_kt, gt, mu):
 
 
 def normal_stiffness(scene) -> float:
-    """U″ of the base pair's WCA + shift at the closest approach of a head-on impact at
-    ``restitution.impact_speed(scene)`` (centre-of-mass energy u², reduced mass ½)."""
+    """The base pair's normal stiffness: k_n of hooke and hertz (contact_numbers), or U″ of the
+    WCA + shift at the closest approach of a head-on impact at ``restitution.impact_speed``
+    (centre-of-mass energy u², reduced mass ½)."""
     from granmd import resolution
+    from granmd.contact_numbers import normal_stiffness as granular_stiffness
     from granmd.restitution import impact_speed
 
+    if scene.contact.model != "wca":
+        return granular_stiffness(scene)
     u = impact_speed(scene)
     energy = u * u  # ½·μ·(2u)² with μ = ½
     r = resolution.closest_approach(max(energy, 1e-12), scene.cutoff)
@@ -67,13 +76,20 @@ def normal_stiffness(scene) -> float:
 
 
 def friction_numbers(scene) -> dict[str, float]:
-    """μ, k_t and γ_t of ``scene`` (the automatic defaults resolved)."""
-    from granmd.restitution import damping_gamma
-
+    """μ, k_t and γ_t of ``scene`` (the automatic defaults resolved; with hooke or hertz an
+    automatic γ_t is half of each pair's own normal dashpot, resolved per contact, and the
+    number here is 0)."""
     fr = scene.friction
     kappa = fr.inertia_factor
     kt = fr.kt if fr.kt != "auto" else kappa / (1.0 + kappa) * normal_stiffness(scene)
-    gamma_t = fr.gamma_t if fr.gamma_t != "auto" else 0.5 * damping_gamma(scene)
+    if fr.gamma_t != "auto":
+        gamma_t = fr.gamma_t
+    elif scene.contact.model == "wca":
+        from granmd.restitution import damping_gamma
+
+        gamma_t = 0.5 * damping_gamma(scene)
+    else:
+        gamma_t = 0.0
     return {"mu": fr.mu, "kt": float(kt), "gamma_t": float(gamma_t)}
 
 
@@ -90,12 +106,27 @@ class TangentialFriction(Effect):
         out = friction_numbers(scene)
         return {**out, "inv_kt": 1.0 / out["kt"]}
 
+    def key(self, scene):
+        return (self.name, scene.friction.model, pair_gamma_t(scene))
+
     def tangential(self, s, scene):
         I_MU, I_KT, I_IKT, I_GT = s.prm["mu"], s.prm["kt"], s.prm["inv_kt"], s.prm["gamma_t"]
+        PAIR_GT, MINDLIN = pair_gamma_t(scene), scene.friction.model == "mindlin"
 
         @jit(inline="always")
-        def term(vt, fn, xi, dt, prm):
-            """(F_t along t̂ on i, the contact's new ξ)."""
-            return stick_or_slide(vt, fn, xi, dt, prm[I_KT], prm[I_IKT], prm[I_GT], prm[I_MU])
+        def term(vt, fn, xi, dt, gamma_n, a, prm):
+            """(F_t along t̂ on i, the contact's new ξ), from the slip velocity, the Coulomb
+            bound's F_n, the history, the pair's normal dashpot γ_n and its contact radius a."""
+            gt = 0.5 * gamma_n if PAIR_GT else prm[I_GT]
+            if MINDLIN:
+                kt = prm[I_KT] * a
+                return stick_or_slide(vt, fn, xi, dt, kt, 1.0 / kt, gt, prm[I_MU])
+            return stick_or_slide(vt, fn, xi, dt, prm[I_KT], prm[I_IKT], gt, prm[I_MU])
 
         return term
+
+
+def pair_gamma_t(scene) -> bool:
+    """Whether γ_t is half of each pair's own normal dashpot (hooke or hertz with an automatic
+    γ_t: LAMMPS's x_γ,t = 0.5) rather than one number."""
+    return scene.contact.model != "wca" and scene.friction.gamma_t == "auto"

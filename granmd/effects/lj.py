@@ -47,7 +47,7 @@ class ShiftedForceLJ(Effect):
 
     @staticmethod
     def enabled(scene):
-        return True
+        return scene.contact.model == "wca"
 
     def parameter_values(self, scene):
         rc = scene.cutoff
@@ -63,7 +63,7 @@ class ShiftedForceLJ(Effect):
         if wca:
 
             @jit(inline="always")
-            def term(dx, dy, r2, dvx, dvy, sij, prm):
+            def term(dx, dy, r2, dvx, dvy, sij, reff, meff, prm):
                 s2 = sij * sij
                 ir2 = s2 / r2  # (σ_ij/r)²
                 ir6 = ir2 * ir2 * ir2
@@ -74,7 +74,7 @@ class ShiftedForceLJ(Effect):
         else:
 
             @jit(inline="always")
-            def term(dx, dy, r2, dvx, dvy, sij, prm):
+            def term(dx, dy, r2, dvx, dvy, sij, reff, meff, prm):
                 s2 = sij * sij
                 ir2 = s2 / r2
                 ir6 = ir2 * ir2 * ir2

@@ -91,7 +91,10 @@ class Refeed(Effect):
                     r2 = dx * dx + dy * dy
                     if r2 < contact2(size, i, j, rc, rc2):
                         sij = 0.5 * (size[i] + size[j]) if SIZED else 1.0
-                        u_old += pair_energy(dx, dy, r2, sij, prm)
+                        ai = 0.5 * rc * (size[i] if SIZED else 1.0)
+                        aj = 0.5 * rc * (size[j] if SIZED else 1.0)
+                        meff = mass[i] * mass[j] / (mass[i] + mass[j]) if SIZED else 0.5
+                        u_old += pair_energy(dx, dy, r2, sij, ai * aj / (ai + aj), meff, prm)
             top = ly - margin
             band = 0
             while top - band * band_height > margin:

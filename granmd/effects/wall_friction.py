@@ -6,7 +6,7 @@ pair style's model).
 
 A grain of radius a = d/2 at distance h < a from a wall, n̂ the wall's inward normal, feels what
 it would feel in a head-on contact with its mirror image through the wall: the pair term of its
-own size at separation 2h and relative velocity 2v_n (granmd/effects/lj.py and damping.py), so
+own size and mass at separation 2h and relative velocity 2v_n (the scene's contact law), so
 the wall's potential is half that pair's energy (the mirror carries the other half) and a grain
 rebounds from a wall with the e of an equal pair at the same relative speed. The contact point
 (h from the centre) slips with v_t = v·t̂ − a·ω (t̂ = ẑ × n̂), and the tangential force
@@ -27,7 +27,7 @@ walls are exactly the reflecting walls of granmd/effects/walls.py.
 import numpy as np
 
 from granmd.effects.base import Effect
-from granmd.effects.friction import stick_or_slide
+from granmd.effects.friction import pair_gamma_t, stick_or_slide
 from granmd.jit import jit
 
 #: Walls, in the order of a grain's wall histories.
@@ -51,13 +51,14 @@ class FrictionalWalls(Effect):
                 "aperture_half_width": 0.5 * scene.silo.aperture * scene.cutoff
                 * scene.mean_size}
 
-    def body_contact(self, s, scene, pair):
+    def body_contact(self, s, scene, pair, normal_damping):
         I_MU, I_KT, I_IKT, I_GT = (s.prm["wall_mu"], s.prm["kt"], s.prm["inv_kt"],
                                    s.prm["gamma_t"])
         I_HALF = s.prm["aperture_half_width"]
+        PAIR_GT = pair_gamma_t(scene)
 
         @jit(inline="always")
-        def one_wall(k, i, h, nx, ny, vx, vy, w, a, size, hist, prm, dt):
+        def one_wall(k, i, h, nx, ny, vx, vy, w, a, size, m, hist, prm, dt):
             """The contact of grain i with wall k (the floor: or its rim) at distance h along the
         normal n̂ from it to the centre."""
             if h >= a or h <= 0.0:
@@ -65,17 +66,19 @@ class FrictionalWalls(Effect):
                 return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
             vn = vx * nx + vy * ny
             cx, cy, u, dx, dy = pair(2.0 * h * nx, 2.0 * h * ny, 4.0 * h * h, 2.0 * vn * nx,
-                                     2.0 * vn * ny, size, prm)
+                                     2.0 * vn * ny, size, 0.5 * a, 0.5 * m, prm)
             fn = max((cx + dx) * nx + (cy + dy) * ny, 0.0)
             tx = -ny
             ty = nx
             vt = vx * tx + vy * ty - a * w
-            ft, hist[i, k] = stick_or_slide(vt, fn, hist[i, k], dt, prm[I_KT], prm[I_IKT],
-                                            prm[I_GT], prm[I_MU])
+            gt = (0.5 * normal_damping(2.0 * (a - h), 0.5 * a, 0.5 * m, prm) if PAIR_GT
+                  else prm[I_GT])
+            ft, hist[i, k] = stick_or_slide(vt, fn, hist[i, k], dt, prm[I_KT], prm[I_IKT], gt,
+                                            prm[I_MU])
             return cx, cy, u, dx, dy, ft * tx, ft * ty, -h * ft
 
         @jit(inline="always")
-        def contact(i, x, y, vx, vy, w, a, size, hist, prm, lx, ly, dt):
+        def contact(i, x, y, vx, vy, w, a, size, m, hist, prm, lx, ly, dt):
             """Σ over the walls: (F_x, F_y, U (a pair's energy: the engine halves it), F_d,x,
             F_d,y, F_t,x, F_t,y, torque) on grain i."""
             fx = fy = u = gx = gy = hx = hy = tq = 0.0
@@ -94,7 +97,7 @@ class FrictionalWalls(Effect):
                             nx, ny = (x - rim) / h, y / h
                 else:
                     h, nx, ny = ly - y, 0.0, -1.0
-                c = one_wall(k, i, h, nx, ny, vx, vy, w, a, size, hist, prm, dt)
+                c = one_wall(k, i, h, nx, ny, vx, vy, w, a, size, m, hist, prm, dt)
                 fx += c[0]
                 fy += c[1]
                 u += c[2]

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from granmd.effects import Slots, enabled_effects
-from granmd.engine import forces, hooks as _hooks, integrate, loop, observe
+from granmd.engine import contact_terms, forces, hooks as _hooks, integrate, loop, observe
 from granmd.engine.neighbors import make_builder
 from granmd.engine.space import make_space
 from granmd.engine.status import Status
@@ -37,6 +37,7 @@ class Kernel:
     slots: Slots
     columns: tuple
     terms_width: int
+    history_width: int
     init: object
     run_chunk: object
     compute_forces: object
@@ -90,7 +91,8 @@ def build(structure: Structure, scene) -> Kernel:
     width = forces.terms_width(h)
     relist, lay_out = loop.make_relist(build_list, sort_and_build, slots, width, par,
                                        structure.sort, h.rotating,
-                                       forces.contact_rows(sized))
+                                       contact_terms.contact_rows(h, sized),
+                                       contact_terms.history_width(h))
     compute_forces, reduce_forces, forces_on = forces.make_forces(h, displacement, slots, par,
                                                                   sized)
     first_half, second_half = integrate.make_passes(h, displacement, wrap, slots, par, sized)
@@ -102,7 +104,8 @@ def build(structure: Structure, scene) -> Kernel:
         forces_on=forces_on, first_half=first_half, second_half=second_half,
         observe=observe_row, store_frame=store_frame), par, structure.sort, sized)
     return Kernel(structure=structure, effects=effects, slots=slots, columns=columns,
-                  terms_width=width, init=init, run_chunk=run_chunk,
+                  terms_width=width, history_width=contact_terms.history_width(h), init=init,
+                  run_chunk=run_chunk,
                   compute_forces=compute_forces, forces_on=forces_on, build_list=build_list,
                   lay_out=lay_out, one_body_potentials=one_body)
 

@@ -1,6 +1,7 @@
 """Contact history across neighbour-list rebuilds (rotating grains with friction).
 
-Each listed pair p holds its history ``xi[p]`` (aligned with the pair array). A rebuild makes a
+Each listed pair p holds its history ``xi[p]`` (aligned with the pair array; a row of the
+floats the contact's effects keep: ξ, and ψ with rolling resistance). A rebuild makes a
 new pair array, possibly after the grains were reordered in memory. Before it, :func:`collect`
 lists every contact with a history (xi ≠ 0) by its grains' memory indices and
 :func:`memory_index` notes where each original id sits; after it, :func:`restore` finds each
@@ -24,17 +25,21 @@ from granmd.jit import jit
 @jit
 def collect(pairs, npairs, xi):
     """The contacts with history: (lower, upper, value, count), their grains' memory indices
-    (lower < upper, as in the pair array) and ξ. Branch-free: whether a pair holds a history is
-    a coin toss in a dense flow (15 against 3 ns a grain at N = 65 536)."""
+    (lower < upper, as in the pair array) and their rows of ``xi``. Branch-free: whether a pair
+    holds a history is a coin toss in a dense flow (15 against 3 ns a grain at N = 65 536)."""
+    width = xi.shape[1]
     lower = np.empty(npairs, np.int64)
     upper = np.empty(npairs, np.int64)
-    value = np.empty(npairs)
+    value = np.empty((npairs, width))
     k = 0
     for p in range(npairs):
         lower[k] = pairs[p, 0]
         upper[k] = pairs[p, 1]
-        value[k] = xi[p]
-        k += 1 if xi[p] != 0.0 else 0
+        held = False
+        for h in range(width):
+            value[k, h] = xi[p, h]
+            held = held or xi[p, h] != 0.0
+        k += 1 if held else 0
     return lower, upper, value, k
 
 
@@ -60,15 +65,18 @@ def restore(pairs, npairs, nnb, xi, where, ids, lower, upper, value, count):
     row[0] = 0
     for i in range(n):
         row[i + 1] = row[i] + nnb[i]
+    width = xi.shape[1]
     for p in range(npairs):
-        xi[p] = 0.0
+        for h in range(width):
+            xi[p, h] = 0.0
     for c in range(count):
         i, j = now[lower[c]], now[upper[c]]
         a = min(i, j)
         b = max(i, j)
         for p in range(row[a], row[a + 1]):
             if pairs[p, 1] == b:
-                xi[p] = value[c]
+                for h in range(width):
+                    xi[p, h] = value[c, h]
                 break
 
 
@@ -77,4 +85,5 @@ def forget(i, pairs, npairs, xi):
     """Drop every contact of grain i (memory index): a re-fed grain starts without contacts."""
     for p in range(npairs):
         if pairs[p, 0] == i or pairs[p, 1] == i:
-            xi[p] = 0.0
+            for h in range(xi.shape[1]):
+                xi[p, h] = 0.0

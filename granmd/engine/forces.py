@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
+from granmd.engine.contact_terms import contact_layout, make_contact_force
 from granmd.jit import as_tuple, jit
 
 
@@ -31,19 +32,6 @@ def terms_width(hooks) -> int:
     grain, then the pair's dt limit and whether the filter dropped it, where those exist, and
     for rotating grains the tangential force on the lower grain and the two torques."""
     return 5 + hooks.has_pair_dt + hooks.has_filter + 4 * hooks.rotating
-
-
-#: Rows of ``cterm``, a serial kernel's contacts of one step (rotating grains): r_ij,
-#: r_ij × (v_i − v_j), a_i ω_i + a_j ω_j, (F + F_d)·r_ij, the history; the radii a_i, a_j
-#: (several sizes). The tangential terms — force on i, torques on i and j — overwrite the
-#: first four rows (C_FTX … C_TQJ), the new history the old.
-C_DX, C_DY, C_CROSS, C_ROLL, C_FDOT, C_XI, C_AI, C_AJ = range(8)
-C_FTX, C_FTY, C_TQI, C_TQJ = C_DX, C_DY, C_CROSS, C_ROLL
-
-
-def contact_rows(sized: bool) -> int:
-    """Rows of ``cterm`` (its columns are the contacts)."""
-    return 8 if sized else 6
 
 
 def make_forces(hooks, displacement, slots, parallel: bool, sized: bool = False):
@@ -55,7 +43,7 @@ def make_forces(hooks, displacement, slots, parallel: bool, sized: bool = False)
     ``compute_forces(x, v, size, mass, omega, f, fd, ft, tq, wxi, pairs, links, terms, xi, cpair,
     cterm, pe, dtl, ncl, prm, icnt, dt)`` adds each contact's tangential force (``ft`` its part
     of f) and torques (``tq``), updating its history ``xi`` (``cpair``, ``cterm``: the serial
-    kernel's contacts of the step, :func:`contact_rows`), and the contacts with fixed bodies
+    kernel's contacts of the step, ``contact_terms.contact_rows``), and the contacts with fixed bodies
     (``wxi`` their histories); ``reduce_forces(dtl, ncl, prm, icnt) -> dt limit``
     reduces them in a fixed order (the filtered pairs go to the counter the filtering effect
     names); ``forces_on(grains, lists, scratch, prm, icnt, dt)`` calls compute_forces on the
@@ -86,7 +74,7 @@ def make_forces(hooks, displacement, slots, parallel: bool, sized: bool = False)
         @jit
         def compute_forces(x, v, size, mass, f, fd, pairs, links, terms, pe, dtl, ncl, prm,
                            icnt):
-            body(x, v, size, mass, pe, f, fd, fd, pe, fd, pairs, links, terms, pe, ncl, terms,
+            body(x, v, size, mass, pe, f, fd, fd, pe, fd, pairs, links, terms, f, ncl, terms,
                  pe, dtl, ncl, prm, icnt, 0.0)
 
         @jit(inline="always")
@@ -96,7 +84,7 @@ def make_forces(hooks, displacement, slots, parallel: bool, sized: bool = False)
     else:
         @jit
         def compute_forces(x, v, f, fd, pairs, links, terms, pe, dtl, ncl, prm, icnt):
-            body(x, v, pe, pe, pe, f, fd, fd, pe, fd, pairs, links, terms, pe, ncl, terms, pe,
+            body(x, v, pe, pe, pe, f, fd, fd, pe, fd, pairs, links, terms, f, ncl, terms, pe,
                  dtl, ncl, prm, icnt, 0.0)  # (no size, mass or rotation is read: stand-ins)
 
         @jit(inline="always")
@@ -108,12 +96,12 @@ def make_forces(hooks, displacement, slots, parallel: bool, sized: bool = False)
 
 
 def _make_grain_and_pair(hooks, displacement, sized, slots):
-    """``store_grain`` (a grain's sums plus its one-body force, stored), ``pair_term_at`` (one
-    pair of the pair array evaluated), ``contact_force`` (a contact's tangential term) and
-    ``radii``, shared by the serial and the parallel loop."""
+    """``store_grain`` (a grain's sums plus its one-body force, stored) and ``pair_term_at`` (one
+    pair of the pair array evaluated), shared by the serial and the parallel loop."""
     pair, pair_filter, pair_dt_limit, external = (hooks.pair, hooks.pair_filter,
                                                   hooks.pair_dt_limit, hooks.external)
-    tangential, body_contact = hooks.tangential, hooks.body_contact
+    body_contact = hooks.body_contact
+    PAIR_PROPS = hooks.pair_props
     HAS_BODY = hooks.has_body
     P_LX, P_LY = slots.prm["lx"], slots.prm["ly"]
     HAS_DISSIPATION, HAS_FILTER, HAS_PAIR_DT = hooks.dissipative, hooks.has_filter, hooks.has_pair_dt
@@ -132,8 +120,8 @@ def _make_grain_and_pair(hooks, displacement, sized, slots):
         if HAS_BODY:
             si = size[i] if sized else 1.0
             bx, by, bu, bdx, bdy, btx, bty, torque = body_contact(
-                i, xi, yi, v[i, 0], v[i, 1], omega[i], 0.5 * si * prm[P_RC], si, wxi, prm,
-                prm[P_LX], prm[P_LY], dt)
+                i, xi, yi, v[i, 0], v[i, 1], omega[i], 0.5 * si * prm[P_RC], si,
+                mass[i] if sized else 1.0, wxi, prm, prm[P_LX], prm[P_LY], dt)
             fx += bx
             fy += by
             u += bu
@@ -165,13 +153,14 @@ def _make_grain_and_pair(hooks, displacement, sized, slots):
         return torque
 
     @jit(inline="always")
-    def pair_term_at(p, pairs, x, v, size, lx, ly, rc2, prm):
+    def pair_term_at(p, pairs, x, v, size, mass, lx, ly, rc2, prm):
         """Pair p of the pair array: its grains i < j, the pair term on i masked beyond its
-        contact distance s_ij·r_c, s_ij = (size_i + size_j)/2 (1 for one size)
+        contact distance s_ij·r_c, s_ij = (size_i + size_j)/2 (1 for one size), with the pair's
+        R_eff and m_eff where a law reads them (``hooks.pair_props``)
         (F_x, F_y, U, F_d,x, F_d,y; ×1 inside, ×0 outside), the pair's dt limit, and its state:
         0 evaluated, 1 beyond r_c in a branching kernel (nothing evaluated), 2 dropped by the
         pair filter (dt limit evaluated, no term); then what a contact's tangential term needs
-        (:func:`contact_force`): the mask m, r_ij, r², v_i − v_j and (F + F_d)·r_ij."""
+        (granmd/engine/contact_terms.py): the mask m, r_ij, r², v_i − v_j and (F + F_d)·r_ij."""
         i = pairs[p, 0]
         j = pairs[p, 1]
         dx, dy = displacement(x[i, 0], x[i, 1], x[j, 0], x[j, 1], lx, ly)
@@ -199,7 +188,18 @@ def _make_grain_and_pair(hooks, displacement, sized, slots):
             if HAS_FILTER and pair_filter(dx, dy, sij, prm):
                 state = 2
             else:
-                ax, ay, au, adx, ady = pair(dx, dy, r2, dvx, dvy, sij, prm)
+                reff = 0.0
+                meff = 0.0
+                if PAIR_PROPS:
+                    if sized:
+                        ai = 0.5 * size[i] * prm[P_RC]
+                        aj = 0.5 * size[j] * prm[P_RC]
+                        reff = ai * aj / (ai + aj)
+                        meff = mass[i] * mass[j] / (mass[i] + mass[j])
+                    else:
+                        reff = 0.25 * prm[P_RC]
+                        meff = 0.5
+                ax, ay, au, adx, ady = pair(dx, dy, r2, dvx, dvy, sij, reff, meff, prm)
                 ax *= m
                 ay *= m
                 au *= m
@@ -210,35 +210,23 @@ def _make_grain_and_pair(hooks, displacement, sized, slots):
         return i, j, ax, ay, au, adx, ady, lp, state, m, dx, dy, r2, dvx, dvy, fdot
 
     @jit(inline="always")
-    def contact_force(m, dx, dy, r2, cross, roll, ai, aj, fdot, xi, prm, dt):
-        """The tangential term of a contact (granmd/effects/friction.py): from r_ij, r²,
-        cross = r_ij × (v_i − v_j), roll = a_i ω_i + a_j ω_j, (F + F_d)·r_ij and the history ξ,
-        the tangential force on i (htx, hty), the torques on i and j and the new ξ; × the mask
-        m (0 out of contact makes v_t, F_n, ξ and so every output exactly 0)."""
-        r = np.sqrt(r2)
-        ir = 1.0 / r
-        nx = dx * ir
-        ny = dy * ir
-        vt = (cross * ir - roll) * m  # (v_i − v_j)·t̂ − roll, t̂ = ẑ × n̂
-        fn = max(fdot * ir, 0.0)
-        fts, xi = tangential(vt, fn, xi * m, dt, prm)
-        half_overlap = 0.5 * (ai + aj - r)
-        return -fts * ny, fts * nx, -(ai - half_overlap) * fts, -(aj - half_overlap) * fts, xi
-
-    @jit(inline="always")
-    def radii(i, j, size, prm):
-        """a_i, a_j (= d/2 = size·r_c/2)."""
+    def radii_and_mass(i, j, size, mass, prm):
+        """a_i, a_j (= d/2 = size·r_c/2) and m_eff of a pair (½ for one size)."""
         hrc = 0.5 * prm[P_RC]
-        return (size[i] * hrc, size[j] * hrc) if sized else (hrc, hrc)
+        if not sized:
+            return hrc, hrc, 0.5
+        meff = mass[i] * mass[j] / (mass[i] + mass[j]) if PAIR_PROPS else 0.5
+        return size[i] * hrc, size[j] * hrc, meff
 
-    return store_grain, pair_term_at, contact_force, radii
+    return store_grain, pair_term_at, radii_and_mass
 
 
-def _make_parallel(hooks, slots, sized, store_grain, pair_term_at, contact_force, radii):
+def _make_parallel(hooks, slots, sized, store_grain, pair_term_at, radii_and_mass):
     """Each pair's term once into ``terms`` (threads write only their own pairs and their own
     contact's history), then each grain sums its terms in the serial loop's order."""
     HAS_DISSIPATION, HAS_FILTER, HAS_PAIR_DT = hooks.dissipative, hooks.has_filter, hooks.has_pair_dt
-    ROT = hooks.rotating
+    ROT, ROLLING = hooks.rotating, hooks.has_rolling
+    contact_force = make_contact_force(hooks)
     P_LX, P_LY, P_RC2 = slots.prm["lx"], slots.prm["ly"], slots.prm["rc2"]
     C_PAIRS = slots.counter["pairs"]
     T_LIM = 5
@@ -255,7 +243,7 @@ def _make_parallel(hooks, slots, sized, store_grain, pair_term_at, contact_force
         rc2 = prm[P_RC2]
         for p in prange(npairs):
             i, j, ax, ay, au, adx, ady, lp, state, m, dx, dy, r2, dvx, dvy, fdot = pair_term_at(
-                p, pairs, x, v, size, lx, ly, rc2, prm)
+                p, pairs, x, v, size, mass, lx, ly, rc2, prm)
             terms[p, 0] = ax
             terms[p, 1] = ay
             terms[p, 2] = au
@@ -271,12 +259,16 @@ def _make_parallel(hooks, slots, sized, store_grain, pair_term_at, contact_force
                 ti = 0.0
                 tj = 0.0
                 if state == 0:  # (masked: a pair out of contact gets exact zeros)
-                    ai, aj = radii(i, j, size, prm)
-                    htx, hty, ti, tj, xi[p] = contact_force(
+                    ai, aj, meff = radii_and_mass(i, j, size, mass, prm)
+                    htx, hty, ti, tj, xi[p, 0], psi = contact_force(
                         m, dx, dy, r2, dx * dvy - dy * dvx, ai * omega[i] + aj * omega[j], ai,
-                        aj, fdot, xi[p], prm, dt)
+                        aj, meff, fdot, xi[p, 0], omega[i] - omega[j] if ROLLING else 0.0,
+                        xi[p, 1] if ROLLING else 0.0, prm, dt)
+                    if ROLLING:
+                        xi[p, 1] = psi
                 else:
-                    xi[p] = 0.0
+                    for k in range(xi.shape[1]):
+                        xi[p, k] = 0.0
                 terms[p, T_ROT] = htx
                 terms[p, T_ROT + 1] = hty
                 terms[p, T_ROT + 2] = ti
@@ -335,7 +327,7 @@ def _make_parallel(hooks, slots, sized, store_grain, pair_term_at, contact_force
     return forces_parallel
 
 
-def _make_serial(hooks, slots, sized, store_grain, pair_term_at, contact_force, radii):
+def _make_serial(hooks, slots, sized, store_grain, pair_term_at, radii_and_mass):
     """Each pair once, Newton's third law. Rotating grains: the pair loop gathers this step's
     contacts into ``cpair`` and the columns of ``cterm`` (branch-free: every pair is written at
     the next slot, which advances only for a contact), then one loop over the contacts computes
@@ -343,16 +335,23 @@ def _make_serial(hooks, slots, sized, store_grain, pair_term_at, contact_force, 
     adds them to the grains in ascending pair order — the order, and so the sums, of one loop
     over all pairs (a pair out of contact adds exact zeros there)."""
     HAS_DISSIPATION, HAS_FILTER, HAS_PAIR_DT = hooks.dissipative, hooks.has_filter, hooks.has_pair_dt
-    ROT = hooks.rotating
+    ROT, ROLLING, MEFF = hooks.rotating, hooks.has_rolling, hooks.pair_props and sized
+    contact_force = make_contact_force(hooks)
     P_LX, P_LY, P_RC2, P_RC = slots.prm["lx"], slots.prm["ly"], slots.prm["rc2"], slots.prm["rc"]
     C_PAIRS = slots.counter["pairs"]
     NPRM = len(slots.prm)
+    rows = contact_layout(hooks, sized) if hooks.rotating else {}
+    C_DX, C_DY, C_CROSS, C_ROLL, C_FDOT, C_XI, C_AI, C_AJ, C_MEFF, C_WREL, C_PSI = (
+        rows.get(k, -1) for k in ("dx", "dy", "cross", "roll", "fdot", "xi", "ai", "aj", "meff",
+                                  "wrel", "psi"))
+    C_FTX, C_FTY, C_TQI, C_TQJ = (rows.get(k, -1) for k in ("ftx", "fty", "tqi", "tqj"))
 
     @jit(inline="always")
     def contact_terms(cterm, nc, prm_array, dt):
-        """The tangential terms of the nc contacts in ``cterm``, in place. The numbers are read
-        as a tuple: the loop writes an array, so reads from the ``prm`` array would be kept
-        inside it (they might alias), and it would not vectorise (2.2 against 9 ns a contact)."""
+        """The tangential (and rolling) terms of the nc contacts in ``cterm``, in place. The
+        numbers are read as a tuple: the loop writes an array, so reads from the ``prm`` array
+        would be kept inside it (they might alias), and it would not vectorise (2.2 against
+        9 ns a contact)."""
         prm = as_tuple(prm_array, NPRM)
         hrc = 0.5 * prm[P_RC]
         for c in range(nc):
@@ -360,14 +359,18 @@ def _make_serial(hooks, slots, sized, store_grain, pair_term_at, contact_force, 
             aj = cterm[C_AJ, c] if sized else hrc
             dx = cterm[C_DX, c]
             dy = cterm[C_DY, c]
-            htx, hty, ti, tj, xin = contact_force(
+            htx, hty, ti, tj, xin, psi = contact_force(
                 1.0, dx, dy, dx * dx + dy * dy, cterm[C_CROSS, c], cterm[C_ROLL, c], ai, aj,
-                cterm[C_FDOT, c], cterm[C_XI, c], prm, dt)
+                cterm[C_MEFF, c] if MEFF else 0.5, cterm[C_FDOT, c], cterm[C_XI, c],
+                cterm[C_WREL, c] if ROLLING else 0.0, cterm[C_PSI, c] if ROLLING else 0.0,
+                prm, dt)
             cterm[C_FTX, c] = htx
             cterm[C_FTY, c] = hty
             cterm[C_TQI, c] = ti
             cterm[C_TQJ, c] = tj
             cterm[C_XI, c] = xin
+            if ROLLING:
+                cterm[C_PSI, c] = psi
 
     @jit(inline="always")
     def forces_serial(x, v, size, mass, omega, f, fd, ft, tq, wxi, pairs, links, terms, xi,
@@ -395,22 +398,28 @@ def _make_serial(hooks, slots, sized, store_grain, pair_term_at, contact_force, 
         nc = 0
         for p in range(npairs):
             i, j, ax, ay, au, adx, ady, lp, state, m, dx, dy, r2, dvx, dvy, fdot = pair_term_at(
-                p, pairs, x, v, size, lx, ly, rc2, prm)
+                p, pairs, x, v, size, mass, lx, ly, rc2, prm)
             if ROT:
                 if state == 0:
-                    ai, aj = radii(i, j, size, prm)
+                    ai, aj, meff = radii_and_mass(i, j, size, mass, prm)
                     cpair[nc] = p
                     cterm[C_DX, nc] = dx
                     cterm[C_DY, nc] = dy
                     cterm[C_CROSS, nc] = dx * dvy - dy * dvx
                     cterm[C_ROLL, nc] = ai * omega[i] + aj * omega[j]
                     cterm[C_FDOT, nc] = fdot
-                    cterm[C_XI, nc] = xi[p]
+                    cterm[C_XI, nc] = xi[p, 0]
                     if sized:
                         cterm[C_AI, nc] = ai
                         cterm[C_AJ, nc] = aj
+                    if MEFF:
+                        cterm[C_MEFF, nc] = meff
+                    if ROLLING:
+                        cterm[C_WREL, nc] = omega[i] - omega[j]
+                        cterm[C_PSI, nc] = xi[p, 1]
                     nc += 1 if m == 1.0 else 0
-                xi[p] = 0.0  # (a contact's new history is written below)
+                for k in range(xi.shape[1]):
+                    xi[p, k] = 0.0  # (a contact's new history is written below)
             if state == 1:
                 continue
             if HAS_PAIR_DT:
@@ -445,7 +454,9 @@ def _make_serial(hooks, slots, sized, store_grain, pair_term_at, contact_force, 
                 ft[j, 1] += -hty
                 tq[i] += cterm[C_TQI, c]
                 tq[j] += cterm[C_TQJ, c]
-                xi[p] = cterm[C_XI, c]
+                xi[p, 0] = cterm[C_XI, c]
+                if ROLLING:
+                    xi[p, 1] = cterm[C_PSI, c]
         for i in range(n):
             torque = store_grain(i, x[i, 0], x[i, 1], f[i, 0], f[i, 1],
                                  fd[i, 0] if HAS_DISSIPATION else 0.0,

@@ -55,20 +55,30 @@ def _no_end_of_step(step, x, v, mass, prm, state, facc, icnt, events):
 
 
 @jit(inline="always")
-def _no_tangential(vt, fn, xi, dt, prm):
+def _no_tangential(vt, fn, xi, dt, gamma_n, a, prm):
     return 0.0, 0.0
 
 
 @jit(inline="always")
-def _no_body_contact(i, x, y, vx, vy, w, a, size, hist, prm, lx, ly, dt):
+def _no_rolling(vrl, fn, psi, dt, gamma_n, prm):
+    return 0.0, 0.0
+
+
+@jit(inline="always")
+def _no_normal_damping(delta, reff, meff, prm):
+    return 0.0
+
+
+@jit(inline="always")
+def _no_body_contact(i, x, y, vx, vy, w, a, size, m, hist, prm, lx, ly, dt):
     return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
 
 
 def _sum_pair(a, b):
     @jit(inline="always")
-    def both(dx, dy, r2, dvx, dvy, sij, prm):
-        ax, ay, au, adx, ady = a(dx, dy, r2, dvx, dvy, sij, prm)
-        bx, by, bu, bdx, bdy = b(dx, dy, r2, dvx, dvy, sij, prm)
+    def both(dx, dy, r2, dvx, dvy, sij, reff, meff, prm):
+        ax, ay, au, adx, ady = a(dx, dy, r2, dvx, dvy, sij, reff, meff, prm)
+        bx, by, bu, bdx, bdy = b(dx, dy, r2, dvx, dvy, sij, reff, meff, prm)
         return ax + bx, ay + by, au + bu, adx + bdx, ady + bdy
 
     return both
@@ -137,6 +147,8 @@ class Hooks:
     relocate: object
     end_of_step: object
     tangential: object
+    rolling: object
+    normal_damping: object
     body_contact: object
     pair_energy: object
     has_filter: bool
@@ -147,6 +159,9 @@ class Hooks:
     has_refeed: bool
     has_end: bool
     rotating: bool
+    has_rolling: bool
+    pair_props: bool
+    coulomb_abs: bool
     has_body: bool
     dissipative: bool
     filtered_counter: int
@@ -175,12 +190,12 @@ def assemble(effects, slots, scene) -> Hooks:
     has_filter = bool(filters)
 
     @jit(inline="always")
-    def pair_energy(dx, dy, r2, sij, prm):
-        """U_ij of one pair at rest, of contact distance sij·r_c (the energy a relocation
-        removes)."""
+    def pair_energy(dx, dy, r2, sij, reff, meff, prm):
+        """U_ij of one pair at rest, of contact distance sij·r_c, effective radius and mass
+        reff, meff (the energy a relocation removes)."""
         if has_filter and pair_filter(dx, dy, sij, prm):
             return 0.0
-        return pair(dx, dy, r2, 0.0, 0.0, sij, prm)[2]
+        return pair(dx, dy, r2, 0.0, 0.0, sij, reff, meff, prm)[2]
 
     pair_dt = _provided(effects, "pair_dt_limit", slots, scene)
     particle_dt = _provided(effects, "particle_dt_limit", slots, scene)
@@ -189,7 +204,10 @@ def assemble(effects, slots, scene) -> Hooks:
     relocators = _single(effects, "relocate", slots, scene, pair_energy)
     ends = _provided(effects, "end_of_step", slots, scene)
     tangential = _single(effects, "tangential", slots, scene)
-    bodies = _single(effects, "body_contact", slots, scene, pair)
+    rolling = _single(effects, "rolling", slots, scene)
+    damping = _single(effects, "normal_damping", slots, scene)
+    normal_damping = damping[0] if damping else _no_normal_damping
+    bodies = _single(effects, "body_contact", slots, scene, pair, normal_damping)
     counting = [e.filter_counter for e in effects
                 if hasattr(e, "pair_filter") and getattr(e, "filter_counter", "")]
     if len(counting) > 1:
@@ -203,6 +221,10 @@ def assemble(effects, slots, scene) -> Hooks:
         relocate=relocators[0] if relocators else _no_relocate,
         end_of_step=_chain(ends, _then, _no_end_of_step),
         tangential=tangential[0] if tangential else _no_tangential,
+        rolling=rolling[0] if rolling else _no_rolling, has_rolling=bool(rolling),
+        normal_damping=normal_damping,
+        pair_props=any(getattr(e, "pair_props", False) for e in effects),
+        coulomb_abs=any(getattr(e, "coulomb_abs", False) for e in effects),
         body_contact=bodies[0] if bodies else _no_body_contact, has_body=bool(bodies),
         pair_energy=pair_energy,
         has_filter=has_filter, has_pair_dt=bool(pair_dt), has_particle_dt=bool(particle_dt),

@@ -50,10 +50,11 @@ def copy_positions(x, out):
 
 
 def make_relist(build_list, sort_and_build, slots, width: int, parallel: bool, sort: bool,
-                rotating: bool = False, contact_rows: int = 0):
+                rotating: bool = False, contact_rows: int = 0, history_width: int = 1):
     """Return ``(relist, lay_out)``: build the list (sorting first where the scene sorts) and lay
     it out as the pair array; both return the Lists, with arrays widened where they outgrew
-    (``contact_rows``: the rows of the serial kernel's contact buffer ``cterm``).
+    (``contact_rows``: the rows of the serial kernel's contact buffer ``cterm``;
+    ``history_width``: the floats of history per contact, the columns of ``xi``).
     Rotating grains: the contact histories are carried over (:mod:`granmd.engine.contacts`)."""
     P, C = slots.prm, slots.counter
     P_LX, P_LY, P_RL, P_RC, P_SKIN = P["lx"], P["ly"], P["r_list"], P["rc"], P["skin"]
@@ -67,7 +68,7 @@ def make_relist(build_list, sort_and_build, slots, width: int, parallel: bool, s
             terms = np.empty((pairs.shape[0], width))
         xi, cpair, cterm = lists.xi, lists.cpair, lists.cterm
         if rotating and xi.shape[0] < pairs.shape[0]:
-            xi = np.zeros(pairs.shape[0])
+            xi = np.zeros((pairs.shape[0], history_width))
         if rotating and not parallel and cpair.shape[0] < pairs.shape[0]:
             cpair = np.zeros(pairs.shape[0], np.int64)
             cterm = np.zeros((contact_rows, pairs.shape[0]))

@@ -80,7 +80,8 @@ Grains = namedtuple("Grains", ["x", "v", "ids", "f", "fd", "xb", "size", "mass",
                                "theta", "tq", "ft", "wxi"])
 #: The neighbour list (rows ``nbr[i, :nnb[i]]``) and what is derived from it at each build: the
 #: flat pair array, each grain's pairs and the per-pair term buffer (parallel kernel).
-#: With rotating grains ``xi`` holds each listed pair's contact history (aligned with ``pairs``),
+#: With rotating grains ``xi`` holds each listed pair's contact history (aligned with ``pairs``;
+#: a row of ``contact_terms.history_width`` floats: ξ, and ψ with rolling resistance),
 #: and the serial kernel's buffers of a step's contacts, ``cpair`` (their pair indices) and
 #: ``cterm`` (``forces.contact_rows`` rows of their terms), are as long as the pair array.
 Lists = namedtuple("Lists", ["nbr", "nnb", "pairs", "links", "terms", "xi", "cpair", "cterm"])
@@ -105,12 +106,13 @@ def new_grains(x, v, size, mass, rotating: bool) -> Grains:
                   wxi=np.zeros((r, 4)))
 
 
-def new_lists(n: int, capacity: int, terms_width: int) -> Lists:
-    """An empty neighbour list of ``capacity`` entries per row (pairs and terms grow at the
-    first build)."""
+def new_lists(n: int, capacity: int, terms_width: int, history_width: int = 1) -> Lists:
+    """An empty neighbour list of ``capacity`` entries per row (pairs, terms and the contacts'
+    histories, ``history_width`` floats each, grow at the first build)."""
     return Lists(nbr=np.zeros((n, capacity), np.int32), nnb=np.zeros(n, np.int32),
                  pairs=np.zeros((0, 3), np.int32), links=np.zeros((2, n + 1), np.int64),
-                 terms=np.zeros((0, terms_width)), xi=np.zeros(0), cpair=np.zeros(0, np.int64),
+                 terms=np.zeros((0, terms_width)), xi=np.zeros((0, history_width)),
+                 cpair=np.zeros(0, np.int64),
                  cterm=np.zeros((0, 0)))
 
 

@@ -134,9 +134,14 @@ class CheckpointWriter:
 
     @staticmethod
     def _write_resizable(g, key: str, value: np.ndarray) -> None:
+        """``value`` into a dataset resizable along its first axis (rows of ``value.shape[1:]``)."""
+        row = value.shape[1:]
+        if key in g and g[key].shape[1:] != row:
+            del g[key]
         if key not in g:
             rows = int(min(1 << 18, max(1024, len(value))))
-            g.create_dataset(key, shape=(0,), maxshape=(None,), dtype=value.dtype, chunks=(rows,))
+            g.create_dataset(key, shape=(0,) + row, maxshape=(None,) + row, dtype=value.dtype,
+                             chunks=(rows,) + row)
         ds = g[key]
         ds.resize(len(value), axis=0)
         if len(value):

@@ -47,7 +47,11 @@ ADDED_KEYS = {"initial.relax": False, "dynamics.restitution": 0.0,
               "friction.enabled": False, "friction.mu": 0.5, "friction.kt": "auto",
               "friction.gamma_t": "auto", "friction.inertia_factor": 0.5,
               "silo.wall_friction": 0.0, "silo.unclog": False, "silo.unclog_after": 10.0,
-              "silo.unclog_radius": 3.0, "silo.unclog_energy": 2.0}
+              "silo.unclog_radius": 3.0, "silo.unclog_energy": 2.0,
+              "contact.model": "wca", "contact.kn": "auto", "contact.collision_time": 0.05,
+              "contact.limit_damping": False, "friction.model": "linear_history",
+              "friction.rolling_mu": 0.0, "friction.rolling_kr": 0.0,
+              "friction.rolling_gamma": 0.0}
 ATTR_GROUPS = ("/granmd/summary", "/granmd/counters", "/granmd/neighbors")
 
 
