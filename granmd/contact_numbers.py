@@ -120,3 +120,43 @@ def shortest_collision_time(scene, smallest: float, lightest: float) -> tuple[fl
         return hooke_collision_time(kn, meff, gamma), "at any speed"
     v = impact_relative_speed(scene)
     return hertz_collision_time(kn, meff, reff, v), f"at relative speed {v:.4g}"
+
+
+def record(scene) -> dict:
+    """Attributes of the output's ``/granmd/contact`` (granmd.io.layout): the law and its
+    resolved numbers."""
+    d = scene.dynamics
+    reff, meff = base_pair(scene)
+    kn = normal_stiffness(scene)
+    out = {"model": scene.contact.model, "kn": kn, "restitution": d.restitution,
+           "limit_damping": int(scene.contact.limit_damping)}
+    if scene.contact.model == "hooke":
+        gamma = hooke_damping_factor(d.restitution) * math.sqrt(meff * kn) \
+            if d.restitution > 0.0 else d.damping
+        out.update(damping="coeff_restitution" if d.restitution > 0.0 else "velocity",
+                   base_gamma_n=gamma, base_collision_time=hooke_collision_time(kn, meff, gamma))
+    else:
+        v = impact_relative_speed(scene)
+        out.update(damping="tsuji" if d.restitution > 0.0 else "velocity",
+                   tsuji_factor=tsuji_damping_factor(d.restitution) if d.restitution else 0.0,
+                   impact_relative_speed=v,
+                   base_collision_time=hertz_collision_time(kn, meff, reff, v) if v > 0 else 0.0)
+    return out
+
+
+def describe(scene) -> str:
+    """The line a hooke or hertz run starts with: the law, k_n, the dashpot and the base pair's
+    collision time in steps."""
+    rec = record(scene)
+    d = scene.dynamics
+    t_c = rec["base_collision_time"]
+    law = ("F_n = k_n·δ − γ_n·v_n" if rec["model"] == "hooke" else "F_n = k_n·a·δ − γ_n·v_n")
+    if d.restitution > 0.0:
+        damp = (f"e = {d.restitution:g} for every pair and speed ("
+                f"{'γ_n = β(e)·√(m_eff·k_n)' if rec['model'] == 'hooke' else 'Tsuji: γ_n = √2·α(e)·√(m_eff·k_n·a)'})")
+    else:
+        damp = f"a fixed dashpot γ_n = {d.damping:g} (dynamics.damping)"
+    when = "" if rec["model"] == "hooke" else f" at relative speed {rec['impact_relative_speed']:.4g}"
+    return (f"contact: {rec['model']}, {law}, k_n = {rec['kn']:.6g}; {damp}"
+            f"{'; limit_damping' if scene.contact.limit_damping else ''}; two base grains "
+            f"collide for {t_c:.4g} τ{when} ({t_c / d.dt:.4g} steps)")

@@ -42,6 +42,10 @@ Grains of several sizes: a pair of σ_ij = s·σ and reduced mass μ turns at r_
 and there ω² = U″₁(r_min/s)/(s²μ); the check takes the smallest grain size and the lightest
 mass present (ω scaled by 1/(s_min·√m_min)), the stiffest pair the mixture can form.
 
+Hooke and Hertz contacts (``contact.model``) are checked by their collision time instead, when
+the scene is read (at least 20 steps, granmd/contact_numbers.py): their stiffness does not grow
+without bound as a pair closes.
+
 A start read from a file (or relaxed, ``initial.relax``) is checked by the same criterion at its
 closest pair's present separation d (:func:`check_separation`): ω·dt with ω² = 2U″(d). A frame
 a run produced passes with the step that produced it (its pairs turned where the check allowed);
@@ -150,8 +154,8 @@ def check_resolution(scene, v: np.ndarray, size=None, mass=None) -> None:
     """Raise ConfigError when dynamics.dt cannot resolve the hardest expected collision
     (``size``, ``mass``: the grains' d_i/r_c and m_i where they differ)."""
     limit = scene.guards.collision_resolution
-    if limit <= 0.0 or scene.dynamics.adaptive:
-        return
+    if limit <= 0.0 or scene.dynamics.adaptive or scene.contact.model != "wca":
+        return  # (hooke and hertz: their collision time is checked with the scene's keys)
     energy, why = hardest_collision(scene, v, mass)
     if energy <= 0.0:
         return
@@ -184,7 +188,8 @@ def check_separation(scene, d: float, i: int, j: int, where: str, relaxed: bool)
         raise InputFileError(f"{where}: grains {i} and {j} sit at the same position; no force "
                              f"separates them; move one of them")
     limit = scene.guards.collision_resolution
-    if limit <= 0.0 or scene.dynamics.adaptive or d >= scene.cutoff:
+    if (limit <= 0.0 or scene.dynamics.adaptive or d >= scene.cutoff
+            or scene.contact.model != "wca"):
         return
     try:
         omega = math.sqrt(max(2.0 * curvature(d), 0.0))

@@ -16,13 +16,13 @@ from pydantic import ValidationError
 
 from granmd.config.messages import (_quoted, _round_down, _validation_message,
                                     default_scene_toml, keys_markdown)
-from granmd.config.sections import (MAX_GAMMA_DT, MAX_STEPS, SECTIONS, TWO_SIXTH, Dynamics,
-                                    Grains, Guards, Initial, Kicks, Neighbors, Output, Run, Safeguards,
+from granmd.config.sections import (MAX_GAMMA_DT, MAX_STEPS, SECTIONS, TWO_SIXTH, Contact,
+                                    Dynamics, Grains, Guards, Initial, Kicks, Neighbors, Output, Run, Safeguards,
                                     Scene, Silo, System, all_keys, key_info)
 from granmd.errors import ConfigError
 
 #: What other modules use of the configuration.
-__all__ = ["MAX_GAMMA_DT", "MAX_STEPS", "SECTIONS", "TWO_SIXTH", "ConfigError", "Dynamics",
+__all__ = ["MAX_GAMMA_DT", "MAX_STEPS", "SECTIONS", "TWO_SIXTH", "ConfigError", "Contact", "Dynamics",
            "Grains", "Guards", "Initial", "Kicks", "Neighbors", "Output", "Run", "Safeguards", "Scene",
            "Silo", "System", "all_keys", "apply_overrides", "cross_check", "default_scene_toml",
            "key_info", "keys_markdown", "load_scene", "read_toml", "scene_from_toml_text",
@@ -137,6 +137,7 @@ def cross_check(scene: Scene, where: str) -> None:
     if scene.silo.unclog and not scene.silo.enabled:
         raise ConfigError(f"{where}: silo.unclog = true needs silo.enabled = true (the blast "
                           f"unclogs a silo's aperture)")
+    _contact_checks(scene, where)
     if d.restitution > 0.0:
         default = Dynamics.model_fields["damping"].default
         if d.damping != default:
@@ -167,6 +168,42 @@ def cross_check(scene: Scene, where: str) -> None:
             raise ConfigError(
                 f"{where}: silo.aperture = {scene.silo.aperture:g} grain diameters is {width:.4g} σ, "
                 f"wider than system.lx = {s.lx:g}; use silo.aperture ≤ {s.lx / unit:.4g}")
+
+
+def _contact_checks(scene: Scene, where: str) -> None:
+    """The contact law's keys against each other and the step (granmd/contact_numbers.py)."""
+    c, fr, d = scene.contact, scene.friction, scene.dynamics
+    if c.model == "wca":
+        for key, value, default in (("kn", c.kn, "auto"), ("limit_damping", c.limit_damping,
+                                                            False)):
+            if value != default:
+                raise ConfigError(f"{where}: contact.{key} = {value!r} applies to the hooke and "
+                                  f"hertz laws, not contact.model = \"wca\"")
+    if fr.model == "mindlin" and c.model != "hertz":
+        raise ConfigError(f"{where}: friction.model = \"mindlin\" needs contact.model = "
+                          f"\"hertz\" (its spring grows with the Hertz contact radius)")
+    if fr.rolling_mu > 0.0 and not fr.enabled:
+        raise ConfigError(f"{where}: friction.rolling_mu = {fr.rolling_mu:g} needs "
+                          f"friction.enabled = true (rolling resistance acts on rotating grains)")
+    if fr.rolling_mu > 0.0 and fr.rolling_kr <= 0.0:
+        raise ConfigError(f"{where}: friction.rolling_mu = {fr.rolling_mu:g} needs "
+                          f"friction.rolling_kr > 0 (the rolling spring)")
+    if d.restitution == 1.0 and c.model == "wca":
+        raise ConfigError(f"{where}: dynamics.restitution = 1 is the hooke and hertz laws' "
+                          f"elastic limit; a WCA contact's e is below 1 at any γ (set "
+                          f"dynamics.damping = 0 for no dashpot)")
+    if c.model == "wca" or d.adaptive:
+        return
+    from granmd.contact_numbers import MIN_COLLISION_STEPS, shortest_collision_time
+
+    t_c, how = shortest_collision_time(scene, scene.smallest_size, scene.lightest_mass)
+    if t_c < MIN_COLLISION_STEPS * d.dt:
+        raise ConfigError(
+            f"{where}: the quickest collision of this {c.model} scene (its smallest, lightest "
+            f"grains, {how}) lasts {t_c:.4g} τ, {t_c / d.dt:.3g} steps of dynamics.dt = "
+            f"{d.dt:g}; it needs ≥ {MIN_COLLISION_STEPS}: set dynamics.dt ≤ "
+            f"{_round_down(t_c / MIN_COLLISION_STEPS)} (or a softer contact.kn, a longer "
+            f"contact.collision_time)")
 
 
 def validate(data: dict, where: str, overridden=()) -> Scene:

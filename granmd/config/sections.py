@@ -4,7 +4,7 @@ name, unit and allowed range (the field metadata), and the whole :class:`Scene`.
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import Any, Literal, get_args, get_origin
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
@@ -377,6 +377,8 @@ def key_info(key: str) -> dict[str, Any]:
     ann = field.annotation
     kind = {bool: "true/false", int: "integer", float: "number", str: "text",
             float | str: '"auto" or a number'}.get(ann, str(ann))
+    if get_origin(ann) is Literal:
+        kind = "one of " + ", ".join(f'"{choice}"' for choice in get_args(ann))
     if any(getattr(meta, "min_length", None) for meta in field.metadata):
         kind = "non-empty " + kind
     allowed = kind + (" " + ", ".join(bounds) if bounds else "")

@@ -75,6 +75,8 @@ EVENTS = "/granmd/events"
 CHECKPOINT = "/granmd/checkpoint"
 RELAX = "/granmd/relax"
 RESTITUTION = "/granmd/restitution"
+#: The contact law of a hooke or hertz scene and its resolved numbers (attributes).
+CONTACT = "/granmd/contact"
 
 #: Scalar time series written for every scene.
 CORE_OBSERVABLES = ("temperature", "kinetic_energy", "potential_energy", "total_energy")

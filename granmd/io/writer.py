@@ -320,6 +320,10 @@ class H5MDWriter:
         """The γ chosen for ``dynamics.restitution`` (:meth:`granmd.restitution.Chosen.record`)."""
         _set_attrs(self.file.require_group(layout.RESTITUTION), record)
 
+    def write_contact(self, record: dict) -> None:
+        """The hooke or hertz law's numbers (:func:`granmd.contact_numbers.record`)."""
+        _set_attrs(self.file.require_group(layout.CONTACT), record)
+
     def write_relaxation(self, record: dict) -> None:
         """What ``initial.relax`` did (:meth:`granmd.relax.Relaxation.record`)."""
         _set_attrs(self.file.require_group(layout.RELAX), record)

@@ -89,7 +89,11 @@ class RunOutput:
             self.writer.write_grains(sim.diameters(), sim.masses())
         if sim.initial.relaxation is not None:
             self.writer.write_relaxation(sim.initial.relaxation.record())
-        if self.scene.dynamics.restitution > 0.0:
+        if self.scene.contact.model != "wca":
+            from granmd.contact_numbers import record
+
+            self.writer.write_contact(record(self.scene))
+        elif self.scene.dynamics.restitution > 0.0:
             from granmd.restitution import choose_gamma
 
             self.writer.write_restitution(choose_gamma(self.scene).record())

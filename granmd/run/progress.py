@@ -142,7 +142,10 @@ def compile_notice(quiet: bool, tty: bool, echo, log) -> Notice:
 def opening_lines(scene, sim, resuming, path: str) -> tuple[list[str], list[str]]:
     """The lines a run starts with: those shown unless quiet (what γ means, how the initial
     state was made) and those also logged under quiet (what --resume found and does)."""
-    from granmd.restitution import describe
+    if scene.contact.model == "wca":
+        from granmd.restitution import describe
+    else:
+        from granmd.contact_numbers import describe
 
     shown = [describe(scene)]
     if sim.initial.note and not resuming.active:
