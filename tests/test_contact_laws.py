@@ -203,6 +203,28 @@ def test_rolling_resistance_brakes_the_spins_of_a_pile():
     assert np.sqrt(np.mean(w**2)) < np.sqrt(np.mean(w0**2)) / 3
 
 
+def test_rolling_histories_survive_rebuilds_and_sorting():
+    """A sticky frictional gas with rolling resistance, the list rebuilt every step or every
+    10, the grains sorted by cell or not: the runs agree to rounding (1e-8 after 1500 steps).
+    Sorting swaps some pairs' order in memory, which reverses t̂: the rolling history ψ then
+    changes sign (ξ does not); a ψ carried with its old sign moves grains by ~1e-3."""
+    common = ("system.n_particles=300", "system.lx=28", "system.ly=28", "system.initial_ke=2",
+              "friction.enabled=true", "friction.mu=1", "friction.rolling_mu=0.3",
+              "friction.rolling_kr=300", "friction.rolling_gamma=1", "dynamics.restitution=0.5")
+    out = []
+    for interval, sort_from in ((1, 0), (10, 0), (10, 64), (1, 64)):
+        sim = Simulation(scene("hooke", *common, f"neighbors.interval={interval}",
+                               f"neighbors.sort_from={sort_from}"))
+        sim.start()
+        sim.run_until(1500)
+        omega = np.empty(sim.n)
+        omega[sim.ids] = sim.grains.omega
+        out.append((sim.positions(), omega))
+    for x, w in out[1:]:
+        np.testing.assert_allclose(x, out[0][0], atol=1e-8)
+        np.testing.assert_allclose(w, out[0][1], atol=1e-6)
+
+
 def test_serial_and_parallel_kernels_are_bit_identical():
     common = ("system.n_particles=300", "system.lx=28", "system.ly=28", "system.initial_ke=2",
               'grains.dispersity="bidisperse"', "neighbors.sort_from=64", "friction.enabled=true",

@@ -92,7 +92,7 @@ def build(structure: Structure, scene) -> Kernel:
     relist, lay_out = loop.make_relist(build_list, sort_and_build, slots, width, par,
                                        structure.sort, h.rotating,
                                        contact_terms.contact_rows(h, sized),
-                                       contact_terms.history_width(h))
+                                       contact_terms.history_signs(h))
     compute_forces, reduce_forces, forces_on = forces.make_forces(h, displacement, slots, par,
                                                                   sized)
     first_half, second_half = integrate.make_passes(h, displacement, wrap, slots, par, sized)

@@ -32,9 +32,15 @@ import math
 from granmd.jit import jit
 
 
+def history_signs(hooks) -> tuple[float, ...]:
+    """Per float of history a contact keeps — ξ, and ψ with rolling resistance — its sign when
+    the pair's grains change order (granmd/engine/contacts.py)."""
+    return (1.0, -1.0) if hooks.has_rolling else (1.0,)
+
+
 def history_width(hooks) -> int:
-    """Floats of history per contact: ξ, and ψ with rolling resistance."""
-    return 1 + hooks.has_rolling
+    """Floats of history per contact."""
+    return len(history_signs(hooks))
 
 
 def contact_layout(hooks, sized: bool) -> dict[str, int]:

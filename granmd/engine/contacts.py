@@ -53,10 +53,13 @@ def memory_index(ids):
 
 
 @jit
-def restore(pairs, npairs, nnb, xi, where, ids, lower, upper, value, count):
+def restore(pairs, npairs, nnb, xi, where, ids, lower, upper, value, count, signs):
     """xi of the new pair array (rows of ``nnb`` pairs, grain after grain): each collected
-    contact's ξ at its pair, 0 elsewhere. ``where``: :func:`memory_index` before the rebuild,
-    ``ids`` the original ids after it."""
+    contact's history row at its pair, 0 elsewhere. ``where``: :func:`memory_index` before the
+    rebuild, ``ids`` the original ids after it. A contact whose grains changed order in memory
+    (sorting) has n̂ and t̂ reversed: each history column is multiplied by its ``signs`` entry —
+    +1 for ξ (its slip velocity (v_i − v_j)·t̂ − (a_iω_i + a_jω_j) is the same either way), −1
+    for the rolling ψ (R_eff(ω_i − ω_j) along t̂ changes sign)."""
     n = ids.shape[0]
     now = np.empty(n, np.int64)  # now[memory index before] = memory index after
     for q in range(n):
@@ -76,7 +79,7 @@ def restore(pairs, npairs, nnb, xi, where, ids, lower, upper, value, count):
         for p in range(row[a], row[a + 1]):
             if pairs[p, 1] == b:
                 for h in range(width):
-                    xi[p, h] = value[c, h]
+                    xi[p, h] = value[c, h] * signs[h] if i > j else value[c, h]
                 break
 
 

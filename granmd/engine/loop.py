@@ -50,12 +50,15 @@ def copy_positions(x, out):
 
 
 def make_relist(build_list, sort_and_build, slots, width: int, parallel: bool, sort: bool,
-                rotating: bool = False, contact_rows: int = 0, history_width: int = 1):
+                rotating: bool = False, contact_rows: int = 0, history_signs=(1.0,)):
     """Return ``(relist, lay_out)``: build the list (sorting first where the scene sorts) and lay
     it out as the pair array; both return the Lists, with arrays widened where they outgrew
     (``contact_rows``: the rows of the serial kernel's contact buffer ``cterm``;
-    ``history_width``: the floats of history per contact, the columns of ``xi``).
+    ``history_signs``: per float of history a contact keeps (the columns of ``xi``), its sign
+    when the pair's grains change order, :func:`granmd.engine.contacts.restore`).
     Rotating grains: the contact histories are carried over (:mod:`granmd.engine.contacts`)."""
+    history_width = len(history_signs)
+    signs = np.array(history_signs, dtype=np.float64)
     P, C = slots.prm, slots.counter
     P_LX, P_LY, P_RL, P_RC, P_SKIN = P["lx"], P["ly"], P["r_list"], P["rc"], P["skin"]
     C_PAIRS = C["pairs"]
@@ -90,7 +93,7 @@ def make_relist(build_list, sort_and_build, slots, width: int, parallel: bool, s
                             lists.cpair, lists.cterm), icnt)
         if rotating:
             contacts.restore(out.pairs, icnt[C_PAIRS], out.nnb, out.xi, where, grains.ids,
-                             lower, upper, value, count)
+                             lower, upper, value, count, signs)
         return out
 
     return relist, lay_out
