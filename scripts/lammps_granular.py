@@ -1,0 +1,228 @@
+"""LAMMPS ``pair_style granular`` contact models, run on 2D disks of any sizes and masses.
+
+Independent of the granmd engine. API (importable from ``scripts/`` and, via ``sys.path``, from
+tests):
+
+* :func:`contact_pair_coeff` — the ``pair_coeff * *`` line of a contact model (normal ``hooke``
+  or ``hertz`` with its damping, ``tangential``, ``rolling sds``, ``limit_damping``);
+* :func:`run_lammps_contact` — run disks with such a model (``atom_style sphere``,
+  ``fix nve/sphere disc``), return the final state in input order and the timing;
+* :func:`pair_state` — positions, velocities, forces and torques of two grains after a given
+  number of steps (the isolated-pair experiments of ``docs``/the facts file).
+
+What LAMMPS computes, measured in this build (22 Jul 2025) against the hand equations of
+``contact_laws.py`` (tests/test_lammps_crosscheck.py holds each):
+
+(a) the force evaluation of a run's setup (``run 0``, and the start of every ``run``) does not
+    update the contact histories: at the start every history is what the previous step left
+    (zero for a new contact), and a run split as ``run 1`` + ``run 1`` is bit-identical to
+    ``run 2``; every step's force (after the first half kick and the drift) updates them first;
+(b) the Coulomb bound of the tangential force is μ·|F_n| with F_n = F_ne + F_nd, the whole normal
+    force (after ``limit_damping`` sets a negative F_n to 0); the rolling bound μ_r·|F_n|;
+(c) v_n, v_t and v_roll use the full-step unit normal n̂ = (x_i − x_j)/r;
+(d) 2D rolling: v_roll = R_eff (ω_i − ω_j) ẑ × n̂; the rolling force F_r = −k_r ξ_r − γ_r v_roll
+    (capped) adds R_eff·(n̂ × F_r) to τ_i and subtracts it from τ_j, never a force;
+(e) hertz: F_ne = k_n·a·δ, a = √(δ R_eff); tsuji: γ_n = √2·α(e)·√(m_eff F_ne/δ) with α Marshall's
+    (2009) polynomial; hooke coeff_restitution: γ_n = −2 ln e/√(π² + ln² e)·√(m_eff k_n);
+(f) mindlin: k_t·a in place of k_t, ξ += v_t dt, and the cap sets ξ = −(F_t,capped + γ_t v_t)/(k_t a).
+
+The exact 2D equations are in ``contact_laws.py`` (and the project notes' facts file).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import lammps_reference as ref
+
+NORMAL_MODELS = ("hooke", "hertz")
+TANGENTIAL_MODELS = ("linear_history", "mindlin")
+
+
+def contact_pair_coeff(normal, kn, *, restitution=None, damping=None, limit_damping=False,
+                       tangential=None, rolling=None):
+    """The ``pair_coeff * *`` command of one contact model for every type pair.
+
+    ``normal`` "hooke": ``hooke k_n e damping coeff_restitution`` with ``restitution`` e, or
+    ``hooke k_n γ_n damping velocity`` with ``damping`` γ_n (exactly one of them); "hertz":
+    ``hertz k_n e damping tsuji`` (``restitution`` required). ``tangential``: None →
+    ``linear_nohistory 0 0`` (no tangential force), or ``(model, k_t, x_γt, μ)`` with model
+    "linear_history" or "mindlin" (x_γt: γ_t as a fraction of the pair's normal damping
+    prefactor). ``rolling``: None or ``("sds", k_r, γ_r, μ_r)``. ``limit_damping``: the normal
+    force is set to 0 where it would attract."""
+    if normal not in NORMAL_MODELS:
+        raise ValueError(f"normal must be one of {NORMAL_MODELS}, not {normal!r}")
+    if not float(kn) > 0.0:
+        raise ValueError(f"kn must be > 0, not {kn!r}")
+    if (restitution is None) == (damping is None):
+        raise ValueError("give exactly one of restitution and damping")
+    if restitution is not None:
+        if not 0.0 < float(restitution) <= 1.0:
+            raise ValueError(f"restitution must be in (0, 1], not {restitution!r}")
+        style = "coeff_restitution" if normal == "hooke" else "tsuji"
+        words = [normal, repr(float(kn)), repr(float(restitution)), "damping", style]
+    elif normal == "hooke":
+        words = [normal, repr(float(kn)), repr(float(damping)), "damping", "velocity"]
+    else:
+        raise ValueError("hertz takes restitution (tsuji damping), not damping")
+    if tangential is None:
+        words += ["tangential", "linear_nohistory", "0", "0"]
+    else:
+        model, kt, xgt, mu = tangential
+        if model not in TANGENTIAL_MODELS:
+            raise ValueError(f"tangential model must be one of {TANGENTIAL_MODELS}, not {model!r}")
+        words += ["tangential", model, repr(float(kt)), repr(float(xgt)), repr(float(mu))]
+    if rolling is not None:
+        model, kr, gr, mur = rolling
+        if model != "sds":
+            raise ValueError(f"rolling model must be 'sds', not {model!r}")
+        words += ["rolling", "sds", repr(float(kr)), repr(float(gr)), repr(float(mur))]
+    if limit_damping:
+        words.append("limit_damping")
+    return "pair_coeff * * " + " ".join(words)
+
+
+def _as_arrays(positions, velocities, omegas, diameters, masses):
+    x0 = np.asarray(positions, dtype=float)
+    v0 = np.asarray(velocities, dtype=float)
+    if x0.ndim != 2 or x0.shape[1] != 2 or v0.shape != x0.shape:
+        raise ValueError(f"positions and velocities must be (N, 2); got {x0.shape}, {v0.shape}")
+    n = len(x0)
+    out = []
+    for name, a in (("omegas", omegas), ("diameters", diameters), ("masses", masses)):
+        a = np.asarray(a, dtype=float)
+        if a.shape != (n,):
+            raise ValueError(f"{name} must be (N,) = ({n},); got {a.shape}")
+        out.append(a)
+    return (x0, v0, *out)
+
+
+def _setup(lmp, xw, img, v0, w0, diam, mass, box, pair_coeff, skin, neigh_every, dt,
+           thermo_every):
+    """Box, atoms (id i + 1 for input row i, one type), per-atom radius, mass and ω_z written
+    into LAMMPS's own arrays before the first run, the pair, integrator and thermo."""
+    n = len(xw)
+    lmp.commands_list([
+        "units lj", "dimension 2", "atom_style sphere", "atom_modify map array",
+        "boundary p p p",
+        f"region box block 0.0 {float(box[0])!r} 0.0 {float(box[1])!r} -0.5 0.5",
+        "create_box 1 box"])
+    x3 = np.zeros((n, 3))
+    x3[:, :2] = xw
+    v3 = np.zeros((n, 3))
+    v3[:, :2] = v0
+    created = lmp.create_atoms(n, list(range(1, n + 1)), [1] * n, x3.ravel().tolist(),
+                               v3.ravel().tolist(), ref._encode_images(lmp, img).tolist())
+    if created != n:
+        raise RuntimeError(f"LAMMPS created {created} of {n} atoms (positions outside box?)")
+    _, order = ref._local_order(lmp, n)
+    lmp.numpy.extract_atom("radius")[order] = 0.5 * diam
+    lmp.numpy.extract_atom("rmass")[order] = mass
+    lmp.numpy.extract_atom("omega")[order, 2] = w0
+    lmp.commands_list([
+        "pair_style granular", pair_coeff, "comm_modify vel yes",
+        f"neighbor {float(skin)!r} bin",
+        f"neigh_modify every {int(neigh_every)} delay 0 check yes",
+        f"timestep {float(dt)!r}",
+        "fix integrate all nve/sphere disc",
+        "fix twod all enforce2d",
+        "compute erot all erotate/sphere",
+        "thermo_style custom step pe ke etotal c_erot",
+        "thermo_modify norm no format float %.17g",
+        f"thermo {int(thermo_every)}"])
+
+
+def _read_state(lmp, n):
+    _, order = ref._local_order(lmp, n)
+    ex = lmp.numpy.extract_atom
+    return {"x": ex("x")[order, :2].copy(), "v": ex("v")[order, :2].copy(),
+            "omega": ex("omega")[order, 2].copy(), "f": ex("f")[order, :2].copy(),
+            "torque": ex("torque")[order, 2].copy(),
+            "image": ref._decode_images(lmp, ex("image")[order]),
+            "radius": ex("radius")[order].copy(), "rmass": ex("rmass")[order].copy()}
+
+
+def run_lammps_contact(positions, velocities, omegas, box, diameters, masses, *, normal, kn,
+                       restitution=None, damping=None, limit_damping=False, tangential=None,
+                       rolling=None, steps, dt, skin, neigh_every=1, thermo_every=0,
+                       runs=None, keep_log=None):
+    """Run 2D disks with a ``pair_style granular`` contact model in a periodic box; return the
+    final state in input order and the timing.
+
+    ``positions``, ``velocities`` (N, 2), ``omegas`` (N,) ω_z, ``diameters`` and ``masses`` (N,)
+    per grain (written into LAMMPS's per-atom ``radius`` and ``rmass``, checked after the run);
+    grain i is atom id i + 1. ``box`` (Lx, Ly) from the origin, ``p p p``. The contact model:
+    :func:`contact_pair_coeff` (``normal``, ``kn``, ``restitution`` or ``damping``,
+    ``limit_damping``, ``tangential``, ``rolling``). units lj, ``dimension 2``,
+    ``atom_style sphere``, ``fix nve/sphere disc`` (I = ½ m a²), ``fix enforce2d``,
+    ``comm_modify vel yes``; neighbour cutoff of a pair d_i/2 + d_j/2 + ``skin`` (LAMMPS's
+    largest radii per type), rebuilt per ``neigh_modify every neigh_every delay 0 check yes``.
+    ``runs``: split the ``steps`` into several ``run`` commands of these lengths (they must
+    sum to ``steps``; each run's setup re-evaluates the forces without touching the
+    histories, fact (a) of the module docstring). ``thermo_every`` > 0 records step, ke,
+    erot (Σ½Iω²) of the last run in ``result["thermo"]``.
+
+    Returns a dict: ``positions`` (N, 2) unwrapped (continuous with the input), ``velocities``,
+    ``omega`` (N,), ``forces`` (N, 2) and ``torques`` (N,) of the last evaluation (at
+    ``steps`` = 0: the start's), ``wall_seconds`` (the timed runs), ``setup_seconds``,
+    ``ns_per_particle_step``, ``neighbor_builds``, ``dangerous_builds``, ``thermo``,
+    ``pair_coeff``, ``n``, ``steps``.
+    """
+    x0, v0, w0, diam, mass = _as_arrays(positions, velocities, omegas, diameters, masses)
+    n, steps = len(x0), int(steps)
+    runs = [steps] if runs is None else [int(k) for k in runs]
+    if sum(runs) != steps or any(k < 0 for k in runs):
+        raise ValueError(f"runs {runs} do not add up to steps = {steps}")
+    pair_coeff = contact_pair_coeff(normal, kn, restitution=restitution, damping=damping,
+                                    limit_damping=limit_damping, tangential=tangential,
+                                    rolling=rolling)
+    edges = np.array([float(box[0]), float(box[1])])
+    xw, img = ref._wrap_into_box(x0, edges, True)
+    tmpdir = tempfile.TemporaryDirectory(prefix="granmd_lammps_")
+    logfile = os.path.join(tmpdir.name, "log.lammps")
+    lmp = ref._lammps()(cmdargs=["-log", logfile, "-screen", "none", "-nocite"])
+    try:
+        t0 = time.perf_counter()
+        _setup(lmp, xw, img, v0, w0, diam, mass, edges, pair_coeff, skin, neigh_every, dt,
+               thermo_every)
+        lmp.command("run 0 post no")
+        setup_seconds = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        for k in runs:
+            lmp.command(f"run {k} post yes")
+        wall = time.perf_counter() - t0
+        st = _read_state(lmp, n)
+    finally:
+        lmp.close()
+    log_text = Path(logfile).read_text()
+    if keep_log is not None:
+        Path(keep_log).write_text(log_text)
+    tmpdir.cleanup()
+    if not (np.array_equal(st["rmass"], mass) and np.array_equal(st["radius"], 0.5 * diam)):
+        raise RuntimeError("LAMMPS grains do not have the requested masses and diameters")
+    info = ref._parse_log(log_text)
+    thermo = None
+    if thermo_every > 0 and info["thermo_runs"]:
+        rows = info["thermo_runs"][-1]
+        thermo = {"step": rows[:, 0].astype(np.int64), "ke": rows[:, 2], "erot": rows[:, 4]}
+    return {
+        "positions": st["x"] + st["image"] * edges,
+        "velocities": st["v"],
+        "omega": st["omega"],
+        "forces": st["f"],
+        "torques": st["torque"],
+        "wall_seconds": wall,
+        "setup_seconds": setup_seconds,
+        "ns_per_particle_step": wall / (n * steps) * 1e9 if steps else float("nan"),
+        "neighbor_builds": info["neighbor_builds"],
+        "dangerous_builds": info["dangerous_builds"],
+        "thermo": thermo,
+        "pair_coeff": pair_coeff,
+        "n": n,
+        "steps": steps,
+    }
