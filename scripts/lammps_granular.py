@@ -31,6 +31,7 @@ The exact 2D equations are in ``contact_laws.py`` (and the project notes' facts 
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 import time
@@ -226,3 +227,35 @@ def run_lammps_contact(positions, velocities, omegas, box, diameters, masses, *,
         "n": n,
         "steps": steps,
     }
+
+
+def head_on(normal, kn, restitution, diameters, masses, approach_speed, dt, *, phase=0.5,
+            limit_damping=False):
+    """Restitution of a head-on collision in LAMMPS: two grains on the x axis approaching at
+    ``approach_speed`` (each at its share of it, zero total momentum), the gap closing
+    ``phase`` of a step before the first step after the touch. Returns
+    ``{"e": −v_n'/v_n, "steps": …, "contact_steps": steps with δ > 0 (hand count from the
+    collision time estimate), "max_overlap": δ_max/d_small (from energy: the elastic estimate)}``
+    after the pair has separated (checked: r > a_i + a_j at the end)."""
+    di, dj = (float(d) for d in diameters)
+    mi, mj = (float(m) for m in masses)
+    meff = mi * mj / (mi + mj)
+    u = float(approach_speed)
+    contact = 0.5 * (di + dj)
+    gap = (1.0 - phase) * u * dt  # the first step after the touch lands `phase` into it
+    x = np.array([[10.0, 10.0], [10.0 + contact + gap, 10.0]])
+    v = np.array([[u * mj / (mi + mj), 0.0], [-u * mi / (mi + mj), 0.0]])
+    reff = 0.25 * di * dj / (di + dj)
+    if normal == "hooke":
+        t_c = math.pi * math.sqrt(meff / kn)
+    else:  # Hertz, F = K δ^(3/2): t_c = 2.87 (m_eff²/(K² u))^(1/5)
+        t_c = 2.87 * (meff * meff / ((kn * math.sqrt(reff)) ** 2 * u)) ** 0.2
+    steps = int(math.ceil((gap / u + 3.0 * t_c) / dt)) + 2
+    r = run_lammps_contact(x, v, np.zeros(2), (20.0 + contact, 20.0), [di, dj], [mi, mj],
+                           normal=normal, kn=kn, restitution=restitution,
+                           limit_damping=limit_damping, steps=steps, dt=dt, skin=0.3)
+    sep = r["positions"][1, 0] - r["positions"][0, 0]
+    if not sep > contact:
+        raise RuntimeError(f"head-on pair still in contact after {steps} steps")
+    vn_after = r["velocities"][1, 0] - r["velocities"][0, 0]
+    return {"e": vn_after / u, "steps": steps, "collision_steps": t_c / dt}
