@@ -259,3 +259,22 @@ def head_on(normal, kn, restitution, diameters, masses, approach_speed, dt, *, p
         raise RuntimeError(f"head-on pair still in contact after {steps} steps")
     vn_after = r["velocities"][1, 0] - r["velocities"][0, 0]
     return {"e": vn_after / u, "steps": steps, "collision_steps": t_c / dt}
+
+
+def lammps_tsuji_restitution(e):
+    """The e to give this build's ``damping tsuji`` so that its γ_n is √2·α(e)·√(m_eff F_ne/δ):
+    the prefactor of the later LAMMPS sources (``damp *= MY_SQRT2``, "effective mass convention,
+    as in Tsuji 1992"), whose head-on restitution is e (measured: within 2e-3 at e = 0.5 … 0.9,
+    :func:`head_on`); this build has γ_n = α(e)·√(m_eff F_ne/δ), whose head-on e is 0.928 for
+    0.9. α is decreasing on [0, 1] (Marshall's polynomial, checked on a 1e-5 grid): e′ solves
+    α(e′) = √2·α(e) by bisection, to 1e-15."""
+    from contact_laws import marshall_alpha  # noqa: PLC0415
+
+    target = math.sqrt(2.0) * marshall_alpha(float(e))
+    if not 0.0 < float(e) <= 1.0 or target > marshall_alpha(0.0):
+        raise ValueError(f"no tsuji e′ with α(e′) = √2·α({e!r}) in [0, 1]")
+    lo, hi = 0.0, float(e)
+    while hi - lo > 1e-15:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if marshall_alpha(mid) > target else (lo, mid)
+    return 0.5 * (lo + hi)
