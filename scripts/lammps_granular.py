@@ -103,8 +103,8 @@ def _as_arrays(positions, velocities, omegas, diameters, masses):
     return (x0, v0, *out)
 
 
-def _setup(lmp, xw, img, v0, w0, diam, mass, box, pair_coeff, skin, neigh_every, dt,
-           thermo_every):
+def _setup(lmp, xw, img, v0, w0, diam, mass, box, pair_coeff, skin, neigh_every, neigh_check,
+           dt, thermo_every):
     """Box, atoms (id i + 1 for input row i, one type), per-atom radius, mass and ω_z written
     into LAMMPS's own arrays before the first run, the pair, integrator and thermo."""
     n = len(xw)
@@ -128,7 +128,7 @@ def _setup(lmp, xw, img, v0, w0, diam, mass, box, pair_coeff, skin, neigh_every,
     lmp.commands_list([
         "pair_style granular", pair_coeff, "comm_modify vel yes",
         f"neighbor {float(skin)!r} bin",
-        f"neigh_modify every {int(neigh_every)} delay 0 check yes",
+        f"neigh_modify every {int(neigh_every)} delay 0 check {'yes' if neigh_check else 'no'}",
         f"timestep {float(dt)!r}",
         "fix integrate all nve/sphere disc",
         "fix twod all enforce2d",
@@ -150,8 +150,8 @@ def _read_state(lmp, n):
 
 def run_lammps_contact(positions, velocities, omegas, box, diameters, masses, *, normal, kn,
                        restitution=None, damping=None, limit_damping=False, tangential=None,
-                       rolling=None, steps, dt, skin, neigh_every=1, thermo_every=0,
-                       runs=None, keep_log=None):
+                       rolling=None, steps, dt, skin, neigh_every=1, neigh_check=True,
+                       thermo_every=0, runs=None, keep_log=None):
     """Run 2D disks with a ``pair_style granular`` contact model in a periodic box; return the
     final state in input order and the timing.
 
@@ -162,7 +162,8 @@ def run_lammps_contact(positions, velocities, omegas, box, diameters, masses, *,
     ``limit_damping``, ``tangential``, ``rolling``). units lj, ``dimension 2``,
     ``atom_style sphere``, ``fix nve/sphere disc`` (I = ½ m a²), ``fix enforce2d``,
     ``comm_modify vel yes``; neighbour cutoff of a pair d_i/2 + d_j/2 + ``skin`` (LAMMPS's
-    largest radii per type), rebuilt per ``neigh_modify every neigh_every delay 0 check yes``.
+    largest radii per type), rebuilt per ``neigh_modify every neigh_every delay 0 check yes``
+    (``neigh_check`` False: ``check no``, a rebuild every ``neigh_every`` steps).
     ``runs``: split the ``steps`` into several ``run`` commands of these lengths (they must
     sum to ``steps``; each run's setup re-evaluates the forces without touching the
     histories, fact (a) of the module docstring). ``thermo_every`` > 0 records step, ke,
@@ -189,8 +190,8 @@ def run_lammps_contact(positions, velocities, omegas, box, diameters, masses, *,
     lmp = ref._lammps()(cmdargs=["-log", logfile, "-screen", "none", "-nocite"])
     try:
         t0 = time.perf_counter()
-        _setup(lmp, xw, img, v0, w0, diam, mass, edges, pair_coeff, skin, neigh_every, dt,
-               thermo_every)
+        _setup(lmp, xw, img, v0, w0, diam, mass, edges, pair_coeff, skin, neigh_every,
+               neigh_check, dt, thermo_every)
         lmp.command("run 0 post no")
         setup_seconds = time.perf_counter() - t0
         t0 = time.perf_counter()
