@@ -36,6 +36,13 @@ ROLLING = (500.0, 2.0, 0.1)  # k_r, γ_r, μ_r
 LAMMPS_SKIN = 3.0
 STEPS = 1000
 DT = 1e-3
+#: granmd's Tsuji prefactor is √2·α(e)·√(m_eff F_ne/δ) (the later LAMMPS sources: the head-on
+#: e is the target, tests/test_lammps_granular.py); this LAMMPS build has α(e)·√(m_eff F_ne/δ),
+#: so it is given the e′ of :func:`lammps_granular.lammps_tsuji_restitution`, the same γ_n.
+TSUJI_SQRT2 = True
+TSUJI_E = lg.lammps_tsuji_restitution(RESTITUTION) if TSUJI_SQRT2 else RESTITUTION
+#: Largest differences after STEPS steps (see tests/test_lammps_contacts.py).
+TOLERANCE = {"dx": 1e-8, "dv": 1e-6, "dw": 1e-6}
 
 #: name → (LAMMPS model keywords of :func:`lammps_granular.run_lammps_contact`, granmd overrides).
 CASES = {
@@ -50,7 +57,7 @@ CASES = {
          f"friction.rolling_kr={ROLLING[0]!r}", f"friction.rolling_gamma={ROLLING[1]!r}",
          f"friction.rolling_mu={ROLLING[2]!r}", "friction.inertia_factor=0.5"]),
     "hertz_mindlin": (
-        dict(normal="hertz", kn=KN_HERTZ, restitution=lg.lammps_tsuji_restitution(RESTITUTION),
+        dict(normal="hertz", kn=KN_HERTZ, restitution=TSUJI_E,
              tangential=("mindlin", KN_HERTZ / 2.0, 0.5, MU)),
         ['contact.model="hertz"', f"contact.kn={KN_HERTZ!r}", "contact.limit_damping=false",
          f"dynamics.restitution={RESTITUTION!r}", "friction.enabled=true",
@@ -61,7 +68,7 @@ CASES = {
         ['contact.model="hooke"', f"contact.kn={KN_HOOKE!r}", "contact.limit_damping=false",
          f"dynamics.restitution={RESTITUTION!r}"]),
     "hertz_frictionless": (
-        dict(normal="hertz", kn=KN_HERTZ, restitution=lg.lammps_tsuji_restitution(RESTITUTION)),
+        dict(normal="hertz", kn=KN_HERTZ, restitution=TSUJI_E),
         ['contact.model="hertz"', f"contact.kn={KN_HERTZ!r}", "contact.limit_damping=false",
          f"dynamics.restitution={RESTITUTION!r}"]),
 }

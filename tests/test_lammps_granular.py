@@ -13,15 +13,15 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+import contact_crosscheck as cc  # noqa: E402
+import contact_laws as laws  # noqa: E402
+import contact_scene  # noqa: E402
+import lammps_granular as lg  # noqa: E402
 import lammps_reference as ref  # noqa: E402
 
 needs_lammps = pytest.mark.skipif(not ref.lammps_available(),
                                   reason="lammps not importable: pip install '.[clients]' "
                                          "(lammps[mpi], with its MPI library)")
-
-import contact_laws as laws  # noqa: E402
-import contact_scene  # noqa: E402
-import lammps_granular as lg  # noqa: E402
 
 D0 = ref.TWO_SIXTH
 #: An isolated pair of unequal disks (d 1 : 1.4, m ∝ d²), overlap 0.02, oblique relative
@@ -178,3 +178,29 @@ def test_contact_packing_scene():
     other = contact_scene.contact_packing_scene(seed=2)
     assert all(np.array_equal(a, b) for a, b in zip((x, v, w, box, size, mass), again))
     assert not np.array_equal(x, other[0])
+
+
+@needs_lammps
+@pytest.mark.parametrize("name", list(cc.CASES))
+def test_contact_crosscheck_tolerance_against_lammps_itself(name):
+    """The criterion of tests/test_lammps_contacts.py on LAMMPS against itself: another skin
+    (3.5, no rebuild either) changes only the summation order and passes (measured after 1000
+    steps: ≤ 9e-11 in x, 2e-9 in v, 6e-9 in ω); the same run with e changed by 1e-6 (relative)
+    fails it (measured: 2e-5 … 1e-3 in x, 2e-4 … 4e-2 in v)."""
+    start = contact_scene.contact_packing_scene(seed=1)
+
+    def lammps(skin, scale=1.0):
+        def runner(start, _overrides, steps, dt):
+            x, v, w, box, size, mass = start
+            model = dict(cc.CASES[name][0], restitution=cc.CASES[name][0]["restitution"] * scale)
+            r = lg.run_lammps_contact(x, v, w, box, size * D0, mass, steps=steps, dt=dt,
+                                      skin=skin, **model)
+            assert r["neighbor_builds"] == 0
+            return {"positions": r["positions"], "velocities": r["velocities"],
+                    "omega": r["omega"]}
+        return runner
+
+    same = cc.crosscheck_contacts(lammps(3.5), name)
+    assert all(same[k] <= tol for k, tol in cc.TOLERANCE.items()), same
+    off = cc.crosscheck_contacts(lammps(cc.LAMMPS_SKIN, 1.0 + 1e-6), name)
+    assert off["dx"] > 1e-5 and off["dv"] > 1e-4, off
