@@ -7,24 +7,34 @@ tests):
   or ``hertz`` with its damping, ``tangential``, ``rolling sds``, ``limit_damping``);
 * :func:`run_lammps_contact` — run disks with such a model (``atom_style sphere``,
   ``fix nve/sphere disc``), return the final state in input order and the timing;
-* :func:`pair_state` — positions, velocities, forces and torques of two grains after a given
-  number of steps (the isolated-pair experiments of ``docs``/the facts file).
+* :func:`head_on` — the restitution of a head-on pair at a given phase of the contact's start;
+* :func:`lammps_tsuji_restitution` — the e to give this build's ``tsuji`` for the γ_n of later
+  LAMMPS sources (√2·α(e)·√(m_eff F_ne/δ), whose head-on restitution is e).
 
-What LAMMPS computes, measured in this build (22 Jul 2025) against the hand equations of
-``contact_laws.py`` (tests/test_lammps_crosscheck.py holds each):
+What LAMMPS computes, measured in this build (22 Jul 2025) on isolated pairs of unequal,
+spinning disks against the hand equations of ``contact_laws.py`` (agreement ≤ 3e-14 relative;
+tests/test_lammps_granular.py holds each, and that the alternatives named are ruled out):
 
 (a) the force evaluation of a run's setup (``run 0``, and the start of every ``run``) does not
-    update the contact histories: at the start every history is what the previous step left
-    (zero for a new contact), and a run split as ``run 1`` + ``run 1`` is bit-identical to
-    ``run 2``; every step's force (after the first half kick and the drift) updates them first;
+    update the contact histories (a fresh contact has F_t = 0 there with x_γt = 0); a run split
+    as ``run 1`` + ``run 1`` is bit-identical to ``run 2`` while no contact slides at the split;
+    every step's force (after the first half kick and the drift) updates them first;
 (b) the Coulomb bound of the tangential force is μ·|F_n| with F_n = F_ne + F_nd, the whole normal
-    force (after ``limit_damping`` sets a negative F_n to 0); the rolling bound μ_r·|F_n|;
-(c) v_n, v_t and v_roll use the full-step unit normal n̂ = (x_i − x_j)/r;
+    force after ``limit_damping`` set a negative F_n to 0 (not |F_ne|); the rolling bound μ_r·|F_n|;
+    a capped force whose history is exactly 0 (a setup evaluation) is set to 0;
+(c) v_n, v_t and v_roll use the full-step unit normal n̂ = (x_i − x_j)/r (not the half-step one of
+    later sources);
 (d) 2D rolling: v_roll = R_eff (ω_i − ω_j) ẑ × n̂; the rolling force F_r = −k_r ξ_r − γ_r v_roll
     (capped) adds R_eff·(n̂ × F_r) to τ_i and subtracts it from τ_j, never a force;
-(e) hertz: F_ne = k_n·a·δ, a = √(δ R_eff); tsuji: γ_n = √2·α(e)·√(m_eff F_ne/δ) with α Marshall's
-    (2009) polynomial; hooke coeff_restitution: γ_n = −2 ln e/√(π² + ln² e)·√(m_eff k_n);
-(f) mindlin: k_t·a in place of k_t, ξ += v_t dt, and the cap sets ξ = −(F_t,capped + γ_t v_t)/(k_t a).
+(e) hertz: F_ne = k_n·a·δ, a = √(δ R_eff); tsuji: γ_n = α(e)·√(m_eff F_ne/δ) with α Marshall's
+    (2009) polynomial — without the √2 of later sources, so a head-on pair separates with
+    e = 0.928 for 0.9 (:func:`lammps_tsuji_restitution` gives the e′ that puts it back); hooke
+    coeff_restitution: γ_n = −2 ln e/√(π² + ln² e)·√(m_eff k_n);
+(f) mindlin: k_t·a in place of k_t, ξ += v_t dt, and the cap sets ξ = −(F_t,capped + γ_t v_t)/(k_t a);
+(g) ``rolling sds`` keeps the default history transfer factor −1 at a neighbour rebuild that
+    hands a contact to its other grain: its rolling history changes sign there (the tangential
+    one rightly does; v_roll is symmetric in i ↔ j), so a rolling run depends on the neighbour
+    setup unless the list is never rebuilt.
 
 The exact 2D equations are in ``contact_laws.py`` (and the project notes' facts file).
 """

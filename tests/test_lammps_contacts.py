@@ -41,65 +41,92 @@ needs_lammps = pytest.mark.skipif(not ref.lammps_available(),
 GRANMD_SKIN = 0.3
 
 
-def granmd_runner(start, overrides, steps, dt):
-    """The granmd side: a bidisperse periodic scene (sizes 1 and 1.4, m ∝ d²) started from the
-    packing's positions, velocities and spins (``InitialState``, angles 0), run ``steps`` steps;
-    positions, velocities and ω in the input order (ω as given when the scene does not rotate)."""
-    from granmd import config
-    from granmd.scene import InitialState
-    from granmd.simulation import Simulation
+def write_start(path, start):
+    """The packing as a one-frame H5MD file in granmd's layout (granmd.io.layout): positions,
+    velocities, angular velocities and angles (0) as frame 0, the box edges, each grain's
+    diameter and mass — what ``initial.file`` reads (the config's own fit check of a fresh
+    start, a lattice of the largest diameter, refuses φ = 0.8; a file start is the way in)."""
+    import h5py
+
+    from granmd.io import layout
 
     x, v, w, box, size, mass = start
-    n = len(x)
-    rc = ref.TWO_SIXTH
-    sc = config.load_scene(None, [
-        f"system.n_particles={n}", f"system.lx={box[0]!r}", f"system.ly={box[1]!r}",
-        "system.initial_ke=1.0", f"dynamics.dt={dt!r}",
-        'grains.dispersity="bidisperse"', "grains.size_ratio=1.4", "grains.small_fraction=0.5",
-        'grains.mass="area"', "neighbors.interval=1",
-        f"neighbors.radius_factor={(rc + GRANMD_SKIN) / rc!r}",
-        "silo.enabled=false", "silo.gravity=0",
-        "output.steps_per_display=1000000", "output.observables_every=1000000", *overrides])
-    sim = Simulation(sc, threads=1, initial=InitialState(
-        np.array(x), np.array(v), "file", size=np.array(size), mass=np.array(mass),
-        omega=np.array(w), theta=np.zeros(n)))
-    assert np.allclose(sim.diameters(), size * rc, rtol=0, atol=1e-15)
-    assert np.array_equal(sim.masses(), mass)
-    sim.start()
-    while sim.step < steps:
-        assert sim.advance(steps) < 10
-        sim.take_observables()
-        sim.take_frames()
-    omega = np.array(w, dtype=float)
-    if sim.rotating:
-        omega[sim.ids] = sim.grains.omega
-    return {"positions": sim.positions(), "velocities": sim.velocities(), "omega": omega}
+    with h5py.File(path, "w") as f:
+        for where, value in ((layout.POSITION, x), (layout.VELOCITY, v),
+                             (layout.ANGULAR_VELOCITY, w), (layout.ANGLE, np.zeros(len(x)))):
+            f[where + "/value"] = np.asarray(value, dtype=float)[None]
+            f[where + "/step"] = np.zeros(1, dtype=np.int64)
+            f[where + "/time"] = np.zeros(1)
+        f[layout.BOX + "/edges"] = np.asarray(box, dtype=float)
+        f[layout.DIAMETER] = np.asarray(size, dtype=float) * ref.TWO_SIXTH
+        f[layout.MASS] = np.asarray(mass, dtype=float)
 
 
-def _check(name):
-    case = cc.crosscheck_contacts(granmd_runner, name)
+def granmd_runner(tmp_path):
+    """The granmd side: a bidisperse periodic scene (sizes 1 and 1.4, m ∝ d²) started from the
+    packing written by :func:`write_start` (``initial.file``), run ``steps`` steps; positions,
+    velocities and ω in the input order (ω as given when the scene does not rotate)."""
+
+    def run(start, overrides, steps, dt):
+        from granmd import config
+        from granmd.simulation import Simulation
+
+        x, v, w, box, size, mass = start
+        path = tmp_path / "start.h5"
+        write_start(path, start)
+        rc = ref.TWO_SIXTH
+        sc = config.load_scene(None, [
+            f"system.n_particles={len(x)}", f"system.lx={box[0]!r}", f"system.ly={box[1]!r}",
+            "system.initial_ke=1.0", f"dynamics.dt={dt!r}", f"initial.file='{path}'",
+            'grains.dispersity="bidisperse"', "grains.size_ratio=1.4",
+            "grains.small_fraction=0.5", 'grains.mass="area"', "neighbors.interval=1",
+            f"neighbors.radius_factor={(rc + GRANMD_SKIN) / rc!r}",
+            "silo.enabled=false", "silo.gravity=0",
+            "output.steps_per_display=1000000", "output.observables_every=1000000", *overrides])
+        sim = Simulation(sc, threads=1)
+        assert np.allclose(sim.diameters(), size * rc, rtol=1e-15, atol=0)
+        assert np.array_equal(sim.masses(), mass)
+        omega = np.array(w, dtype=float)
+        if sim.rotating:
+            got = np.empty(len(x))
+            got[sim.ids] = sim.grains.omega
+            assert np.array_equal(got, omega)  # the spins were read
+        sim.start()
+        while sim.step < steps:
+            assert sim.advance(steps) < 10
+            sim.take_observables()
+            sim.take_frames()
+        if sim.rotating:
+            omega[sim.ids] = sim.grains.omega
+        return {"positions": sim.positions(), "velocities": sim.velocities(), "omega": omega}
+
+    return run
+
+
+def _check(name, tmp_path):
+    case = cc.crosscheck_contacts(granmd_runner(tmp_path), name)
     bad = {k: case[k] for k, tol in cc.TOLERANCE.items() if not case[k] <= tol}
     assert not bad, (name, {k: case[k] for k in cc.TOLERANCE})
 
 
 @needs_lammps
-def test_hooke_restitution_friction_rolling_limit_damping_agree_with_lammps():
+def test_hooke_restitution_friction_rolling_limit_damping_agree_with_lammps(tmp_path):
     """(a) hooke k_n = 2000 + coeff_restitution e = 0.9 (γ_n per pair from its m_eff) +
     linear_history (k_t = k_n/3, γ_t = ½γ_n, μ = 0.5) + rolling sds (k_r = 500, γ_r = 2,
     μ_r = 0.1) + limit_damping."""
-    _check("hooke_friction_rolling")
+    _check("hooke_friction_rolling", tmp_path)
 
 
 @needs_lammps
-def test_hertz_tsuji_mindlin_agree_with_lammps():
+def test_hertz_tsuji_mindlin_agree_with_lammps(tmp_path):
     """(b) hertz k_n = 10 000 + tsuji e = 0.9 + mindlin (k_t = k_n/2, scaled by the contact
     radius a = √(δ R_eff); γ_t = ½γ_n, μ = 0.5)."""
-    _check("hertz_mindlin")
+    _check("hertz_mindlin", tmp_path)
 
 
 @needs_lammps
 @pytest.mark.parametrize("name", ["hooke_frictionless", "hertz_frictionless"])
-def test_frictionless_normal_laws_agree_with_lammps(name):
+def test_frictionless_normal_laws_agree_with_lammps(name, tmp_path):
     """(c) the normal laws alone, no [friction] section: hooke + coeff_restitution and
     hertz + tsuji, e = 0.9."""
-    _check(name)
+    _check(name, tmp_path)
