@@ -184,6 +184,11 @@ def run_lammps_contact(positions, velocities, omegas, box, diameters, masses, *,
     ``steps`` = 0: the start's), ``wall_seconds`` (the timed runs), ``setup_seconds``,
     ``ns_per_particle_step``, ``neighbor_builds``, ``dangerous_builds``, ``thermo``,
     ``pair_coeff``, ``n``, ``steps``.
+
+    What the models compute in this build — setup evaluations that leave the histories alone,
+    the Coulomb bound μ|F_n| of the whole normal force, the full-step normal, the rolling torque's
+    signs, Hertz/Tsuji/coeff_restitution prefactors, Mindlin's scaling, the rolling history's
+    sign at rebuilds — is listed in the module docstring, as measured.
     """
     x0, v0, w0, diam, mass = _as_arrays(positions, velocities, omegas, diameters, masses)
     n, steps = len(x0), int(steps)

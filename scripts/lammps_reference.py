@@ -14,6 +14,10 @@ API (importable from ``scripts/`` and, via ``sys.path``, from tests):
   ``tangential linear_history`` + ``fix nve/sphere disc``, k_n = :data:`FRICTION_KN` (the WCA
   curvature at the closest approach for KE 10), k_t = k_n/3, γ_t = γ_n/2, μ = 0.5; its start
   :func:`friction_scene` (one size at area fraction 0.6), :func:`contacts_per_grain`;
+* contact models of any sizes, masses and spins (hooke/hertz, linear_history/mindlin, rolling
+  sds, limit_damping): ``lammps_granular.py`` (``run_lammps_contact``, and what this LAMMPS build
+  computes, measured), ``contact_laws.py`` (those 2D equations by hand), ``contact_scene.py``
+  (the compressed bidisperse packing), ``contact_crosscheck.py`` (the granmd cross-check cases);
 * :func:`check_pair_forces`, :func:`check_energy_conservation`, :func:`check_damping` — LAMMPS-side
   checks that need no granmd;
 * :func:`crosscheck` — compare a granmd runner against :func:`run_lammps` (the engine developer

@@ -89,11 +89,12 @@ def test_lammps_contact_follows_the_equations(name):
                    np.abs(got["omega"] - other[2]).max()) > 5e-5, alt
 
 
-def _head_on_es(normal, restitution, sizes, speed, phases=16):
+def _head_on_es(normal, restitution, sizes, speed, phases=16, limit_damping=False):
     kn = 2000.0 if normal == "hooke" else 10000.0
     d, m = [s * D0 for s in sizes], [s * s for s in sizes]
     return np.array([lg.head_on(normal, kn, restitution, d, m, speed, 1e-3,
-                                phase=(k + 0.5) / phases)["e"] for k in range(phases)])
+                                phase=(k + 0.5) / phases, limit_damping=limit_damping)["e"]
+                     for k in range(phases)])
 
 
 HEAD_ON_SIZES = [(1.0, 1.0), (1.0, 1.4), (1.4, 1.4)]
@@ -114,6 +115,18 @@ def test_lammps_hooke_restitution_holds_for_every_pair_and_speed(sizes):
     for f in (0.25, 1.0, 4.0):
         es = _head_on_es("hooke", 0.9, sizes, f * HEAD_ON_SPEED)
         assert abs(es.mean() - 0.9) < 2e-3 and np.abs(es - 0.9).max() < bound, (f, es)
+
+
+@needs_lammps
+@pytest.mark.parametrize("normal", ["hooke", "hertz"])
+def test_lammps_limit_damping_raises_the_restitution(normal):
+    """With limit_damping the dashpot that would pull at the end of the contact is cut, so less
+    is dissipated than coeff_restitution's and tsuji's e assume: two small grains at the approach
+    speed separate with ē − 0.9 = +2.0e-3 (hooke) and +2.1e-3 (hertz, e′ of the √2 law) measured,
+    50× the phase-averaged error without it (≤ 4e-5 and 1.4e-4); +1.8e-2 at e = 0.7."""
+    e = 0.9 if normal == "hooke" else lg.lammps_tsuji_restitution(0.9)
+    es = _head_on_es(normal, e, (1.0, 1.0), HEAD_ON_SPEED, limit_damping=True)
+    assert 1.5e-3 < es.mean() - 0.9 < 2.5e-3
 
 
 @needs_lammps
