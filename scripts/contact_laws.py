@@ -73,11 +73,12 @@ def damping_prefactor(model, meff, fne, delta):
     return marshall_alpha(e) * s
 
 
-def _capped(f, hist, v, k, gamma, bound):
-    """A history force −k ξ − γ v capped at ``bound``: ``(force, new ξ)``."""
+def _capped(f, hist, v, k, gamma, bound, zero_rule=True):
+    """A history force −k ξ − γ v capped at ``bound``: ``(force, new ξ)``; ``zero_rule`` False
+    caps a force with ξ = 0 like any other (the alternative that LAMMPS rules out)."""
     if abs(f) <= bound:
         return f, hist
-    if hist == 0.0:
+    if hist == 0.0 and zero_rule:
         return 0.0, hist
     f = math.copysign(bound, f)
     return f, -(f + gamma * v) / k
@@ -109,6 +110,7 @@ def pair_force(xi, xj, vi, vj, wi, wj, ai, aj, mi, mj, hist, model, update=True)
     if model.get("limit_damping") and fn < 0.0:
         fn = 0.0
     fncrit = abs(fne) if model.get("fncrit") == "elastic" else abs(fn)
+    zero_rule = model.get("zero_rule", True)
     xt, xr = hist
     ft = 0.0
     if model.get("tangential") is not None:
@@ -117,14 +119,14 @@ def pair_force(xi, xj, vi, vj, wi, wj, ai, aj, mi, mj, hist, model, update=True)
         gt = xgt * gn
         if update:
             xt = xt + vt * model["dt"]
-        ft, xt = _capped(-k * xt - gt * vt, xt, vt, k, gt, mu * fncrit)
+        ft, xt = _capped(-k * xt - gt * vt, xt, vt, k, gt, mu * fncrit, zero_rule)
     fr = 0.0
     if model.get("rolling") is not None:
         _, kr, gr, mur = model["rolling"]
         vroll = reff * (wi - wj)
         if update:
             xr = xr + vroll * model["dt"]
-        fr, xr = _capped(-kr * xr - gr * vroll, xr, vroll, kr, gr, mur * fncrit)
+        fr, xr = _capped(-kr * xr - gr * vroll, xr, vroll, kr, gr, mur * fncrit, zero_rule)
     force = fn * n + ft * t
     tau_i = -(ai - 0.5 * delta) * ft + reff * fr
     tau_j = -(aj - 0.5 * delta) * ft - reff * fr
@@ -136,7 +138,8 @@ def two_grains(x, v, w, radii, masses, model, steps, setup_update=False):
     after ``steps`` steps from a start with no history, ``(x, v, ω, F, τ, history)``; the
     first force is a setup evaluation (history not updated; ``setup_update`` True updates it,
     and ``model["fncrit"] = "elastic"`` caps with |F_ne| in place of |F_n|, ``model["normal_at"] = "half"`` takes
-    v_n, v_t, v_roll along the unit vector of x_i − x_j − ½dt(v_i − v_j): the alternatives
+    v_n, v_t, v_roll along the unit vector of x_i − x_j − ½dt(v_i − v_j), ``model["zero_rule"] =
+    False`` caps a force with ξ = 0 at ±bound instead of 0: the alternatives
     that the experiments rule out)."""
     x, v, w = (np.array(x, float), np.array(v, float), np.array(w, float))
     m = np.asarray(masses, float)
@@ -157,6 +160,53 @@ def two_grains(x, v, w, radii, masses, model, steps, setup_update=False):
         x += dt * v
         w += 0.5 * dt * tau / inertia
         f, tau = forces(True)
+        v += 0.5 * dt * f / m[:, None]
+        w += 0.5 * dt * tau / inertia
+    return x, v, w, f, tau, hist
+
+
+def _forces(x, v, w, box, a, m, hist, model, update):
+    """Forces, torques and the new histories of every contact of a periodic box (pairs i < j
+    by a k-d tree; histories keyed by (i, j), dropped when a pair is out of contact)."""
+    from scipy.spatial import cKDTree  # noqa: PLC0415
+
+    pts = np.mod(x, box)
+    pts[pts >= box] -= box[np.nonzero(pts >= box)[1]]
+    pairs = cKDTree(pts, boxsize=box).query_pairs(2.0 * float(a.max()), output_type="ndarray")
+    f = np.zeros_like(x)
+    tau = np.zeros(len(x))
+    new = {}
+    for i, j in pairs:
+        i, j = (int(i), int(j)) if i < j else (int(j), int(i))
+        d = x[i] - x[j]
+        d -= box * np.round(d / box)
+        fi, ti, tj, h = pair_force(x[i], x[i] - d, v[i], v[j], w[i], w[j], a[i], a[j], m[i],
+                                   m[j], hist.get((i, j), (0.0, 0.0)), model, update)
+        if a[i] + a[j] - math.hypot(d[0], d[1]) > 0.0:
+            new[(i, j)] = h
+        f[i] += fi
+        f[j] -= fi
+        tau[i] += ti
+        tau[j] += tj
+    return f, tau, new
+
+
+def many_grains(x, v, w, box, radii, masses, model, steps):
+    """:func:`two_grains` for disks in a periodic box ``(Lx, Ly)``: ``(x, v, ω, F, τ,
+    histories)`` after ``steps`` steps (slow: one Python call per contact; a few steps of a
+    thousand grains)."""
+    x, v, w = (np.array(x, float), np.array(v, float), np.array(w, float))
+    box = np.asarray(box, float)
+    m = np.asarray(masses, float)
+    a = np.asarray(radii, float)
+    inertia = 0.5 * m * a * a
+    dt = model["dt"]
+    f, tau, hist = _forces(x, v, w, box, a, m, {}, model, False)
+    for _ in range(int(steps)):
+        v += 0.5 * dt * f / m[:, None]
+        x += dt * v
+        w += 0.5 * dt * tau / inertia
+        f, tau, hist = _forces(x, v, w, box, a, m, hist, model, True)
         v += 0.5 * dt * f / m[:, None]
         w += 0.5 * dt * tau / inertia
     return x, v, w, f, tau, hist

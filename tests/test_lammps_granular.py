@@ -89,6 +89,32 @@ def test_lammps_contact_follows_the_equations(name):
                    np.abs(got["omega"] - other[2]).max()) > 5e-5, alt
 
 
+@needs_lammps
+@pytest.mark.parametrize("name", list(cc.CASES))
+def test_lammps_contact_packing_follows_the_equations(name):
+    """The cross-check's packing (1024 grains, 1298 contacts) and model: forces and torques of the
+    start and after 1 and 3 steps, and x, v, ω, equal contact_laws.many_grains to 1e-12 relative
+    (measured ≤ 1.3e-13: each grain's sum of contacts in another order). The start's contacts are
+    fresh (ξ = 0): where the dashpot alone exceeds the Coulomb (or rolling) bound LAMMPS gives no
+    force — 592 of them in the frictional hooke case, 347 with mindlin; capping those at ±bound
+    instead moves the torques by 3.3–4.3, a tenth of the largest force (measured)."""
+    x, v, w, box, size, mass = contact_scene.contact_packing_scene(seed=1)
+    model = dict(cc.CASES[name][0], dt=1e-3)
+    for steps in (0, 1, 3):
+        got = lg.run_lammps_contact(x, v, w, box, size * D0, mass, steps=steps, dt=1e-3,
+                                    skin=0.3, **cc.CASES[name][0])
+        want = laws.many_grains(x, v, w, box, size * D0 / 2, mass, model, steps)
+        for key, k in (("positions", 0), ("velocities", 1), ("omega", 2), ("forces", 3),
+                       ("torques", 4)):
+            scale = max(np.abs(want[k]).max(), np.abs(v).max() if k == 1 else 1.0)
+            assert np.abs(got[key] - want[k]).max() <= 1e-12 * scale, (steps, key)
+    if "tangential" in model:
+        other = laws.many_grains(x, v, w, box, size * D0 / 2, mass, dict(model, zero_rule=False),
+                                 0)
+        start = laws.many_grains(x, v, w, box, size * D0 / 2, mass, model, 0)
+        assert np.abs(other[4] - start[4]).max() > 1e-3 * np.abs(start[3]).max()
+
+
 def _head_on_es(normal, restitution, sizes, speed, phases=16, limit_damping=False):
     kn = 2000.0 if normal == "hooke" else 10000.0
     d, m = [s * D0 for s in sizes], [s * s for s in sizes]
