@@ -30,6 +30,8 @@ middle of the overlap; the rolling force only torques).
 
 Integrator (``fix nve/sphere disc``, I = ½ m a²): v += (dt/2) F/m, ω += (dt/2) τ/I, x += dt v;
 forces at the new x with these half-step v, ω (history updated); v += (dt/2) F/m, ω += (dt/2) τ/I.
+Each ``run`` starts with a setup evaluation at the full-step x, v, ω (histories not updated, the
+caps applied): a run split in two differs from one run wherever a force depends on v or ω.
 """
 
 from __future__ import annotations
@@ -133,20 +135,24 @@ def pair_force(xi, xj, vi, vj, wi, wj, ai, aj, mi, mj, hist, model, update=True)
     return force, tau_i, tau_j, (xt, xr)
 
 
-def two_grains(x, v, w, radii, masses, model, steps, setup_update=False):
+def two_grains(x, v, w, radii, masses, model, steps, setup_update=False, runs=None):
     """Velocity Verlet of ``fix nve/sphere disc`` for an isolated pair (no box): the state
-    after ``steps`` steps from a start with no history, ``(x, v, ω, F, τ, history)``; the
-    first force is a setup evaluation (history not updated; ``setup_update`` True updates it,
-    and ``model["fncrit"] = "elastic"`` caps with |F_ne| in place of |F_n|, ``model["normal_at"] = "half"`` takes
-    v_n, v_t, v_roll along the unit vector of x_i − x_j − ½dt(v_i − v_j), ``model["zero_rule"] =
-    False`` caps a force with ξ = 0 at ±bound instead of 0: the alternatives
-    that the experiments rule out)."""
+    after ``steps`` steps from a start with no history, ``(x, v, ω, F, τ, history)``. The steps
+    are LAMMPS ``run`` commands of lengths ``runs`` (default one run); each begins with a setup
+    evaluation of the forces at the full-step x, v, ω, the history not updated
+    (``setup_update`` True updates it there; ``model["fncrit"] = "elastic"`` caps with |F_ne| in
+    place of |F_n|, ``model["normal_at"] = "half"`` takes v_n, v_t, v_roll along the unit vector
+    of x_i − x_j − ½dt(v_i − v_j), ``model["zero_rule"] = False`` caps a force with ξ = 0 at
+    ±bound instead of 0: the alternatives that the experiments rule out)."""
     x, v, w = (np.array(x, float), np.array(v, float), np.array(w, float))
     m = np.asarray(masses, float)
     a = np.asarray(radii, float)
     inertia = 0.5 * m * a * a
     dt = model["dt"]
     hist = (0.0, 0.0)
+    runs = [int(steps)] if runs is None else [int(k) for k in runs]
+    if sum(runs) != int(steps):
+        raise ValueError(f"runs {runs} do not add up to steps = {steps}")
 
     def forces(update):
         nonlocal hist
@@ -155,13 +161,16 @@ def two_grains(x, v, w, radii, masses, model, steps, setup_update=False):
         return np.array([f, -f]), np.array([ti, tj])
 
     f, tau = forces(setup_update)
-    for _ in range(int(steps)):
-        v += 0.5 * dt * f / m[:, None]
-        x += dt * v
-        w += 0.5 * dt * tau / inertia
-        f, tau = forces(True)
-        v += 0.5 * dt * f / m[:, None]
-        w += 0.5 * dt * tau / inertia
+    for k, run in enumerate(runs):
+        if k > 0:
+            f, tau = forces(setup_update)
+        for _ in range(run):
+            v += 0.5 * dt * f / m[:, None]
+            x += dt * v
+            w += 0.5 * dt * tau / inertia
+            f, tau = forces(True)
+            v += 0.5 * dt * f / m[:, None]
+            w += 0.5 * dt * tau / inertia
     return x, v, w, f, tau, hist
 
 

@@ -16,9 +16,10 @@ spinning disks against the hand equations of ``contact_laws.py`` (agreement ≤ 
 tests/test_lammps_granular.py holds each, and that the alternatives named are ruled out):
 
 (a) the force evaluation of a run's setup (``run 0``, and the start of every ``run``) does not
-    update the contact histories (a fresh contact has F_t = 0 there with x_γt = 0); a run split
-    as ``run 1`` + ``run 1`` is bit-identical to ``run 2`` while no contact slides at the split;
-    every step's force (after the first half kick and the drift) updates them first;
+    update the contact histories (a fresh contact has F_t = 0 there with x_γt = 0), but applies
+    the caps; it uses the full-step v, ω, so a run split in two differs from one run where
+    forces depend on velocities (the dashpots); every step's force (after the first half kick
+    and the drift, at the half-step v, ω) updates them first;
 (b) the Coulomb bound of the tangential force is μ·|F_n| with F_n = F_ne + F_nd, the whole normal
     force after ``limit_damping`` set a negative F_n to 0 (not |F_ne|); the rolling bound μ_r·|F_n|;
     a capped force whose history is exactly 0 (a setup evaluation) is set to 0;
@@ -175,8 +176,8 @@ def run_lammps_contact(positions, velocities, omegas, box, diameters, masses, *,
     largest radii per type), rebuilt per ``neigh_modify every neigh_every delay 0 check yes``
     (``neigh_check`` False: ``check no``, a rebuild every ``neigh_every`` steps).
     ``runs``: split the ``steps`` into several ``run`` commands of these lengths (they must
-    sum to ``steps``; each run's setup re-evaluates the forces without touching the
-    histories, fact (a) of the module docstring). ``thermo_every`` > 0 records step, ke,
+    sum to ``steps``; each run's setup re-evaluates the forces at the full-step velocities
+    without updating the histories, fact (a) of the module docstring). ``thermo_every`` > 0 records step, ke,
     erot (Σ½Iω²) of the last run in ``result["thermo"]``.
 
     Returns a dict: ``positions`` (N, 2) unwrapped (continuous with the input), ``velocities``,

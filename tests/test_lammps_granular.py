@@ -115,6 +115,26 @@ def test_lammps_contact_packing_follows_the_equations(name):
         assert np.abs(other[4] - start[4]).max() > 1e-3 * np.abs(start[3]).max()
 
 
+@needs_lammps
+@pytest.mark.parametrize("name", ["linear_history", "mindlin_sliding_rolling"])
+def test_lammps_run_starts_with_a_setup_evaluation(name):
+    """30 steps as two runs of 15: the second run's setup evaluates the forces again at the full-step
+    v(15), ω(15) without updating the histories (the caps applied), and the next half kick uses
+    them — the equations with that evaluation match to 1e-12 (measured ≤ 7e-16), while the
+    single run differs by 2e-6 … 7e-6 in v (the dashpots see v(15) in place of v(14½))."""
+    model = PAIR_MODELS[name]
+    x, v, w = _pair_start()
+    split = lg.run_lammps_contact(x, v, w, (20.0, 20.0), **PAIR, steps=30, dt=1e-3, skin=0.3,
+                                  runs=[15, 15], **model)
+    radii = [0.5 * d for d in PAIR["diameters"]]
+    want = laws.two_grains(x, v, w, radii, PAIR["masses"], dict(model, dt=1e-3), 30,
+                           runs=[15, 15])
+    one = laws.two_grains(x, v, w, radii, PAIR["masses"], dict(model, dt=1e-3), 30)
+    assert np.abs(split["velocities"] - want[1]).max() < 1e-12
+    assert np.abs(split["omega"] - want[2]).max() < 1e-12
+    assert np.abs(split["velocities"] - one[1]).max() > 1e-6
+
+
 def _head_on_es(normal, restitution, sizes, speed, phases=16, limit_damping=False):
     kn = 2000.0 if normal == "hooke" else 10000.0
     d, m = [s * D0 for s in sizes], [s * s for s in sizes]
