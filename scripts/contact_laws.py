@@ -11,7 +11,8 @@ v_roll = R_eff (ω_i − ω_j) (the t̂ component of R_eff (ω_i − ω_j) ẑ �
 Normal: hooke F_ne = k_n δ; hertz F_ne = k_n a δ with the contact radius a = √(δ R_eff).
 Damping F_nd = −γ_n v_n with γ_n from ``damping``: velocity γ_n = the number given;
 coeff_restitution (hooke) γ_n = −2 ln e/√(π² + ln² e)·√(m_eff F_ne/δ) (= √(m_eff k_n) for hooke);
-tsuji γ_n = α(e)·√(m_eff F_ne/δ) (no factor √2 in this build), α the polynomial of Marshall (2009), eq. 53.
+tsuji γ_n = α(e)·√(m_eff F_ne/δ) (no factor √2 in this build), α the polynomial of Marshall
+(2009), eq. 53.
 F_n = F_ne + F_nd; ``limit_damping``: F_n = max(F_n, 0). F_n,crit = |F_n|.
 
 Tangential, history ξ (the t̂ component of LAMMPS's history vector): where the history is

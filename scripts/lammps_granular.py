@@ -31,7 +31,8 @@ tests/test_lammps_granular.py holds each, and that the alternatives named are ru
     (2009) polynomial — without the √2 of later sources, so a head-on pair separates with
     e = 0.928 for 0.9 (:func:`lammps_tsuji_restitution` gives the e′ that puts it back); hooke
     coeff_restitution: γ_n = −2 ln e/√(π² + ln² e)·√(m_eff k_n);
-(f) mindlin: k_t·a in place of k_t, ξ += v_t dt, and the cap sets ξ = −(F_t,capped + γ_t v_t)/(k_t a);
+(f) mindlin: k_t·a in place of k_t, ξ += v_t dt, and the cap sets
+    ξ = −(F_t,capped + γ_t v_t)/(k_t a);
 (g) ``rolling sds`` keeps the default history transfer factor −1 at a neighbour rebuild that
     hands a contact to its other grain: its rolling history changes sign there (the tangential
     one rightly does; v_roll is symmetric in i ↔ j), so a rolling run depends on the neighbour
@@ -177,8 +178,8 @@ def run_lammps_contact(positions, velocities, omegas, box, diameters, masses, *,
     (``neigh_check`` False: ``check no``, a rebuild every ``neigh_every`` steps).
     ``runs``: split the ``steps`` into several ``run`` commands of these lengths (they must
     sum to ``steps``; each run's setup re-evaluates the forces at the full-step velocities
-    without updating the histories, fact (a) of the module docstring). ``thermo_every`` > 0 records step, ke,
-    erot (Σ½Iω²) of the last run in ``result["thermo"]``.
+    without updating the histories, fact (a) of the module docstring). ``thermo_every`` > 0
+    records step, ke, erot (Σ½Iω²) of the last run in ``result["thermo"]``.
 
     Returns a dict: ``positions`` (N, 2) unwrapped (continuous with the input), ``velocities``,
     ``omega`` (N,), ``forces`` (N, 2) and ``torques`` (N,) of the last evaluation (at

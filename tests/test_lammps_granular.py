@@ -118,10 +118,10 @@ def test_lammps_contact_packing_follows_the_equations(name):
 @needs_lammps
 @pytest.mark.parametrize("name", ["linear_history", "mindlin_sliding_rolling"])
 def test_lammps_run_starts_with_a_setup_evaluation(name):
-    """30 steps as two runs of 15: the second run's setup evaluates the forces again at the full-step
-    v(15), ω(15) without updating the histories (the caps applied), and the next half kick uses
-    them — the equations with that evaluation match to 1e-12 (measured ≤ 7e-16), while the
-    single run differs by 2e-6 … 7e-6 in v (the dashpots see v(15) in place of v(14½))."""
+    """30 steps as two runs of 15: the second run's setup evaluates the forces again at the
+    full-step v(15), ω(15) without updating the histories (the caps applied), and the next half
+    kick uses them — the equations with that evaluation match to 1e-12 (measured ≤ 7e-16),
+    while the single run differs by 2e-6 … 7e-6 in v (the dashpots see v(15), not v(14½))."""
     model = PAIR_MODELS[name]
     x, v, w = _pair_start()
     split = lg.run_lammps_contact(x, v, w, (20.0, 20.0), **PAIR, steps=30, dt=1e-3, skin=0.3,
@@ -263,3 +263,4 @@ def test_contact_crosscheck_tolerance_against_lammps_itself(name):
     assert all(same[k] <= tol for k, tol in cc.TOLERANCE.items()), same
     off = cc.crosscheck_contacts(lammps(cc.LAMMPS_SKIN, 1.0 + 1e-6), name)
     assert off["dx"] > 1e-5 and off["dv"] > 1e-4, off
+
