@@ -42,7 +42,7 @@ DT = 1e-3
 TSUJI_SQRT2 = True
 TSUJI_E = lg.lammps_tsuji_restitution(RESTITUTION) if TSUJI_SQRT2 else RESTITUTION
 #: Largest differences after STEPS steps (see tests/test_lammps_contacts.py).
-TOLERANCE = {"dx": 1e-8, "dv": 1e-6, "dw": 1e-6}
+TOLERANCE = {"dx": 1e-8, "dv": 1e-8, "dw": 1e-8}
 
 #: name → (LAMMPS model keywords of :func:`lammps_granular.run_lammps_contact`, granmd overrides).
 CASES = {

@@ -4,17 +4,17 @@ scripts/contact_scene.py), the same model (scripts/contact_crosscheck.py: each c
 keywords beside the granmd keys that mean the same), 1000 steps of dt = 1e-3; final positions,
 velocities and spins compared.
 
-Tolerances: |Δx| ≤ 1e-8, |Δv| ≤ 1e-6, |Δω| ≤ 1e-6. Two engines that evaluate the same forces
-still sum each grain's contacts in another order, so they differ by round-off from the first
-step on, and the collisions of the dense packing amplify it: LAMMPS against itself with another
-neighbour skin (only the summation order changes; tests/test_lammps_granular.py) differs after
-1000 steps by up to 9e-11 in x, 2e-9 in v and 6e-9 in ω (hertz + mindlin, seed 1) — a bound of
-1e-8 on v and ω would leave less than a factor 2 over round-off, so v and ω get the 1e-6 of the
-frictionless cross-check. A physics difference moves grains far more: e or k_n changed by 1e-6
-(relative) in LAMMPS moves them by 2e-5 … 1e-3 in x and 5e-5 … 4e-2 in v (measured for each
-case), LAMMPS's rolling history negated at its rebuilds by 4e-2 in x.
+Tolerances: |Δx|, |Δv|, |Δω| ≤ 1e-8. Two engines that evaluate the same forces still sum
+each grain's contacts in another order, so they differ by round-off from the first step on, and
+the collisions of the dense packing amplify it: LAMMPS against itself with another neighbour
+skin (only the summation order changes; tests/test_lammps_granular.py) differs after 1000 steps
+by up to 9e-11 in x, 2e-9 in v and 6e-9 in ω (hertz + mindlin, seed 1); granmd against LAMMPS
+measured 1.1e-10 / 6.2e-10 / 1.2e-9 (x / v / ω, hertz + mindlin; hooke + friction + rolling
+6e-12 / 1.2e-10 / 2.1e-10; frictionless ≤ 6e-12 / 1e-10). A physics difference moves grains
+far more: e or k_n changed by 1e-6 (relative) in LAMMPS moves them by 2e-5 … 1e-3 in x and
+5e-5 … 4e-2 in v (measured for each case), LAMMPS's rolling history negated at its rebuilds by
+4e-2 in x.
 
-Skipped until granmd has its ``[contact]`` section (``granmd.config.sections.Contact``).
 """
 
 import sys
@@ -23,14 +23,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from granmd.config import sections
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
 import contact_crosscheck as cc  # noqa: E402
 import lammps_reference as ref  # noqa: E402
-
-if not hasattr(sections, "Contact"):
-    pytestmark = pytest.mark.skip(reason="granmd has no [contact] section yet")
 
 needs_lammps = pytest.mark.skipif(not ref.lammps_available(),
                                   reason="lammps not importable: pip install '.[clients]' "
