@@ -15,8 +15,8 @@ from __future__ import annotations
 import math
 
 from granmd.restitution.choose import (
-    E_ACCEPT, E_TOLERANCE, GAMMA_SPAN, MAX_PHASES, PHASES, TABLE_FACTORS, Chosen, choose_gamma,
-    damping_gamma, fixed_damping, impact_speed, is_chosen, size_pairs)
+    E_ACCEPT, E_CONVERGED, E_TOLERANCE, GAMMA_SPAN, MAX_PHASES, PHASES, TABLE_FACTORS, Chosen,
+    choose_gamma, damping_gamma, fixed_damping, impact_speed, is_chosen, size_pairs)
 from granmd.restitution.kernel import (T_MAX, kernel_restitution, kernel_restitution_phases,
                                        pair_scene)
 from granmd.restitution.scheme import (MAX_STEPS, restitution, restitution_at,
@@ -67,5 +67,5 @@ def describe(scene) -> str:
 __all__ = ["restitution", "restitution_at", "restitution_reference", "describe",
            "impact_speed", "pair_scene", "kernel_restitution", "kernel_restitution_phases",
            "Chosen", "choose_gamma", "is_chosen", "damping_gamma", "fixed_damping",
-           "size_pairs", "E_ACCEPT", "E_TOLERANCE", "GAMMA_SPAN", "MAX_PHASES", "MAX_STEPS",
-           "PHASES", "T_MAX", "TABLE_FACTORS"]
+           "size_pairs", "E_ACCEPT", "E_CONVERGED", "E_TOLERANCE", "GAMMA_SPAN", "MAX_PHASES",
+           "MAX_STEPS", "PHASES", "T_MAX", "TABLE_FACTORS"]

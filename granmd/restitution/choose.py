@@ -14,8 +14,10 @@ Each phase's e(γ) decreases with γ, with small jumps (≈ 2γ·dt·e) where th
 pair leaves r_c changes; the phases jump at different γ, so their average falls in K jumps of
 ≈ 1/K that size and is, to within them, continuous. The search checks both on the values it
 measures: e must not rise with γ, and where the bisection closes on a jump wider than
-2·E_ACCEPT, K is doubled (up to MAX_PHASES) and the search done again, so every target between
-the scheme's extremes (the phase-averaged e at the largest stable γ and at γ → 0) is met.
+2·E_ACCEPT, or the average over 2K phases differs from the K phases' by more than E_CONVERGED
+at the γ found, K is doubled (up to MAX_PHASES) and the search done again, so every target
+between the scheme's extremes (the phase-averaged e at the largest stable γ and at γ → 0) is
+met, by a K-phase average that is the phase average.
 
 Grains of several sizes: γ is chosen on the pair of base-size grains (d = r_c, m = 1) and is the
 same for every pair; e of a WCA + dashpot contact depends on the pair's size and mass (its
@@ -42,8 +44,13 @@ E_TOLERANCE = 1e-7
 E_ACCEPT = 1e-4
 #: A measured rise of e with γ larger than this is refused (rounding is ~1e-15).
 E_RISE = 1e-7
+#: The K phases' average and the 2K phases' (K more, in between) agree to this at the γ
+#: chosen, or K is doubled: the average is then the phase average to well within E_ACCEPT.
+E_CONVERGED = 2.5e-5
 #: Phases of the step at which contact begins, at least (the search doubles it where needed).
-PHASES = 16
+#: Measured at the default scene (dt = 10⁻³, e = 0.5-0.95): 16 phases' average is within
+#: 1.2·10⁻⁴ of 4 096 phases', 64 phases' within 3.2·10⁻⁵; one phase's e jumps once a step.
+PHASES = 64
 #: Most phases: a jump of one phase's e is ≤ 2γ·dt·e ≤ e/3 (γ·dt ≤ 1/6), so K = 4096 leaves
 #: jumps of the average ≤ 8·10⁻⁵ < 2·E_ACCEPT.
 MAX_PHASES = 4096
@@ -238,12 +245,19 @@ def _search(scene, notice=None) -> Chosen:
             refuse("below what the largest stable γ gives" if e_stiff > 0.0 else
                    "the pair sticks")
         (gamma, achieved), (e_lo, e_hi) = _bisect(e_of, target, g_max, e_stiff, refuse)
-        if abs(achieved - target) <= E_ACCEPT:
-            break
-        if e_of.phases >= MAX_PHASES:
-            refuse(f"the phase-averaged e still jumps from {e_lo:.6f} to {e_hi:.6f} at "
+        if abs(achieved - target) > E_ACCEPT:  # a jump of the average wider than 2·E_ACCEPT
+            why = (f"the phase-averaged e still jumps from {e_lo:.6f} to {e_hi:.6f} at "
                    f"γ = {gamma:.6g} with {e_of.phases} phases")
-        e_of.double()  # a jump of the average wider than 2·E_ACCEPT: twice the phases
+        else:  # the K phases' average is the phase average: the 2K phases' agrees with it
+            finer = kernel_restitution_phases(scene, gamma, u, 2 * e_of.phases)
+            e_of.runs += 1
+            if abs(float(finer.mean()) - achieved) <= E_CONVERGED:
+                break
+            why = (f"the average over {e_of.phases} phases ({achieved:.7f}) and over "
+                   f"{2 * e_of.phases} ({float(finer.mean()):.7f}) still differ")
+        if e_of.phases >= MAX_PHASES:
+            refuse(why)
+        e_of.double()
     k = e_of.phases
     at_gamma = e_of.seen[gamma]
 
