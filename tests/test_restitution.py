@@ -6,8 +6,10 @@ tests/test_golden.py (bit-identical)."""
 from __future__ import annotations
 
 import math
+import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import h5py
@@ -23,16 +25,19 @@ from granmd.studies.sweep import SweepFile
 from granmd.studies.sweep.cluster import _tasks
 from granmd.studies.sweep.point import run_point
 
+ROOT = Path(__file__).parents[1]
 
-def _head_on(gamma: float, dt: float, speed: float, steps: int) -> float:
-    """e of a pair started touching by hand in a 40 × 40 box, run ``steps`` steps (well past
-    the contact), measured from the velocities: an independent check of kernel_restitution."""
-    sc = load_scene(None, ["system.n_particles=2", "system.lx=40", "system.ly=40",
+
+def _head_on(gamma: float, dt: float, speed: float, steps: int, x=None, side=40.0) -> float:
+    """e of a pair set up by hand in a side × side box (touching, or at the positions ``x``),
+    run ``steps`` steps (well past the contact), measured from the velocities: an independent
+    check of kernel_restitution."""
+    sc = load_scene(None, ["system.n_particles=2", f"system.lx={side!r}", f"system.ly={side!r}",
                            f"dynamics.damping={gamma!r}", f"dynamics.dt={dt!r}",
                            "output.steps_per_display=10000000", "guards.collision_resolution=0"])
     sim = Simulation(sc, threads=1)
-    rc = sc.cutoff
-    sim.x[:] = [[20 - rc / 2, 20], [20 + rc / 2, 20]]
+    rc, c = sc.cutoff, side / 2
+    sim.x[:] = x if x is not None else [[c - rc / 2, c], [c + rc / 2, c]]
     sim.v[:] = [[speed, 0], [-speed, 0]]
     sim.start()
     sim.run_until(steps)
@@ -40,18 +45,84 @@ def _head_on(gamma: float, dt: float, speed: float, steps: int) -> float:
     return (sim.v[1, 0] - sim.v[0, 0]) / (2 * speed)
 
 
-def test_chosen_gamma_gives_the_requested_e_in_a_hand_made_head_on_run():
-    """e = 0.9 at the default scene's speed √(2·10): the chosen γ, used as dynamics.damping in a
-    two-grain run set up by hand, gives e within 1e-4 (the search claims 1e-6)."""
+def test_chosen_gamma_gives_the_requested_phase_averaged_e():
+    """e = 0.9 at the default scene's speed √(2·10): the search's phase average is 0.9 to 1e-4
+    (it gets there to 1e-7 here), it is the mean of the K phases measured again, and a
+    two-grain run set up by hand, touching (phase 0), gives that phase's e exactly and lies
+    within the phases' scatter."""
     sc = load_scene(None, ["dynamics.restitution=0.9"])
     c = R.choose_gamma(sc)
     assert c.speed == math.sqrt(20.0)
-    assert abs(c.achieved - 0.9) <= 1e-6
-    e = _head_on(c.gamma, sc.dynamics.dt, c.speed, 2000)  # contact ≈ 83 steps
-    assert abs(e - 0.9) < 1e-4
-    assert [f for f, _, _ in c.table] == [0.25, 1.0, 4.0]
+    assert c.phases >= 16
+    assert abs(c.achieved - 0.9) <= 1e-4
+    e = R.kernel_restitution_phases(sc, c.gamma, c.speed, c.phases)
+    assert e.mean() == c.achieved and (e.min(), e.max()) == c.achieved_range
+    by_hand = _head_on(c.gamma, sc.dynamics.dt, c.speed, 2000)  # contact ≈ 83 steps
+    assert by_hand == e[0]
+    assert c.achieved_range[0] <= by_hand <= c.achieved_range[1]
+    assert [r[0] for r in c.table] == [0.25, 1.0, 4.0]
     assert c.table[1][2] == c.achieved
     assert c.table[0][2] < c.table[1][2] < c.table[2][2]  # harder impacts are less damped
+    assert all(lo <= m <= hi for _, _, m, lo, hi in c.table)
+
+
+@pytest.mark.parametrize("target", [0.5, 0.8, 0.95])
+def test_default_scene_takes_the_common_restitutions(target):
+    """configs/default.toml: e = 0.8 was refused (inside a jump of the phase-0 e(γ)); now each
+    is met by the phase average to 1e-4, and that average is the phase average: 4 096 phases
+    give the same to 1e-4 (measured: within 6·10⁻⁵)."""
+    sc = load_scene(str(ROOT / "configs" / "default.toml"), [f"dynamics.restitution={target}"])
+    c = R.choose_gamma(sc)
+    assert abs(c.achieved - target) <= 1e-4
+    fine = R.kernel_restitution_phases(sc, c.gamma, c.speed, 4096)
+    assert abs(fine.mean() - target) <= 1e-4
+
+
+def test_a_pair_started_at_another_phase_is_within_the_scatter():
+    """The chosen γ (e = 0.8) in a pair set up by hand from another start, x = 8 and 12 in a
+    20 × 20 box approaching at ±√20 (the impact speed; the issue's ±√10 is another speed, whose
+    e the speed table covers), and at phases between the K measured ones: each e lies within
+    the phases' scatter, widened by the largest change of e between two neighbouring phases
+    (an e between two measured phases can pass the extremes by at most that)."""
+    sc = load_scene(None, ["dynamics.restitution=0.8"])
+    c = R.choose_gamma(sc)
+    e = R.kernel_restitution_phases(sc, c.gamma, c.speed, c.phases)
+    # neighbouring phases' changes, round the step: a few jumps (where the step on which the
+    # pair leaves contact changes, ~3e-3) and the continuous pieces (~5e-6), told apart by size
+    d = np.abs(np.diff(np.r_[e, e[0]]))
+    slack = float(d[d < 10.0 * np.median(d)].max())
+    assert slack < 0.01 * (e.max() - e.min())
+    lo, hi = c.achieved_range
+    by_hand = _head_on(c.gamma, sc.dynamics.dt, c.speed, 2000, [[8.0, 10.0], [12.0, 10.0]], 20.0)
+    assert lo - slack <= by_hand <= hi + slack
+    assert abs(by_hand - 0.8) < 4e-3  # the issue's start gave 0.797660 with the phase-0 γ
+    for phase in (0.123, 0.5 + 0.5 / c.phases, 0.987654):
+        assert lo - slack <= R.kernel_restitution(sc, c.gamma, c.speed, phase=phase) <= hi + slack
+
+
+def test_all_phases_in_one_run_are_each_a_lone_pair_bit_for_bit():
+    """The K pairs of one Simulation never meet: each gives what a lone pair at its phase
+    gives, bit for bit (one size and several, at the speed factors of the table)."""
+    sc = load_scene(None, ["dynamics.damping=1"])
+    u = math.sqrt(20.0)
+    many = R.kernel_restitution_phases(sc, 1.0, u, 8)
+    lone = [R.kernel_restitution(sc, 1.0, u, phase=k / 8) for k in range(8)]
+    np.testing.assert_array_equal(many, lone)
+    many = R.kernel_restitution_phases(sc, 1.0, 4 * u, 4, sizes=(1.0, 1.4))
+    lone = [R.kernel_restitution(sc, 1.0, 4 * u, sizes=(1.0, 1.4), phase=k / 4) for k in range(4)]
+    np.testing.assert_array_equal(many, lone)
+
+
+def test_the_phase_average_falls_with_gamma_on_the_values_measured():
+    """Between two γ the search brackets, every phase-averaged e measured is below those of
+    smaller γ (the search refuses otherwise; here checked on a scan of its own)."""
+    sc = load_scene(None, ["dynamics.restitution=0.8"])
+    c = R.choose_gamma(sc)
+    gammas = c.gamma * np.linspace(0.98, 1.02, 9)
+    means = [R.kernel_restitution_phases(sc, g, c.speed, c.phases).mean() for g in gammas]
+    assert all(b < a for a, b in zip(means, means[1:]))
+    # and continuous: no step between neighbours larger than the K phases' jumps allow
+    assert max(abs(np.diff(means))) < 2e-3
 
 
 @pytest.mark.parametrize("gamma", [1.0, 10.0])
@@ -90,26 +161,38 @@ def test_restitution_needs_an_impact_speed():
 
 
 def test_e_below_what_the_largest_stable_gamma_gives_is_refused_with_the_range():
-    """dt = 0.01, speed 8: γ ≤ 1/(6·dt) = 16.7 gives e = 0.0356 at least (measured)."""
-    sc = load_scene(None, ["dynamics.restitution=0.01", "dynamics.dt=0.01",
+    """dt = 0.01, speed 8: γ ≤ 1/(6·dt) = 16.7 gives a phase-averaged e = 0.004734 at least
+    (measured; the phase-0 start alone gave 0.0356)."""
+    sc = load_scene(None, ["dynamics.restitution=0.003", "dynamics.dt=0.01",
                            "dynamics.restitution_speed=8"])
-    with pytest.raises(ConfigError, match=r"reachable: 0\.0356\d+ \(γ = 16\.6667") as err:
+    with pytest.raises(ConfigError, match=r"reachable: 0\.00473\d+ \(γ = 16\.6667") as err:
         R.choose_gamma(sc)
     assert "\n" not in str(err.value)
 
 
 def test_a_rise_of_e_with_gamma_is_found_not_assumed_away():
-    """dt = 0.005 near sticking: measured e(10.8536) = 0.009643 < e(10.878) = 0.009765."""
+    """dt = 0.005 near sticking: measured phase-averaged e(10.7292) = 0.0097187 <
+    e(10.73) = 0.0097224."""
     sc = load_scene(None, ["dynamics.restitution=0.0097", "dynamics.dt=0.005",
                            "dynamics.restitution_speed=2"])
-    with pytest.raises(ConfigError, match="rises with γ"):
+    with pytest.raises(ConfigError, match="phase-averaged e rises with γ"):
         R.choose_gamma(sc)
 
 
-def test_e_inside_a_jump_of_the_scheme_is_refused():
-    """At dt = 1e-3 the scheme's e(γ) jumps from 0.898789 to 0.897049 near γ = 0.968."""
-    with pytest.raises(ConfigError, match="jumps from 0.8987"):
-        R.choose_gamma(load_scene(None, ["dynamics.restitution=0.898"]))
+def test_e_inside_a_jump_of_one_phase_is_met():
+    """At dt = 1e-3 the phase-0 e(γ) jumps from 0.898789 to 0.897049 near γ = 0.968, and 0.898
+    was refused; the phase average passes it continuously."""
+    c = R.choose_gamma(load_scene(None, ["dynamics.restitution=0.898"]))
+    assert abs(c.achieved - 0.898) <= 1e-4
+
+
+def test_phases_are_doubled_where_the_average_jumps():
+    """dt = 0.01 at speed 8 (ω·dt coarse): one phase's e spans 0.74-1.05 and the 64 phases'
+    average has jumps wider than 1e-4 near e = 0.05; the search doubles K until it meets it."""
+    sc = load_scene(None, ["dynamics.restitution=0.05", "dynamics.dt=0.01",
+                           "dynamics.restitution_speed=8"])
+    c = R.choose_gamma(sc)
+    assert c.phases > R.PHASES and abs(c.achieved - 0.05) <= 1e-4
 
 
 def test_restitution_scene_runs_and_records_gamma(tmp_path):
@@ -124,7 +207,55 @@ def test_restitution_scene_runs_and_records_gamma(tmp_path):
     with h5py.File(tmp_path / "r.h5", "r") as f:
         a = f[layout.RESTITUTION].attrs
         assert a["gamma"] == c.gamma and a["restitution"] == 0.9
-        np.testing.assert_array_equal(a["table_e"], [e for _, _, e in c.table])
+        np.testing.assert_array_equal(a["table_e"], [r[2] for r in c.table])
+        np.testing.assert_array_equal(a["table_e_min"], [r[3] for r in c.table])
+        np.testing.assert_array_equal(a["table_e_max"], [r[4] for r in c.table])
+        assert a["phases"] == c.phases and "phase-averaged" in a["method"]
+        assert a["achieved_min"] <= a["achieved"] <= a["achieved_max"]
+    text = "\n".join(lines)
+    assert "phase min–max" in text
+    lo, hi = c.table[0][3:]
+    assert f"{c.table[0][2]:.6f}   {lo:.6f}–{hi:.6f}" in text
+
+
+def test_a_mixtures_pair_table_carries_the_phase_scatter():
+    sc = load_scene(str(ROOT / "configs" / "bidisperse-cooling.toml"))
+    c = R.choose_gamma(sc)
+    rec = c.record()
+    assert rec["pair_name"][:3] == ["small-small"] * 3
+    assert all(lo <= e <= hi for e, lo, hi in zip(rec["pair_e"], rec["pair_e_min"],
+                                                   rec["pair_e_max"]))
+    assert all(hi - lo > 0 for lo, hi in zip(rec["pair_e_min"], rec["pair_e_max"]))
+    text = R.describe(sc)
+    assert text.count("phase min–max") == 2 and "large-large" in text
+
+
+def test_a_restitution_run_says_what_it_does_and_counts_the_whole_wall(tmp_path):
+    """A fresh process: the calibration says on stderr what it does before it starts and its
+    time after (the stdout table unchanged in form), e = 0.8 is accepted, and the summary's wall
+    time counts from the process's start, so it holds the calibration."""
+    t0 = time.monotonic()
+    done = subprocess.run([sys.executable, "-m", "granmd", "run", "--set",
+                           "dynamics.restitution=0.8", "--set", "run.steps=100",
+                           str(ROOT / "configs" / "default.toml"), "-o", "x.h5"],
+                          cwd=tmp_path, capture_output=True, text=True)
+    elapsed = time.monotonic() - t0
+    assert done.returncode == 0, done.stderr
+    err = done.stderr.splitlines()
+    assert err[0].startswith("restitution: choosing γ for e = 0.8 at impact speed 4.47214")
+    m = re.search(r"restitution: γ = ([0-9.]+) chosen in ([0-9.]+) s", done.stderr)
+    assert m and float(m.group(2)) > 0
+    assert f"gives γ = {m.group(1)}" in done.stdout
+    wall = float(re.search(r"of ([0-9.e+]+) s wall", done.stdout).group(1))
+    assert float(m.group(2)) < wall <= elapsed
+
+
+def test_the_result_wall_counts_from_started(tmp_path):
+    from granmd.run.runner import Run
+
+    sc = load_scene(None, ["run.steps=10", f"output.path={str(tmp_path / 'w.h5')!r}"])
+    result = Run(sc, quiet=True, started=time.monotonic() - 100.0).execute()
+    assert result.wall_seconds >= 100.0
 
 
 def test_a_sweep_grid_over_restitution_finds_each_points_gamma(tmp_path):

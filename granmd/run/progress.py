@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import datetime
 import shlex
+import sys
 import time
 from typing import TYPE_CHECKING
 
@@ -137,6 +138,32 @@ def compile_notice(quiet: bool, tty: bool, echo, log) -> Notice:
     if tty:
         return Notice(tty=True, log=log)
     return Notice(say=echo)
+
+
+def choose_restitution(scene, quiet: bool, tty: bool, log, stream=None) -> None:
+    """Choose the γ of ``dynamics.restitution`` before the kernel is built (it is a number the
+    kernel reads), saying on ``stream`` (stderr) what it does before it starts and how long it
+    took after — seconds on a cold cache, where the two-grain kernel compiles first — and in
+    the log; nothing under quiet but the log. Nothing when the scene sets damping, or γ is
+    already chosen in this process. A refused restitution raises (ConfigError)."""
+    from granmd.restitution import choose_gamma, impact_speed, is_chosen
+
+    if scene.dynamics.restitution <= 0.0 or is_chosen(scene):
+        return
+    out = stream if stream is not None else sys.stderr
+
+    def say(line: str) -> None:
+        if not quiet:
+            print(line, file=out, flush=True)
+        if log:
+            log(line)
+
+    say(f"restitution: choosing γ for e = {scene.dynamics.restitution:g} at impact speed "
+        f"{impact_speed(scene):.6g} (two-grain runs of the kernel, e averaged over the phase of "
+        f"the step at which contact begins) …")
+    c = choose_gamma(scene, notice=compile_notice(quiet, tty, say, log))
+    say(f"restitution: γ = {c.gamma:.8g} chosen in {c.seconds:.2f} s ({c.runs} runs of the "
+        f"kernel, {c.phases} pairs each)")
 
 
 def opening_lines(scene, sim, resuming, path: str) -> tuple[list[str], list[str]]:

@@ -37,7 +37,7 @@ from granmd.io.writer import WriteFailed
 from granmd.run.failure import room_to_resume, write_failed
 from granmd.run.lock import OutputLock
 from granmd.run.output import RunOutput, check_output_path
-from granmd.run.progress import Reporter, compile_notice, opening_lines
+from granmd.run.progress import Reporter, choose_restitution, compile_notice, opening_lines
 from granmd.run.result import RunResult, ending, pause
 from granmd.run.resume import Resumption, already_complete
 from granmd.run.schedule import Schedule
@@ -49,7 +49,8 @@ class Run:
 
     ``resume``: continue the output file from its last checkpoint (a missing file starts the
     run, a complete one is left alone). ``max_wall`` (seconds; None: ``run.max_wall``) counts
-    from ``started`` (a ``time.monotonic()`` reading; None: now). ``resume_hint`` is the command
+    from ``started`` (a ``time.monotonic()`` reading; None: now), and so does the result's wall
+    time (the CLI passes the process's start). ``resume_hint`` is the command
     that continues the run, for the message after a pause. ``log`` receives every line too.
     Constructing it does step 1 above (refusals); :meth:`execute` does steps 2 to 4."""
 
@@ -81,6 +82,7 @@ class Run:
                           f"which has ended")
             self.resuming = Resumption(self.path, scene, resume)  # may refuse the file
             if self.resuming.done is None:
+                choose_restitution(scene, quiet, tty, log)  # says so while it runs; may refuse
                 # may refuse the initial state: no file touched
                 self.sim = Simulation(scene, notice=compile_notice(quiet, tty, echo, log))
                 self.schedule = Schedule(scene.run, self.max_wall, self.started,
@@ -114,7 +116,6 @@ class Run:
             self.lock.release()
 
     def _execute(self) -> RunResult:
-        t_wall = time.monotonic()
         if self.resuming.active:
             room_to_resume(self.path, self.resuming.checkpoint.step)
         self._announce()
@@ -127,7 +128,7 @@ class Run:
             self.loop_seconds = time.perf_counter() - t_loop
         finally:
             reporter.close()
-        return self._finish(status, stop, time.monotonic() - t_wall)
+        return self._finish(status, stop, time.monotonic() - self.started)  # the whole wall
 
     def _announce(self) -> None:
         shown, said = opening_lines(self.scene, self.sim, self.resuming, self.path)
