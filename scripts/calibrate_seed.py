@@ -30,7 +30,8 @@ minimum rounded to 3 significant figures and measured once more: that is the rec
 The same fits give the γ at which each outcome alone is met (T_steady = 5.0: from the scan
 points bracketing it, refined the same way; t₁ = 68), reported with their rows. Every γ also
 gets the coefficient of restitution e of a head-on pair in the engine
-(:func:`granmd.restitution.kernel_restitution`, the measure ``dynamics.restitution`` inverts) at
+(:func:`granmd.restitution.kernel_restitution`, the pair started touching: one of the phases
+whose average ``dynamics.restitution`` inverts) at
 each scene's default impact speed u = √(2·initial_ke) (``granmd.restitution.impact_speed``;
 both scenes start at initial KE 10, so u = √20 for both).
 

@@ -105,9 +105,11 @@ class Dynamics(_Section):
     damping: float = _key(100.0, "pair damping γ between touching grains (0 turns damping off)",
                           seed="Damping Factor", unit="(mε)^(1/2)/σ", ge=0.0, le=1e8)
     restitution: float = _key(0.0, "coefficient of restitution e of a head-on pair at "
-                                   "restitution_speed, instead of damping: γ is found from it by "
-                                   "the kernel's own two-grain run (0: not set, dynamics.damping "
-                                   "is used; see granmd/restitution.py)", ge=0.0, lt=1.0)
+                                   "restitution_speed, averaged over the phase of the step at "
+                                   "which contact begins, instead of damping: γ is found from it "
+                                   "by the kernel's own two-grain runs (0: not set, "
+                                   "dynamics.damping is used; see granmd/restitution/)",
+                              ge=0.0, lt=1.0)
     restitution_speed: float = _key(0.0, "impact speed of restitution: each grain's speed in the "
                                          "centre-of-mass frame of the head-on pair (they approach "
                                          "at twice it); 0: √(2·initial_ke), a grain with the "

@@ -42,9 +42,13 @@ write the same places. H5MD: https://www.nongnu.org/h5md/h5md.html (version 1.1)
                                        iterations, max_force, energy, initial_max_force,
                                        initial_energy, force_tolerance, max_iterations
         restitution                    attrs (only with dynamics.restitution): restitution,
-                                       achieved, speed, relative_speed, gamma, dt,
-                                       table_speed_factor, table_speed, table_e,
-                                       reachable_min, reachable_max, method, pairs
+                                       achieved, achieved_min, achieved_max, phases, speed,
+                                       relative_speed, gamma, dt, table_speed_factor,
+                                       table_speed, table_e, table_e_min, table_e_max,
+                                       reachable_min, reachable_max, method, pairs (mixtures:
+                                       pair_name, pair_size_1, pair_size_2,
+                                       pair_speed_factor, pair_e, pair_e_min, pair_e_max);
+                                       e averaged over the phases, *_min/*_max their extremes
         checkpoint                     the resumable state (see granmd.io.checkpoint)
 
 The energy identity stored in the budget terms, constant to integration accuracy:
