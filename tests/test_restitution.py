@@ -1,5 +1,5 @@
 """Restitution as an input (``dynamics.restitution``): the γ found by the kernel's own two-grain
-run, checked by an independent head-on run, against granmd/restitution.py's integrator, the
+run, checked by an independent head-on run, against granmd/restitution/scheme.py's integrator, the
 refusals, a sweep point and the output's metadata; scenes without it are covered by
 tests/test_golden.py (bit-identical)."""
 
@@ -127,7 +127,7 @@ def test_the_phase_average_falls_with_gamma_on_the_values_measured():
 
 @pytest.mark.parametrize("gamma", [1.0, 10.0])
 def test_kernel_restitution_agrees_with_the_integrator_of_restitution_py(gamma):
-    """At dt = 1e-5 restitution.py's scheme is within 1e-3 of the exact e (its stated
+    """At dt = 1e-5 restitution/scheme.py's scheme is within 1e-3 of the exact e (its stated
     accuracy, tests/test_dynamics.py); the kernel's two-grain run must agree with it to that."""
     sc = load_scene(None, ["dynamics.dt=0.00001"])
     u = math.sqrt(20.0)

@@ -22,7 +22,7 @@ which for one size is Henderson's (1 − 7φ/16)/(1 − φ)² (Mol. Phys. 30, 97
 granmd's grains are soft: a WCA contact of σ_ij is given the Barker–Henderson hard-disk diameter
 d_ab = s_ab·∫₀^{r_c} [1 − exp(−U_sf(r)/T)] dr (J. A. Barker & D. Henderson, J. Chem. Phys. 47,
 4714 (1967)), and a WCA + dashpot contact's e depends on the impact energy (it falls as the
-collisions slow, see granmd/restitution.py), so (1 − e_ab²) is averaged over the collisions'
+collisions slow, see granmd/restitution/scheme.py), so (1 − e_ab²) is averaged over the collisions'
 normal energy in the pair's centre-of-mass frame, E = ½μ_ab g_n², whose energy-loss-weighted
 distribution in a Maxwell gas is ∝ E·exp(−E/T): ⟨1 − e²⟩ = ∫(1 − e(Tx)²) x e^{−x} dx
 (Gauss–Laguerre, 12 nodes), with e(E) of the scene's head-on pair integrated by the kernel's
