@@ -188,9 +188,10 @@ class _Measure:
                     f"set dynamics.damping")
         return float(self.seen[gamma].mean())
 
-    def double(self) -> None:
+    def double(self, gamma: float, finer: np.ndarray) -> None:
+        """Twice the phases from here on; ``finer``: e at ``gamma`` over them, measured."""
         self.phases *= 2
-        self.seen = {}
+        self.seen = {gamma: finer}
 
 
 def _bisect(e_of, target: float, g_max: float, e_stiff: float, refuse):
@@ -245,19 +246,20 @@ def _search(scene, notice=None) -> Chosen:
             refuse("below what the largest stable γ gives" if e_stiff > 0.0 else
                    "the pair sticks")
         (gamma, achieved), (e_lo, e_hi) = _bisect(e_of, target, g_max, e_stiff, refuse)
+        # the K phases' average is the phase average where the 2K phases' agrees with it
+        finer = kernel_restitution_phases(scene, gamma, u, 2 * e_of.phases)
+        e_of.runs += 1
         if abs(achieved - target) > E_ACCEPT:  # a jump of the average wider than 2·E_ACCEPT
             why = (f"the phase-averaged e still jumps from {e_lo:.6f} to {e_hi:.6f} at "
                    f"γ = {gamma:.6g} with {e_of.phases} phases")
-        else:  # the K phases' average is the phase average: the 2K phases' agrees with it
-            finer = kernel_restitution_phases(scene, gamma, u, 2 * e_of.phases)
-            e_of.runs += 1
-            if abs(float(finer.mean()) - achieved) <= E_CONVERGED:
-                break
+        elif abs(float(finer.mean()) - achieved) <= E_CONVERGED:
+            break
+        else:
             why = (f"the average over {e_of.phases} phases ({achieved:.7f}) and over "
                    f"{2 * e_of.phases} ({float(finer.mean()):.7f}) still differ")
         if e_of.phases >= MAX_PHASES:
             refuse(why)
-        e_of.double()
+        e_of.double(gamma, finer)
     k = e_of.phases
     at_gamma = e_of.seen[gamma]
 

@@ -163,7 +163,7 @@ def choose_restitution(scene, quiet: bool, tty: bool, log, stream=None) -> None:
         f"the step at which contact begins) …")
     c = choose_gamma(scene, notice=compile_notice(quiet, tty, say, log))
     say(f"restitution: γ = {c.gamma:.8g} chosen in {c.seconds:.2f} s ({c.runs} runs of the "
-        f"kernel, {c.phases} pairs each)")
+        f"kernel; e averaged over {c.phases} phases)")
 
 
 def opening_lines(scene, sim, resuming, path: str) -> tuple[list[str], list[str]]:
