@@ -283,3 +283,15 @@ def test_accuracy_plan_runs_the_chosen_gamma():
     plan = Plan(sc, 0.05, (1.0, 0.5))
     assert plan.scene.dynamics.restitution == 0.0
     assert plan.scene.dynamics.damping == R.choose_gamma(sc).gamma
+
+
+def test_an_adaptive_scenes_pairs_share_the_step_and_keep_the_average():
+    """dynamics.adaptive: the K pairs of one run share the global step (as an adaptive run's
+    grains do), so each differs from a lone pair by the steps the others shorten (measured
+    ≤ 1.3e-3), but their average is the lone pairs' average to 1e-4 (measured 4.4e-5)."""
+    sc = load_scene(None, ["dynamics.restitution=0.9", "dynamics.adaptive=true"])
+    c = R.choose_gamma(sc)
+    assert abs(c.achieved - 0.9) <= 1e-4
+    lone = [R.kernel_restitution(sc, c.gamma, c.speed, phase=k / c.phases)
+            for k in range(c.phases)]
+    assert abs(np.mean(lone) - c.achieved) <= 1e-4

@@ -155,7 +155,8 @@ def choose_gamma(scene, notice=None) -> Chosen:
     phase-averaged e = ``dynamics.restitution`` (to E_ACCEPT), once per (e, speed, dt, cutoff,
     adaptive, sizes) in a process. γ lies between 0 and the explicit damping's stability limit
     MAX_GAMMA_DT/dt; a restitution outside what that range gives is refused (ConfigError) with
-    the range. ``notice``: the compile notice of the first two-grain run."""
+    the range. ``notice``: the compile notice of the two-grain runs (it speaks only when one
+    compiles: the first, and the first of several sizes)."""
     key = _key(scene)
     if key not in _CHOSEN:
         _CHOSEN[key] = _search(scene, notice)
@@ -176,7 +177,7 @@ class _Measure:
         if gamma not in self.seen:
             self.seen[gamma] = kernel_restitution_phases(
                 self.scene, gamma, impact_speed(self.scene), self.phases, notice=self.notice)
-            self.notice, self.runs = None, self.runs + 1
+            self.runs += 1
         ordered = sorted((g, float(e.mean())) for g, e in self.seen.items())
         for a, b in zip(ordered, ordered[1:]):
             if b[1] > a[1] + E_RISE:
@@ -266,7 +267,8 @@ def _search(scene, notice=None) -> Chosen:
     def row(factor, sizes=None):
         try:
             e = at_gamma if factor == 1.0 and sizes is None else \
-                kernel_restitution_phases(scene, gamma, factor * u, k, sizes=sizes)
+                kernel_restitution_phases(scene, gamma, factor * u, k, sizes=sizes,
+                                          notice=notice)
         except GranmdError:  # a table speed the step does not resolve: reported, not refused
             e = np.full(k, np.nan)
         return (factor, factor * u, *_stats(e)) if sizes is None else (factor, *_stats(e))

@@ -11,8 +11,11 @@ All K pairs run in one Simulation of 2K grains: pair k on its own row y_k of a p
 its two grains on that row approaching along x. A pair's force lies along its own row (dy = 0
 exactly), rows are at least 2·r_c apart, so no pair ever meets another and each pair's run is
 bit for bit that of a lone pair (tests/test_restitution.py checks it); one kernel run gives all K
-phases. With ``dynamics.adaptive`` the step is global (the stiffest contact sets every grain's
-dt), so there each phase runs alone, and the phase unit is the first step's travel.
+phases. With ``dynamics.adaptive`` the step is global — each step is the shortest any contact
+needs — so there the K pairs share it, as the grains of an adaptive run do, and a pair's steps
+are those its neighbours' contacts set as well as its own (measured at the default scene,
+e = 0.9: each phase's e within 1.3·10⁻³ of a lone pair's, their average within 5·10⁻⁵; K lone
+runs took 100× longer); the phase unit is then the first step's travel.
 """
 
 from __future__ import annotations
@@ -120,14 +123,9 @@ def kernel_restitution_phases(scene, gamma: float, speed: float, phases: int,
                               t_max: float = T_MAX, sizes: tuple[float, float] | None = None,
                               notice=None) -> np.ndarray:
     """e of :func:`kernel_restitution` at the ``phases`` starts p = k/phases, k = 0 …
-    phases − 1: one Simulation of 2·phases grains (one per phase with ``dynamics.adaptive``).
-    ``notice``: the compile notice of the (first) Simulation."""
-    p = np.arange(phases) / phases
-    if not scene.dynamics.adaptive:
-        return _run_pairs(scene, gamma, speed, p, t_max, sizes, notice)
-    out = [_run_pairs(scene, gamma, speed, p[:1], t_max, sizes, notice)]
-    out += [_run_pairs(scene, gamma, speed, [q], t_max, sizes) for q in p[1:]]
-    return np.concatenate(out)
+    phases − 1: one Simulation of 2·phases grains (with ``dynamics.adaptive`` sharing its step,
+    see above). ``notice``: the compile notice of the Simulation."""
+    return _run_pairs(scene, gamma, speed, np.arange(phases) / phases, t_max, sizes, notice)
 
 
 __all__ = ["T_MAX", "pair_scene", "kernel_restitution", "kernel_restitution_phases"]
