@@ -149,7 +149,8 @@ class Dynamics(_Section):
                           seed="Damping Factor", unit="(mε)^(1/2)/σ", ge=0.0, le=1e8)
     restitution: float = _key(0.0, "coefficient of restitution e of a head-on pair, instead of "
                                    "damping: wca: γ is found from it at restitution_speed by the "
-                                   "kernel's own two-grain run (see granmd/restitution.py); "
+                                   "kernel's own two-grain runs, e averaged over the phase of the "
+                                   "step at which contact begins (see granmd/restitution/); "
                                    "hooke, hertz: each pair's dashpot from e and its own reduced "
                                    "mass, so e holds for every pair and speed (0: not set, "
                                    "dynamics.damping is used)", ge=0.0, le=1.0)
