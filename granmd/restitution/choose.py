@@ -291,8 +291,9 @@ def damping_gamma(scene) -> float:
 
 def fixed_damping(scene):
     """``scene`` with its restitution replaced by the γ chosen for it (unchanged when it sets
-    damping): the same equations at any dt, for studies that vary dt."""
-    if scene.dynamics.restitution == 0.0:
+    damping, or when its contact law is hooke or hertz, whose dashpot follows from e at any
+    dt): the same equations at any dt, for studies that vary dt."""
+    if scene.dynamics.restitution == 0.0 or scene.contact.model != "wca":
         return scene
     dyn = scene.dynamics.model_copy(update={"damping": damping_gamma(scene), "restitution": 0.0,
                                             "restitution_speed": 0.0})

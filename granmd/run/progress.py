@@ -148,8 +148,8 @@ def choose_restitution(scene, quiet: bool, tty: bool, log, stream=None) -> None:
     already chosen in this process. A refused restitution raises (ConfigError)."""
     from granmd.restitution import choose_gamma, impact_speed, is_chosen
 
-    if scene.dynamics.restitution <= 0.0 or is_chosen(scene):
-        return
+    if scene.dynamics.restitution <= 0.0 or scene.contact.model != "wca" or is_chosen(scene):
+        return  # (hooke and hertz take e as it is: nothing to choose)
     out = stream if stream is not None else sys.stderr
 
     def say(line: str) -> None:
