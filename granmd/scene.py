@@ -111,16 +111,21 @@ def engine_numbers(scene, largest: float = 1.0) -> dict[str, float]:
     """The engine's own run-time numbers (see ``granmd.engine.ENGINE_PARAMS``); ``largest``:
     the largest d_i/r_c of the grains. With one size the list radius is radius_factor·r_c; with
     several, a pair is listed within its contact distance plus the skin (radius_factor − 1)·r_c,
-    and the cells are as wide as the largest pair's."""
+    and the cells are as wide as the largest pair's. A pair term that acts beyond contact
+    (``granmd.effects.pair_reach``) adds its reach to both (``skin`` is the listing margin
+    beyond contact; the rebuild criterion ``half_skin2`` keeps the skin alone)."""
+    from granmd.effects import pair_reach
+
     s, n, o = scene.system, scene.neighbors, scene.output
     rc = scene.cutoff
-    r_list = n.radius_factor * rc
+    reach = pair_reach(scene)  # a pair term acting beyond contact (adhesion) widens the list
+    r_list = n.radius_factor * rc + reach
     if scene.sized:
-        r_list = largest * rc + (n.radius_factor - 1.0) * rc
+        r_list = largest * rc + (n.radius_factor - 1.0) * rc + reach
     width, vmin, _ = histogram_bins(scene)
     return {
         "lx": s.lx, "ly": s.ly, "dt": scene.dynamics.dt, "rc": rc, "rc2": rc * rc,
-        "r_list": r_list, "skin": (n.radius_factor - 1.0) * rc,
+        "r_list": r_list, "skin": (n.radius_factor - 1.0) * rc + reach, "pair_reach": reach,
         "inertia_factor": scene.friction.inertia_factor,
         "inverse_inertia": 1.0 / (scene.friction.inertia_factor * (0.5 * rc) ** 2),  # base grain
         "half_skin2": (0.5 * (n.radius_factor * rc - rc)) ** 2, "interval": float(n.interval),

@@ -153,13 +153,17 @@ def cross_check(scene: Scene, where: str) -> None:
         raise ConfigError(
             f"{where}: dynamics.damping·dynamics.dt = {gdt:g} exceeds the explicit damping's stability "
             f"limit {MAX_GAMMA_DT:.4g}; use dynamics.dt ≤ {_round_down(MAX_GAMMA_DT / d.damping)}")
-    r_list = n.radius_factor * scene.cutoff
+    from granmd.effects import pair_reach
+
+    r_list = n.radius_factor * scene.cutoff + pair_reach(scene)
     if scene.sized:  # the largest pair's contact distance plus the skin
-        r_list = (largest + n.radius_factor - 1.0) * scene.cutoff
+        r_list = (largest + n.radius_factor - 1.0) * scene.cutoff + pair_reach(scene)
     if not scene.silo.enabled and r_list > min(s.lx, s.ly) / 2.0:
+        reach_note = (f", plus the {pair_reach(scene):.4g}σ reach of the pair terms beyond "
+                      f"contact" if pair_reach(scene) > 0.0 else "")
         raise ConfigError(
             f"{where}: neighbour radius {r_list:.4g} (largest contact distance plus the skin "
-            f"(neighbors.radius_factor − 1)·r_c) exceeds half the smaller box side "
+            f"(neighbors.radius_factor − 1)·r_c{reach_note}) exceeds half the smaller box side "
             f"({min(s.lx, s.ly) / 2:.4g}); minimum image needs it smaller")
     if scene.silo.enabled:
         unit = scene.cutoff * scene.mean_size
@@ -179,6 +183,10 @@ def _contact_checks(scene: Scene, where: str) -> None:
             if value != default:
                 raise ConfigError(f"{where}: contact.{key} = {value!r} applies to the hooke and "
                                   f"hertz laws, not contact.model = \"wca\"")
+    ad = scene.adhesion
+    if ad.max_force > 0.0 and ad.stiffness <= 0.0:
+        raise ConfigError(f"{where}: adhesion.max_force = {ad.max_force:g} needs "
+                          f"adhesion.stiffness > 0 (the pull's range is max_force/stiffness)")
     if fr.model == "mindlin" and c.model != "hertz":
         raise ConfigError(f"{where}: friction.model = \"mindlin\" needs contact.model = "
                           f"\"hertz\" (its spring grows with the Hertz contact radius)")

@@ -93,6 +93,16 @@ class Contact(_Section):
         return value
 
 
+class Adhesion(_Section):
+    max_force: float = _key(0.0, "adhesion: the pull f between grains in contact, falling "
+                                 "linearly to 0 at a gap f/stiffness beyond contact (MercuryDPM's "
+                                 "linear reversible adhesion; 0: none)", unit="ε/σ", ge=0.0,
+                            le=1e8)
+    stiffness: float = _key(0.0, "adhesion: the stiffness k of the pull beyond contact, "
+                                 "F = −(f + k·δ) at a gap −δ; > 0 with max_force > 0",
+                            unit="ε/σ²", ge=0.0, le=1e12)
+
+
 class Friction(_Section):
     enabled: bool = _key(False, "tangential friction with contact history (Cundall–Strack, the "
                                 "LAMMPS linear_history form) and rotating grains")
@@ -272,6 +282,7 @@ class Scene(BaseModel):
     grains: Grains = Grains()
     kicks: Kicks = Kicks()
     contact: Contact = Contact()
+    adhesion: Adhesion = Adhesion()
     friction: Friction = Friction()
     dynamics: Dynamics = Dynamics()
     neighbors: Neighbors = Neighbors()

@@ -8,6 +8,7 @@ kernel, in registry order (the order in which pair terms are summed and end-of-s
 from __future__ import annotations
 
 from granmd.effects.adaptive_step import AdaptiveStep
+from granmd.effects.adhesion import LinearAdhesion
 from granmd.effects.base import Effect, EventLog, Observable, Slots, log_event
 from granmd.effects.close_cutoff import CloseCutoff
 from granmd.effects.damping import PairDamping
@@ -31,6 +32,7 @@ REGISTRY: list[type[Effect]] = [
     PairDamping,
     HookeContact,
     HertzContact,
+    LinearAdhesion,
     TangentialFriction,
     RollingResistance,
     Gravity,
@@ -51,5 +53,12 @@ def enabled_effects(scene) -> list[Effect]:
     return [cls() for cls in REGISTRY if cls.enabled(scene)]
 
 
+def pair_reach(scene) -> float:
+    """How far beyond contact the scene's pair terms act (σ): the largest ``pair_range`` of its
+    enabled effects, 0 when every pair term acts within contact only."""
+    return max((e.pair_range(scene) for e in enabled_effects(scene)
+                if hasattr(e, "pair_range")), default=0.0)
+
+
 __all__ = ["REGISTRY", "Effect", "EventLog", "Observable", "Slots", "enabled_effects",
-           "log_event"]
+           "log_event", "pair_reach"]

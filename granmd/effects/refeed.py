@@ -84,17 +84,16 @@ class Refeed(Effect):
                 band_height = 0.5 * (size[i] + most) * rc
             xi, yi = x[i, 0], x[i, 1]
             u_old = 0.0
-            for j in range(n):
+            for j in range(n):  # (pair_energy is 0 beyond the pair terms' reach)
                 if j != i:
                     dx = xi - x[j, 0]
                     dy = yi - x[j, 1]
                     r2 = dx * dx + dy * dy
-                    if r2 < contact2(size, i, j, rc, rc2):
-                        sij = 0.5 * (size[i] + size[j]) if SIZED else 1.0
-                        ai = 0.5 * rc * (size[i] if SIZED else 1.0)
-                        aj = 0.5 * rc * (size[j] if SIZED else 1.0)
-                        meff = mass[i] * mass[j] / (mass[i] + mass[j]) if SIZED else 0.5
-                        u_old += pair_energy(dx, dy, r2, sij, ai * aj / (ai + aj), meff, prm)
+                    sij = 0.5 * (size[i] + size[j]) if SIZED else 1.0
+                    ai = 0.5 * rc * (size[i] if SIZED else 1.0)
+                    aj = 0.5 * rc * (size[j] if SIZED else 1.0)
+                    meff = mass[i] * mass[j] / (mass[i] + mass[j]) if SIZED else 0.5
+                    u_old += pair_energy(dx, dy, r2, sij, ai * aj / (ai + aj), meff, prm)
             top = ly - margin
             band = 0
             while top - band * band_height > margin:

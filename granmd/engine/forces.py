@@ -101,6 +101,8 @@ def _make_grain_and_pair(hooks, displacement, sized, slots):
                                                   hooks.pair_dt_limit, hooks.external)
     body_contact = hooks.body_contact
     PAIR_PROPS = hooks.pair_props
+    HAS_REACH, contact_pair, reach_pair = hooks.has_reach, hooks.contact_pair, hooks.reach_pair
+    P_REACH = slots.prm.get("pair_reach", -1)
     HAS_BODY = hooks.has_body
     P_LX, P_LY = slots.prm["lx"], slots.prm["ly"]
     HAS_DISSIPATION, HAS_FILTER, HAS_PAIR_DT = hooks.dissipative, hooks.has_filter, hooks.has_pair_dt
@@ -154,8 +156,10 @@ def _make_grain_and_pair(hooks, displacement, sized, slots):
     @jit(inline="always")
     def pair_term_at(p, pairs, x, v, size, mass, lx, ly, rc2, prm):
         """Pair p of the pair array: its grains i < j, the pair term on i masked beyond its
-        contact distance s_ij·r_c, s_ij = (size_i + size_j)/2 (1 for one size), with the pair's
-        R_eff and m_eff where a law reads them (``hooks.pair_props``)
+        contact distance s_ij·r_c, s_ij = (size_i + size_j)/2 (1 for one size) — or, where a
+        pair term acts beyond contact (``hooks.has_reach``), its contact terms within contact and
+        the reaching ones out to the reach —, with the pair's R_eff and m_eff where a law reads
+        them (``hooks.pair_props``)
         (F_x, F_y, U, F_d,x, F_d,y; ×1 inside, ×0 outside), the pair's dt limit, and its state:
         0 evaluated, 1 beyond r_c in a branching kernel (nothing evaluated), 2 dropped by the
         pair filter (dt limit evaluated, no term); then what a contact's tangential term needs
@@ -165,8 +169,13 @@ def _make_grain_and_pair(hooks, displacement, sized, slots):
         dx, dy = displacement(x[i, 0], x[i, 1], x[j, 0], x[j, 1], lx, ly)
         r2 = dx * dx + dy * dy
         sij = 0.5 * (size[i] + size[j]) if sized else 1.0
-        inside = r2 < rc2 * sij * sij if sized else r2 < rc2
-        m = 1.0 if inside else 0.0
+        touching = r2 < rc2 * sij * sij if sized else r2 < rc2
+        m = 1.0 if touching else 0.0  # the contact's mask (tangential terms)
+        if HAS_REACH:  # the pair terms act out to the reach beyond contact
+            far = sij * prm[P_RC] + prm[P_REACH]
+            inside = r2 < far * far
+        else:
+            inside = touching
         ax = 0.0
         ay = 0.0
         au = 0.0
@@ -198,14 +207,29 @@ def _make_grain_and_pair(hooks, displacement, sized, slots):
                     else:
                         reff = 0.25 * prm[P_RC]
                         meff = 0.5
-                ax, ay, au, adx, ady = pair(dx, dy, r2, dvx, dvy, sij, reff, meff, prm)
-                ax *= m
-                ay *= m
-                au *= m
-                adx *= m
-                ady *= m
-                if ROT:
-                    fdot = (ax + adx) * dx + (ay + ady) * dy
+                if HAS_REACH:  # contact terms within contact only (never evaluated beyond)
+                    ax, ay, au, adx, ady = (contact_pair(dx, dy, r2, dvx, dvy, sij, reff, meff,
+                                                         prm) if touching else
+                                            (0.0, 0.0, 0.0, 0.0, 0.0))
+                    if ROT:  # the Coulomb bound from the contact law's normal force
+                        fdot = (ax + adx) * dx + (ay + ady) * dy
+                    mo = 1.0 if inside else 0.0
+                    bx, by, bu, bdx, bdy = reach_pair(dx, dy, r2, dvx, dvy, sij, reff, meff,
+                                                      prm)
+                    ax += bx * mo
+                    ay += by * mo
+                    au += bu * mo
+                    adx += bdx * mo
+                    ady += bdy * mo
+                else:
+                    ax, ay, au, adx, ady = pair(dx, dy, r2, dvx, dvy, sij, reff, meff, prm)
+                    ax *= m
+                    ay *= m
+                    au *= m
+                    adx *= m
+                    ady *= m
+                    if ROT:
+                        fdot = (ax + adx) * dx + (ay + ady) * dy
         return i, j, ax, ay, au, adx, ady, lp, state, m, dx, dy, r2, dvx, dvy, fdot
 
     @jit(inline="always")

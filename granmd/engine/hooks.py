@@ -1,6 +1,7 @@
 """The effects' hooks, assembled: each hook kind chained over the effects that provide it.
 
-Pair terms are summed, pair filters or-ed, dt limits min-ed, one-body forces summed, end-of-step
+Pair terms are summed (those of effects that act beyond contact, ``pair_range``, apart from the
+contact ones, which never act beyond a pair's contact distance), pair filters or-ed, dt limits min-ed, one-body forces summed, end-of-step
 actions run in order; ``wall`` and ``relocate`` have one provider at most (two is an error, not
 a silent first-wins). A hook no effect provides gets a null function and a ``False`` flag, so
 the engine's guard on it is a compile-time constant and its branch is pruned: a disabled effect
@@ -74,6 +75,29 @@ def _no_body_contact(i, x, y, vx, vy, w, a, size, m, hist, prm, lx, ly, dt):
     return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
 
 
+@jit(inline="always")
+def _no_pair(dx, dy, r2, dvx, dvy, sij, reff, meff, prm):
+    return 0.0, 0.0, 0.0, 0.0, 0.0
+
+
+def _beyond_contact(contact, reach, slots):
+    """The pair term of a scene whose pair terms act beyond contact: the contact terms within
+    the pair's contact distance s_ij·r_c only (never evaluated beyond it), the reaching ones
+    wherever the pair is listed (each is zero beyond its own range)."""
+    P_RC = slots.prm["rc"]
+
+    @jit(inline="always")
+    def both(dx, dy, r2, dvx, dvy, sij, reff, meff, prm):
+        bx, by, bu, bdx, bdy = reach(dx, dy, r2, dvx, dvy, sij, reff, meff, prm)
+        c = sij * prm[P_RC]
+        if r2 < c * c:
+            ax, ay, au, adx, ady = contact(dx, dy, r2, dvx, dvy, sij, reff, meff, prm)
+            return ax + bx, ay + by, au + bu, adx + bdx, ady + bdy
+        return bx, by, bu, bdx, bdy
+
+    return both
+
+
 def _sum_pair(a, b):
     @jit(inline="always")
     def both(dx, dy, r2, dvx, dvy, sij, reff, meff, prm):
@@ -139,6 +163,8 @@ class Hooks:
     """The assembled hooks (jitted functions) and which of them any effect provides."""
 
     pair: object
+    contact_pair: object
+    reach_pair: object
     pair_filter: object
     pair_dt_limit: object
     particle_dt_limit: object
@@ -159,6 +185,7 @@ class Hooks:
     has_refeed: bool
     has_end: bool
     rotating: bool
+    has_reach: bool
     has_rolling: bool
     pair_props: bool
     coulomb_abs: bool
@@ -181,18 +208,28 @@ def _single(effects, name, slots, scene, *args):
 
 def assemble(effects, slots, scene) -> Hooks:
     """Chain each hook kind over the effects that provide it (see the module docstring)."""
-    pairs = _provided(effects, "pair_term", slots, scene)
-    if not pairs:
-        raise GranmdError("no effect provides a pair term")
-    pair = _chain(pairs, _sum_pair, None)
+    touching = [e for e in effects if hasattr(e, "pair_term") and not hasattr(e, "pair_range")]
+    reaching = [e for e in effects if hasattr(e, "pair_term") and hasattr(e, "pair_range")]
+    if not touching:
+        raise GranmdError("no effect provides a contact's pair term")
+    contact_pair = _chain([e.pair_term(slots, scene) for e in touching], _sum_pair, None)
+    has_reach = bool(reaching)
+    reach_pair = (_chain([e.pair_term(slots, scene) for e in reaching], _sum_pair, None)
+                  if has_reach else _no_pair)
+    pair = _beyond_contact(contact_pair, reach_pair, slots) if has_reach else contact_pair
     filters = _provided(effects, "pair_filter", slots, scene)
     pair_filter = _chain(filters, _either, _no_pair_filter)
     has_filter = bool(filters)
 
+    P_RC, P_REACH = slots.prm["rc"], slots.prm.get("pair_reach", -1)
+
     @jit(inline="always")
     def pair_energy(dx, dy, r2, sij, reff, meff, prm):
         """U_ij of one pair at rest, of contact distance sij·r_c, effective radius and mass
-        reff, meff (the energy a relocation removes)."""
+        reff, meff (the energy a relocation removes); 0 beyond the pair terms' reach."""
+        reach = sij * prm[P_RC] + (prm[P_REACH] if has_reach else 0.0)
+        if r2 >= reach * reach:
+            return 0.0
         if has_filter and pair_filter(dx, dy, sij, prm):
             return 0.0
         return pair(dx, dy, r2, 0.0, 0.0, sij, reff, meff, prm)[2]
@@ -213,7 +250,8 @@ def assemble(effects, slots, scene) -> Hooks:
     if len(counting) > 1:
         raise GranmdError(f"filtered pairs can be counted by one effect, not {counting}")
     return Hooks(
-        pair=pair, pair_filter=pair_filter,
+        pair=pair, contact_pair=contact_pair, reach_pair=reach_pair, has_reach=has_reach,
+        pair_filter=pair_filter,
         pair_dt_limit=_chain(pair_dt, _min_pair, _no_dt_limit_pair),
         particle_dt_limit=_chain(particle_dt, _min_particle, _no_dt_limit_particle),
         external=_chain(externals, _sum_external, _no_external),

@@ -60,9 +60,11 @@ def _assign(names) -> dict:
 
 def slot_tables(effects) -> Slots:
     """Indices of the engine's and the effects' numbers, counters, accumulators and event logs
-    (a name two effects declare is one shared slot, e.g. ``rc2``)."""
+    (a name two effects declare is one shared slot, e.g. ``rc2``); ``pair_reach`` (how far
+    beyond contact a pair term acts) where an effect declares a ``pair_range``."""
+    reach = ["pair_reach"] if any(hasattr(e, "pair_range") for e in effects) else []
     return Slots(
-        prm=_assign(list(ENGINE_PARAMS) + [p for e in effects for p in e.params]),
+        prm=_assign(list(ENGINE_PARAMS) + reach + [p for e in effects for p in e.params]),
         counter=_assign(list(ENGINE_COUNTERS) + [c for e in effects for c in e.counters]),
         accumulator=_assign(list(ENGINE_ACCUMULATORS) + [a for e in effects for a in e.accumulators]),
         event_log=_assign(e.events.name for e in effects if e.events is not None),
