@@ -119,6 +119,8 @@ def shortest_collision_time(scene, smallest: float, lightest: float) -> tuple[fl
                  if d.restitution > 0.0 else d.damping)
         return hooke_collision_time(kn, meff, gamma), "at any speed"
     v = impact_relative_speed(scene)
+    if v <= 0.0:  # (no impact speed: a Hertz collision's time is not set by the scene)
+        return math.inf, "at no impact speed"
     return hertz_collision_time(kn, meff, reff, v), f"at relative speed {v:.4g}"
 
 

@@ -144,7 +144,7 @@ def cross_check(scene: Scene, where: str) -> None:
             raise ConfigError(
                 f"{where}: dynamics.restitution = {d.restitution:g} and dynamics.damping = "
                 f"{d.damping:g} both set: give one (restitution chooses the damping γ)")
-        if d.restitution_speed == 0.0 and s.initial_ke == 0.0:
+        if d.restitution_speed == 0.0 and s.initial_ke == 0.0 and scene.contact.model == "wca":
             raise ConfigError(
                 f"{where}: dynamics.restitution = {d.restitution:g} needs an impact speed: set "
                 f"dynamics.restitution_speed > 0 (system.initial_ke = 0 gives none)")

@@ -93,16 +93,6 @@ class Contact(_Section):
         return value
 
 
-class Adhesion(_Section):
-    max_force: float = _key(0.0, "adhesion: the pull f between grains in contact, falling "
-                                 "linearly to 0 at a gap f/stiffness beyond contact (MercuryDPM's "
-                                 "linear reversible adhesion; 0: none)", unit="ε/σ", ge=0.0,
-                            le=1e8)
-    stiffness: float = _key(0.0, "adhesion: the stiffness k of the pull beyond contact, "
-                                 "F = −(f + k·δ) at a gap −δ; > 0 with max_force > 0",
-                            unit="ε/σ²", ge=0.0, le=1e12)
-
-
 class Friction(_Section):
     enabled: bool = _key(False, "tangential friction with contact history (Cundall–Strack, the "
                                 "LAMMPS linear_history form) and rotating grains")
@@ -273,6 +263,22 @@ class Initial(_Section):
                               "the velocities stay as drawn or read; see granmd/relax.py")
 
 
+class Adhesion(_Section):
+    max_force: float = _key(0.0, "adhesion: the pull f between grains in contact, falling "
+                                 "linearly to 0 at a gap f/stiffness beyond contact (MercuryDPM's "
+                                 "linear reversible adhesion; 0: none)", unit="ε/σ", ge=0.0,
+                            le=1e8)
+    stiffness: float = _key(0.0, "adhesion: the stiffness k of the pull beyond contact, "
+                                 "F = −(f + k·δ) at a gap −δ; > 0 with max_force > 0",
+                            unit="ε/σ²", ge=0.0, le=1e12)
+
+
+class Drag(_Section):
+    coefficient: float = _key(0.0, "Stokes drag F = −b·v of a still fluid on every grain (0: "
+                                   "none; see granmd/effects/stokes_drag.py)",
+                              unit="(mε)^(1/2)/σ", ge=0.0, le=1e8)
+
+
 class Scene(BaseModel):
     """A whole scene: every section with its defaults."""
 
@@ -282,7 +288,6 @@ class Scene(BaseModel):
     grains: Grains = Grains()
     kicks: Kicks = Kicks()
     contact: Contact = Contact()
-    adhesion: Adhesion = Adhesion()
     friction: Friction = Friction()
     dynamics: Dynamics = Dynamics()
     neighbors: Neighbors = Neighbors()
@@ -292,6 +297,8 @@ class Scene(BaseModel):
     run: Run = Run()
     guards: Guards = Guards()
     initial: Initial = Initial()
+    adhesion: Adhesion = Adhesion()
+    drag: Drag = Drag()
 
     # Derived numbers used throughout.
     @property

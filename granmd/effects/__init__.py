@@ -21,6 +21,7 @@ from granmd.effects.lj import ShiftedForceLJ
 from granmd.effects.refeed import Refeed
 from granmd.effects.rolling import RollingResistance
 from granmd.effects.slow_time_down import SlowTimeDown
+from granmd.effects.stokes_drag import StokesDrag
 from granmd.effects.temperature_reduction import TemperatureReduction
 from granmd.effects.unclog import Unclog
 from granmd.effects.wall_friction import FrictionalWalls
@@ -32,7 +33,6 @@ REGISTRY: list[type[Effect]] = [
     PairDamping,
     HookeContact,
     HertzContact,
-    LinearAdhesion,
     TangentialFriction,
     RollingResistance,
     Gravity,
@@ -45,6 +45,8 @@ REGISTRY: list[type[Effect]] = [
     TemperatureReduction,
     SlowTimeDown,
     AdaptiveStep,
+    StokesDrag,
+    LinearAdhesion,
 ]
 
 
