@@ -159,6 +159,7 @@ def describe(scene) -> str:
     else:
         damp = f"a fixed dashpot γ_n = {d.damping:g} (dynamics.damping)"
     when = "" if rec["model"] == "hooke" else f" at relative speed {rec['impact_relative_speed']:.4g}"
+    lasts = (f"; two base grains collide for {t_c:.4g} τ{when} ({t_c / d.dt:.4g} steps)"
+             if t_c > 0.0 else "")
     return (f"contact: {rec['model']}, {law}, k_n = {rec['kn']:.6g}; {damp}"
-            f"{'; limit_damping' if scene.contact.limit_damping else ''}; two base grains "
-            f"collide for {t_c:.4g} τ{when} ({t_c / d.dt:.4g} steps)")
+            f"{'; limit_damping' if scene.contact.limit_damping else ''}{lasts}")
