@@ -13,12 +13,18 @@ An effect is one module with one :class:`Effect` subclass, listed once in
 - ``key(scene)``: what of the scene changes its compiled code (part of the kernel's cache key);
 - one or more hooks, each a factory ``hook(slots, scene)`` returning a jitted function::
 
-    ``pair_term``         → f(dx, dy, r2, dvx, dvy, sij, prm) -> (fx, fy, u, fdx, fdy) on i from j
-                            (r_ij = (dx, dy), v_ij = (dvx, dvy), r < sij·r_c; sij = σ_ij/σ the
-                            pair's size over the base grain's, 1 for one size): conservative
-                            force, pair energy U_ij, dissipative force (an effect with
-                            ``dissipative = True``; the engine books its work as
-                            ``dissipated_work``).
+    ``pair_term``         → f(dx, dy, r2, dvx, dvy, sij, reff, meff, prm) -> (fx, fy, u, fdx,
+                            fdy) on i from j (r_ij = (dx, dy), v_ij = (dvx, dvy), r < sij·r_c;
+                            sij = σ_ij/σ the pair's size over the base grain's, 1 for one size;
+                            reff, meff its R_eff = a_i a_j/(a_i + a_j) and m_eff = m_i m_j/(m_i +
+                            m_j), computed only for an effect with ``pair_props = True``, 0
+                            otherwise): conservative force, pair energy U_ij, dissipative force
+                            (an effect with ``dissipative = True``; the engine books its work as
+                            ``dissipated_work``). A term is evaluated within the pair's contact
+                            distance only — unless its effect declares ``pair_range(scene)``, how
+                            far beyond contact (σ) it acts: the engine then lists pairs out to
+                            that reach and evaluates the term wherever a pair is listed (it must
+                            be zero beyond its range), the others still within contact only.
     ``pair_filter``       → f(dx, dy, sij, prm) -> bool: True means the pair feels no force; the
                             filtered pairs are counted in the counter ``filter_counter`` names.
     ``pair_dt_limit``     → f(dx, dy, r2, dvx, dvy, sij, prm) -> largest dt this pair allows.
@@ -33,18 +39,33 @@ An effect is one module with one :class:`Effect` subclass, listed once in
                             changes (one provider at most; ``pair_energy(dx, dy, r2, sij, prm)``).
     ``end_of_step``       → f(step, x, v, mass, prm, rng, facc, icnt, events) after the final
                             half kick.
-    ``tangential``        → f(vt, fn, xi, dt, prm) -> (ft, xi): the tangential force on i along
-                            t̂ = ẑ × r̂_ij of a pair in contact, from its contact point's slip
-                            velocity vt, its repulsive normal force fn and its history xi (one
-                            float per contact, kept by the engine); returns the new xi. An effect
-                            with it sets ``rotates = True``: the engine then integrates each
-                            grain's angle and angular velocity with the torques (one provider).
-    ``body_contact(s, scene, pair)`` → f(i, x, y, vx, vy, w, a, size, hist, prm, lx, ly, dt)
-                            -> (fx, fy, u, fdx, fdy, ftx, fty, torque): grain i's contact with
-                            fixed bodies (walls) of rotating grains: conservative, dissipative
-                            and tangential force, U (halved as a pair's), torque; ``hist[i, k]``
-                            its history with body k (4 per grain); ``pair`` the assembled pair
-                            term (one provider).
+    ``tangential``        → f(vt, fn, xi, dt, gamma_n, a, prm) -> (ft, xi): the tangential force
+                            on i along t̂ = ẑ × r̂_ij of a pair in contact, from its contact
+                            point's slip velocity vt, the Coulomb bound's normal force fn (the
+                            contact law's: max(F_n, 0) for WCA, |F_n| for the laws that say
+                            ``coulomb_abs = True``), its history xi, the pair's normal dashpot
+                            gamma_n (``normal_damping``) and contact radius a = √(δR_eff);
+                            returns the new xi. An effect with it sets ``rotates = True``: the
+                            engine then integrates each grain's angle and angular velocity with
+                            the torques (one provider).
+    ``rolling``           → f(vr, fn, psi, dt, gamma_n, prm) -> (fr, psi): the rolling force along
+                            t̂ of a contact from its rolling velocity R_eff(ω_i − ω_j) and history
+                            psi; the engine applies it as the torques ±R_eff·fr (one provider).
+    ``normal_damping``    → f(delta, reff, meff, prm) -> γ_n: the pair's normal dashpot at overlap
+                            delta (a contact law's; the tangential and rolling hooks get it).
+    ``body_contact(s, scene, pair, normal_damping)`` → f(i, x, y, vx, vy, w, a, size, m, hist,
+                            prm, lx, ly, dt) -> (fx, fy, u, fdx, fdy, ftx, fty, torque): grain
+                            i's contact with fixed bodies (walls) of rotating grains:
+                            conservative, dissipative and tangential force, U (halved as a
+                            pair's), torque; ``hist[i, k]`` its history with body k (4 per
+                            grain); ``pair`` the assembled pair term, ``normal_damping`` the
+                            contact law's dashpot (one provider).
+
+Per-contact state: an effect that keeps floats per contact declares them, ``contact_state =
+((name, sign), …)`` (the tangential hook's provider ξ, then the rolling one's ψ); the engine
+keeps them in the rows of ``Lists.xi``, created at 0 at contact, dropped at separation or a
+re-feed, carried across rebuilds and sorting (times ``sign`` when a pair's grains change order)
+and saved in checkpoints.
 
 ``size`` (d_i/r_c) and ``mass`` (m_i) are per grain in memory order; with one size
 (``scene.sized`` False) they hold ones and an effect should not read them (its code then stays

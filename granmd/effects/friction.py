@@ -97,6 +97,9 @@ class TangentialFriction(Effect):
     name = "friction"
     params = ("mu", "kt", "inv_kt", "gamma_t")
     rotates = True
+    #: per contact: the tangential displacement ξ along t̂ (unchanged when the pair's grains
+    #: change order: its slip velocity is the same either way)
+    contact_state = (("xi", 1.0),)
 
     @staticmethod
     def enabled(scene):

@@ -21,6 +21,9 @@ from granmd.jit import jit
 class RollingResistance(Effect):
     name = "rolling"
     params = ("rolling_mu", "rolling_kr", "inv_rolling_kr", "rolling_gamma")
+    #: per contact: the rolling displacement ψ along t̂ (its sign flips when the pair's grains
+    #: change order: R_eff(ω_i − ω_j) along t̂ does)
+    contact_state = (("psi", -1.0),)
 
     @staticmethod
     def enabled(scene):

@@ -33,9 +33,10 @@ from granmd.jit import jit
 
 
 def history_signs(hooks) -> tuple[float, ...]:
-    """Per float of history a contact keeps — ξ, and ψ with rolling resistance — its sign when
-    the pair's grains change order (granmd/engine/contacts.py)."""
-    return (1.0, -1.0) if hooks.has_rolling else (1.0,)
+    """Per float of history a contact keeps — as the effects declare it (``contact_state``: ξ
+    of the tangential hook's provider, ψ of the rolling one's) — its sign when the pair's
+    grains change order (granmd/engine/contacts.py)."""
+    return hooks.history_signs
 
 
 def history_width(hooks) -> int:

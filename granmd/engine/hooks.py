@@ -188,6 +188,7 @@ class Hooks:
     has_reach: bool
     has_rolling: bool
     pair_props: bool
+    history_signs: tuple
     coulomb_abs: bool
     has_body: bool
     dissipative: bool
@@ -245,6 +246,13 @@ def assemble(effects, slots, scene) -> Hooks:
     damping = _single(effects, "normal_damping", slots, scene)
     normal_damping = damping[0] if damping else _no_normal_damping
     bodies = _single(effects, "body_contact", slots, scene, pair, normal_damping)
+    state = [(e, item) for e in effects for item in getattr(e, "contact_state", ())]
+    owners = [e for e in effects if hasattr(e, "tangential")] + \
+        [e for e in effects if hasattr(e, "rolling")]
+    if [e for e, _ in state] != owners:
+        raise GranmdError("per-contact state is kept for the tangential and then the rolling "
+                          "hook's provider, one float each: "
+                          f"{[(e.name, name) for e, (name, _) in state]}")
     counting = [e.filter_counter for e in effects
                 if hasattr(e, "pair_filter") and getattr(e, "filter_counter", "")]
     if len(counting) > 1:
@@ -262,6 +270,7 @@ def assemble(effects, slots, scene) -> Hooks:
         rolling=rolling[0] if rolling else _no_rolling, has_rolling=bool(rolling),
         normal_damping=normal_damping,
         pair_props=any(getattr(e, "pair_props", False) for e in effects),
+        history_signs=tuple(sign for _, (_, sign) in state) or (1.0,),
         coulomb_abs=any(getattr(e, "coulomb_abs", False) for e in effects),
         body_contact=bodies[0] if bodies else _no_body_contact, has_body=bool(bodies),
         pair_energy=pair_energy,
