@@ -83,6 +83,11 @@ class Relaxation:
 def conservative_scene(scene):
     """The scene with every force but the pair potential switched off by its number (γ = 0,
     g = 0, close_distance = 0: the close cutoff filters nothing)."""
+    if scene.contact.model != "wca" and scene.contact.kn == "auto":
+        from granmd.contact_numbers import normal_stiffness  # (k_n as the run has it)
+
+        scene = scene.model_copy(update={"contact": scene.contact.model_copy(
+            update={"kn": normal_stiffness(scene)})})
     return scene.model_copy(update={
         "dynamics": scene.dynamics.model_copy(update={"damping": 0.0, "restitution": 0.0}),
         "silo": scene.silo.model_copy(update={"gravity": 0.0}),

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from granmd import engine, resolution, rng
+from granmd import derived, engine, resolution, rng
 from granmd.engine import Books, Records, Status
 from granmd.engine.structure import new_grains, new_lists, new_scratch
 from granmd.engine.compile_notice import Notice, describe
@@ -70,7 +70,8 @@ class Simulation:
         self.compile_seconds = 0.0
         self.threads, parallel = kernel_choice(scene, threads, parallel)
         threads = self.threads
-        self.kernel = engine.kernel_for(scene, parallel=parallel)
+        self.resolved = derived.resolve(scene)  # (may choose γ by two-grain runs: above here)
+        self.kernel = engine.kernel_for(self.resolved, parallel=parallel)
         if parallel and threads > 1:
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
         s = scene.system
@@ -96,7 +97,7 @@ class Simulation:
         width, vmin, nbins = histogram_bins(scene)
         self.hist_edges = vmin + width * np.arange(nbins + 1)
         self.speed_edges = width * np.arange(nbins + 1)
-        self.books = Books(prm=self.kernel.pack_params(scene, numbers),
+        self.books = Books(prm=self.kernel.pack_params(self.resolved, numbers),
                            icnt=np.zeros(len(sl.counter), np.int64),
                            facc=np.zeros(len(sl.accumulator)), rng=state,
                            hist=np.zeros((3, nbins + 2), np.int64),

@@ -115,6 +115,9 @@ def pair_setup(scene, size_max: float):
     from granmd.engine.structure import slot_tables
     from granmd.scene import engine_numbers
 
+    from granmd.derived import resolve
+
+    scene = resolve(scene)
     effects = tuple(enabled_effects(scene))
     slots = slot_tables(effects)
     hooks = assemble(effects, slots, scene)

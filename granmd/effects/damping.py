@@ -4,7 +4,8 @@ F_i = −γ((v_i − v_j)·r̂_ij) r̂_ij: a dashpot along the line of centres, 
 γ((v_i − v_j)·r̂_ij)² per pair; the engine books the work it does in each half kick. Evaluated with x(n+1) and the half-step velocity v(n+1/2), the
 order of LAMMPS ``fix nve`` with ``pair_style dpd/ext/tstat`` at T = 0 (which is this force).
 γ is ``dynamics.damping``, or the one chosen for ``dynamics.restitution``
-(:func:`granmd.restitution.damping_gamma`); the same γ for every pair of sizes (one
+(:func:`granmd.restitution.damping_gamma`, put in its place by :func:`granmd.derived.resolve`
+before the kernel is built); the same γ for every pair of sizes (one
 ``dpd/ext/tstat`` γ for all type pairs), acting within each pair's contact distance.
 """
 
@@ -24,9 +25,7 @@ class PairDamping(Effect):
                                                  or scene.dynamics.restitution > 0.0)
 
     def parameter_values(self, scene):
-        from granmd.restitution import damping_gamma
-
-        return {"gamma": damping_gamma(scene)}
+        return {"gamma": scene.dynamics.damping}  # (a restitution is resolved to it first)
 
     def pair_term(self, s, scene):
         I_GAMMA = s.prm["gamma"]

@@ -64,12 +64,12 @@ def normal_stiffness(scene) -> float:
     WCA + shift at the closest approach of a head-on impact at ``restitution.impact_speed``
     (centre-of-mass energy u², reduced mass ½)."""
     from granmd import resolution
+    from granmd.contact_numbers import impact_relative_speed
     from granmd.contact_numbers import normal_stiffness as granular_stiffness
-    from granmd.restitution import impact_speed
 
     if scene.contact.model != "wca":
         return granular_stiffness(scene)
-    u = impact_speed(scene)
+    u = 0.5 * impact_relative_speed(scene)
     energy = u * u  # ½·μ·(2u)² with μ = ½
     r = resolution.closest_approach(max(energy, 1e-12), scene.cutoff)
     return resolution.curvature(r)
@@ -85,9 +85,7 @@ def friction_numbers(scene) -> dict[str, float]:
     if fr.gamma_t != "auto":
         gamma_t = fr.gamma_t
     elif scene.contact.model == "wca":
-        from granmd.restitution import damping_gamma
-
-        gamma_t = 0.5 * damping_gamma(scene)
+        gamma_t = 0.5 * scene.dynamics.damping  # (a restitution is resolved to it first)
     else:
         gamma_t = 0.0
     return {"mu": fr.mu, "kt": float(kt), "gamma_t": float(gamma_t)}

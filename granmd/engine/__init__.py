@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from granmd.effects import Slots, enabled_effects
+from granmd.errors import GranmdError
 from granmd.engine import contact_terms, forces, hooks as _hooks, integrate, loop, observe
 from granmd.engine.neighbors import make_builder
 from granmd.engine.space import make_space
@@ -59,6 +60,11 @@ class Kernel:
 def pack_params(effects, slots, scene, extra: dict) -> np.ndarray:
     """``prm`` of ``effects`` laid out by ``slots`` for ``scene``: the engine's numbers
     ``extra`` and each effect's own (no kernel needed: the fields' pair pass uses it too)."""
+    from granmd.derived import is_resolved
+
+    if not is_resolved(scene):
+        raise GranmdError("internal: the kernel's numbers asked of a scene whose derived "
+                          "numbers are not resolved (granmd.derived.resolve)")
     values = dict(extra)
     for e in effects:
         values.update(e.parameter_values(scene))
