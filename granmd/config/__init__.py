@@ -14,11 +14,11 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from granmd.config.messages import (_quoted, _round_down, _validation_message,
-                                    default_scene_toml, keys_markdown)
+from granmd.config.messages import (_quoted, _round_down, _validation_message, all_keys,
+                                    default_scene_toml, key_info, keys_markdown)
 from granmd.config.sections import (MAX_GAMMA_DT, MAX_STEPS, SECTIONS, TWO_SIXTH, Contact,
                                     Dynamics, Grains, Guards, Initial, Kicks, Neighbors, Output, Run, Safeguards,
-                                    Scene, Silo, System, all_keys, key_info)
+                                    Scene, Silo, System)
 from granmd.errors import ConfigError
 
 #: What other modules use of the configuration.

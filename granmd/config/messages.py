@@ -5,11 +5,38 @@ from __future__ import annotations
 
 import datetime
 import math
-from typing import Any
+from typing import Any, Literal, get_args, get_origin
 
 from pydantic import ValidationError
 
-from granmd.config.sections import SECTIONS, all_keys, key_info
+from granmd.config.sections import SECTIONS
+
+
+def all_keys() -> list[str]:
+    return [f"{sec}.{k}" for sec, model in SECTIONS.items() for k in model.model_fields]
+
+
+def key_info(key: str) -> dict[str, Any]:
+    """Description, seed name, unit, default and allowed range of ``section.key``."""
+    sec, name = key.split(".", 1)
+    field = SECTIONS[sec].model_fields[name]
+    extra = field.json_schema_extra or {}
+    bounds = []
+    for meta in field.metadata:
+        for attr, sym in (("ge", "≥"), ("gt", ">"), ("le", "≤"), ("lt", "<")):
+            val = getattr(meta, attr, None)
+            if val is not None:
+                bounds.append(f"{sym} {val:g}" if isinstance(val, (int, float)) else f"{sym} {val}")
+    ann = field.annotation
+    kind = {bool: "true/false", int: "integer", float: "number", str: "text",
+            float | str: '"auto" or a number'}.get(ann, str(ann))
+    if get_origin(ann) is Literal:
+        kind = "one of " + ", ".join(f'"{choice}"' for choice in get_args(ann))
+    if any(getattr(meta, "min_length", None) for meta in field.metadata):
+        kind = "non-empty " + kind
+    allowed = kind + (" " + ", ".join(bounds) if bounds else "")
+    return {"key": key, "description": field.description, "seed": extra.get("seed"),
+            "unit": extra.get("unit", ""), "default": field.default, "allowed": allowed}
 
 #: Longest value quoted back in an error line.
 MAX_QUOTED = 60

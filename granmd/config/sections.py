@@ -4,7 +4,7 @@ name, unit and allowed range (the field metadata), and the whole :class:`Scene`.
 from __future__ import annotations
 
 import math
-from typing import Any, Literal, get_args, get_origin
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
@@ -376,30 +376,3 @@ class Scene(BaseModel):
 SECTIONS: dict[str, type[_Section]] = {
     name: field.annotation for name, field in Scene.model_fields.items()
 }
-
-
-def all_keys() -> list[str]:
-    return [f"{sec}.{k}" for sec, model in SECTIONS.items() for k in model.model_fields]
-
-
-def key_info(key: str) -> dict[str, Any]:
-    """Description, seed name, unit, default and allowed range of ``section.key``."""
-    sec, name = key.split(".", 1)
-    field = SECTIONS[sec].model_fields[name]
-    extra = field.json_schema_extra or {}
-    bounds = []
-    for meta in field.metadata:
-        for attr, sym in (("ge", "≥"), ("gt", ">"), ("le", "≤"), ("lt", "<")):
-            val = getattr(meta, attr, None)
-            if val is not None:
-                bounds.append(f"{sym} {val:g}" if isinstance(val, (int, float)) else f"{sym} {val}")
-    ann = field.annotation
-    kind = {bool: "true/false", int: "integer", float: "number", str: "text",
-            float | str: '"auto" or a number'}.get(ann, str(ann))
-    if get_origin(ann) is Literal:
-        kind = "one of " + ", ".join(f'"{choice}"' for choice in get_args(ann))
-    if any(getattr(meta, "min_length", None) for meta in field.metadata):
-        kind = "non-empty " + kind
-    allowed = kind + (" " + ", ".join(bounds) if bounds else "")
-    return {"key": key, "description": field.description, "seed": extra.get("seed"),
-            "unit": extra.get("unit", ""), "default": field.default, "allowed": allowed}
