@@ -261,6 +261,66 @@ def test_a_checkpoint_restores_rolling_histories_bit_for_bit():
     np.testing.assert_array_equal(a.grains.omega, b.grains.omega)
 
 
+HOOKE_SILO = """\
+[system]
+n_particles = 300
+lx = 30.0
+ly = 40.0
+initial_ke = 1.0
+[grains]
+dispersity = "bidisperse"
+[contact]
+model = "hooke"
+collision_time = 0.05
+limit_damping = true
+[friction]
+enabled = true
+rolling_mu = 0.1
+rolling_kr = 200.0
+rolling_gamma = 1.0
+[silo]
+enabled = true
+aperture = 4.0
+wall_friction = 0.5
+[dynamics]
+restitution = 0.8
+[neighbors]
+sort_from = 1
+[run]
+steps = 12000
+checkpoint_every = 1000
+[output]
+path = "out.h5"
+steps_per_display = 500
+observables_every = 10
+"""
+
+
+def test_kill9_and_resume_of_a_hooke_rolling_silo_is_bitwise_identical(tmp_path):
+    """The contacts' ξ and ψ rows (and the walls' histories) go through the checkpoint in the
+    file and back: a run killed at step ~6000 and resumed equals the uninterrupted one."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from test_resume import Live, _reference, assert_identical
+
+    reference = _reference(tmp_path / "ref", HOOKE_SILO)
+    d = tmp_path / "killed"
+    d.mkdir()
+    (d / "scene.toml").write_text(HOOKE_SILO)
+    live = Live(d)
+    if live.wait_for("step 6000/"):
+        time.sleep(0.01)
+    live.p.send_signal(signal.SIGKILL)
+    live.finish()
+    r = subprocess.run([sys.executable, "-m", "granmd", "run", "scene.toml", "--resume"],
+                       cwd=d, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr
+    assert_identical(d / "out.h5", reference)
+
+
 def test_kn_auto_gives_the_collision_time():
     """contact.kn = "auto": the base pair's collision lasts contact.collision_time (hooke, with
     its dashpot; hertz, elastic, at the impact speed)."""
