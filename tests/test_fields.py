@@ -266,7 +266,7 @@ def test_fields_do_not_depend_on_the_order_of_the_grains(runs):
         sums = np.zeros(2)
         cg.grains_pass(x, v, mass, area, order, grains, 0.0, 0.0, lx / nx, ly / ny, True, True,
                        w, 3 * w, cg.normalisation(w, 3 * w))
-        found = contact_pass(x, v, size, prm, scene.cutoff, lx, ly, order, sums)
+        found = contact_pass(x, v, size, mass, prm, scene.cutoff, lx, ly, order, sums)
         cg.line_pass(found, s, wt, contacts, 0.0, 0.0, lx / nx, ly / ny, True, True, w, 3 * w,
                      cg.normalisation(w, 3 * w))
         fields.append((grains, contacts, sums))
