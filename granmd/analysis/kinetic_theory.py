@@ -30,6 +30,19 @@ scheme (:func:`granmd.restitution.restitution_at`). A(T) then varies with T, and
 :meth:`HaffPrediction.temperature` integrates dT/dt = −A(T)T^{3/2}; with e and d fixed that is
 Haff's law exactly. Equal temperatures of the species are assumed (their ratio departs from 1 by
 a few per cent at e = 0.9).
+
+Hooke and hertz contacts (``contact.model``, granmd/effects/hooke.py, hertz.py) with
+``dynamics.restitution`` = e rebound with that e for every pair and speed, so e_ab = e. Their
+springs U = ½k_n δ² (hooke) and U = (2/5)k_n√R_ab δ^{5/2} (hertz, R_ab = a_a a_b/(a_a + a_b)) on
+the overlap δ = d_ab − r have the Barker–Henderson distance
+
+    d_ab(T) = d_ab − ∫₀^∞ exp(−U(δ)/T) dδ,
+
+the integral in closed form: √(πT/2k_n) (hooke), Γ(7/5)·(2k_n√R_ab/5T)^{-2/5} (hertz) — no
+approximation (:func:`spring_softness`). It is additive for hooke (the same shift for every pair)
+and nearly so for hertz; a species' own d_aa sets the area fraction and the contact values. With
+a fixed hooke dashpot γ_n (no restitution) e_ab = exp(−πζ/√(1 − ζ²)), ζ = γ_n/(2√(μ_ab k_n)), the
+damped oscillator's (:func:`hooke_restitution`).
 """
 
 from __future__ import annotations
@@ -38,6 +51,7 @@ import math
 
 import numpy as np
 from scipy.integrate import quad
+from scipy.special import gamma as gamma_function
 from scipy.special import roots_genlaguerre
 
 from granmd.effects.lj import shifted_force_energy
@@ -55,6 +69,23 @@ def barker_henderson_diameter(rc: float, temperature: float) -> float:
     return lo + quad(integrand, lo, rc, epsabs=1e-12, epsrel=1e-10, limit=200)[0]
 
 
+def spring_softness(model: str, kn: float, reff: float, temperature: float) -> float:
+    """∫₀^∞ exp(−U(δ)/T) dδ of a hooke (U = ½k_n δ²) or hertz (U = (2/5)k_n√R_eff δ^{5/2})
+    contact: how far below contact the pair's Barker–Henderson distance lies."""
+    if model == "hooke":
+        return math.sqrt(math.pi * temperature / (2.0 * kn))
+    if model == "hertz":
+        return gamma_function(1.4) * (0.4 * kn * math.sqrt(reff) / temperature) ** -0.4
+    raise ValueError(f"no spring softness for the contact model {model!r}")
+
+
+def hooke_restitution(gamma_n: float, mu: float, kn: float) -> float:
+    """e of a linear spring k_n and a fixed dashpot γ_n for a pair of reduced mass μ (0 when
+    overdamped)."""
+    zeta = gamma_n / (2.0 * math.sqrt(mu * kn))
+    return math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta * zeta)) if zeta < 1.0 else 0.0
+
+
 def contact_value(phi: float, da: float, db: float, m1: float, m2: float) -> float:
     """χ_ab of a hard-disk mixture at area fraction φ (Jenkins & Mancini 1987)."""
     dab = 0.5 * (da + db)
@@ -65,12 +96,15 @@ class HaffPrediction:
     """Kinetic theory of a cooling gas of inelastic hard disks (see the module text).
 
     ``restitution(s_ab, mu_ab, energy)`` gives e of a head-on pair of size s_ab = σ_ab/σ and
-    reduced mass μ_ab at centre-of-mass ``energy``. :meth:`compute` takes the grains; then
-    :meth:`cooling_rate` A(T), :attr:`tau` = 2/(A(T0)√T0) (Haff's τ at the start) and
-    :meth:`temperature` T(t) of dT/dt = −A(T)·T^{3/2}. ``species``: (diameter, mass, count)."""
+    reduced mass μ_ab at centre-of-mass ``energy``. ``contact``: None for WCA contacts
+    (Barker–Henderson diameters of the WCA potential), or (model, k_n) of hooke or hertz ones
+    (:func:`spring_softness`). :meth:`compute` takes the grains; then :meth:`cooling_rate` A(T),
+    :attr:`tau` = 2/(A(T0)√T0) (Haff's τ at the start) and :meth:`temperature` T(t) of
+    dT/dt = −A(T)·T^{3/2}. ``species``: (diameter, mass, count)."""
 
-    def __init__(self, restitution, nodes: int = 12):
+    def __init__(self, restitution, nodes: int = 12, contact: tuple[str, float] | None = None):
         self.restitution = restitution
+        self.contact = contact
         self.nodes, self.weights = roots_genlaguerre(nodes, 1.0)
         self.tau = self.t0 = math.nan
         self.species: list[tuple[float, float, int]] = []
@@ -92,16 +126,27 @@ class HaffPrediction:
         self.tau = 2.0 / (self.cooling_rate(t0) * math.sqrt(t0))
         return self
 
+    def pair_diameters(self, temperature: float) -> np.ndarray:
+        """The hard-disk distance d_ab(T) of every pair of species (a matrix)."""
+        sizes = np.array([s for s, _, _ in self.species])
+        mean = 0.5 * (sizes[:, None] + sizes[None, :])
+        if self.contact is None:
+            return mean * (barker_henderson_diameter(self.rc, temperature) / self.rc)
+        model, kn = self.contact
+        reff = sizes[:, None] * sizes[None, :] / (2.0 * (sizes[:, None] + sizes[None, :]))
+        shift = np.vectorize(lambda r: spring_softness(model, kn, r, temperature))(reff)
+        return mean - shift
+
     def area_fraction(self, temperature: float) -> float:
         """Area fraction of the effective hard disks at ``temperature``."""
-        bh = barker_henderson_diameter(self.rc, temperature) / self.rc
-        return sum(c * math.pi * (s * bh) ** 2 / 4.0 for s, _, c in self.species) / self.area
+        hard = np.diag(self.pair_diameters(temperature))
+        return sum(c * math.pi * h**2 / 4.0 for (_, _, c), h in zip(self.species, hard)) / self.area
 
     def cooling_rate(self, temperature: float) -> float:
         """A(T) of dT/dt = −A·T^{3/2}."""
-        bh = barker_henderson_diameter(self.rc, temperature) / self.rc
+        dab = self.pair_diameters(temperature)
+        hard = np.diag(dab)
         x = np.array([c for _, _, c in self.species]) / self.n_total
-        hard = np.array([s * bh for s, _, _ in self.species])
         dens = x * self.n_total / self.area
         phi = float(np.sum(dens * math.pi * hard**2 / 4.0))
         m1, m2 = float(np.sum(x * hard)), float(np.sum(x * hard**2))
@@ -115,7 +160,7 @@ class HaffPrediction:
                            for e, w in zip(self.nodes, self.weights))
                 chi = contact_value(phi, hard[a], hard[b], m1, m2)
                 c = 0.5 if a == b else 1.0
-                total += (c * dens[a] * dens[b] * chi * 0.5 * (hard[a] + hard[b]) * loss
+                total += (c * dens[a] * dens[b] * chi * dab[a, b] * loss
                           * math.sqrt(2.0 * math.pi / mu))
         return total / (self.n_total / self.area)
 

@@ -143,28 +143,63 @@ def _velocity(run: RunFile, analysis: FileAnalysis, t_from, t_to, notes: list[st
     return out
 
 
-def haff_theory(run, cooling, temperature, notes: list[str]) -> dict:
-    """The kinetic theory of inelastic hard disks for the run (granmd.analysis.kinetic_theory):
-    Haff's τ at its start, and the theory's T(t) fitted by the same Haff fit over the same window
-    as the run's T (``haff_tau_theory``), with the fitted τ over it."""
-    from granmd.analysis.kinetic_theory import HaffPrediction
+def _theory_law(run, notes: list[str]):
+    """(e of a pair (s_ab, μ_ab, E), contact for HaffPrediction, what the theory assumes) of the
+    run's contact law, or None when the theory has nothing to compare (no dissipation, or a hertz
+    contact with a fixed dashpot, whose e moves with the speed)."""
+    from granmd.analysis.kinetic_theory import hooke_restitution
     from granmd.restitution import restitution_at
+
+    law = run.group_attrs(layout.CONTACT)
+    model = str(law.get("model", "wca")) if law else "wca"
+    if model == "wca":
+        rec = run.group_attrs(layout.RESTITUTION)
+        gamma = float(rec["gamma"]) if rec else float(run.parameter("dynamics.damping", 0.0))
+        if gamma <= 0.0:
+            return None
+        dt = min(float(run.parameter("dynamics.dt", 1e-3)), 1e-4)
+        rc = run.diameter
+
+        def e_wca(sab, mu, energy):
+            return restitution_at(rc, gamma, energy, dt, sab, mu)
+
+        return e_wca, None, ("Barker–Henderson diameters of the WCA potential and e averaged "
+                             "over the collisions at each T")
+    kn, e = float(law["kn"]), float(law.get("restitution", 0.0))
+    if e > 0.0:
+        if int(law.get("limit_damping", 0)):
+            notes.append(f"theory: contact.limit_damping raises e above {e:g} (by ~2e-3 at 0.9, "
+                         f"the dashpot cut at the end of each contact); the theory uses {e:g}")
+        return ((lambda sab, mu, energy: e), (model, kn),
+                f"{model} contacts: e = {e:g} for every pair, Barker–Henderson distances of the "
+                f"{model} spring")
+    gamma = float(law.get("base_gamma_n", 0.0))
+    if model != "hooke" or gamma <= 0.0:
+        if gamma > 0.0:
+            notes.append("theory: a hertz contact with a fixed dashpot (no dynamics.restitution) "
+                         "has an e that moves with the speed: no kinetic-theory comparison")
+        return None
+    return ((lambda sab, mu, energy: hooke_restitution(gamma, mu, kn)), (model, kn),
+            "hooke contacts with the fixed dashpot γ_n: each pair's e of the damped oscillator, "
+            "Barker–Henderson distances of the hooke spring")
+
+
+def haff_theory(run, cooling, temperature, notes: list[str]) -> dict:
+    """The kinetic theory of inelastic hard disks for the run (granmd.analysis.kinetic_theory),
+    for the run's contact law (``/granmd/contact``: WCA when absent): Haff's τ at its start, and
+    the theory's T(t) fitted by the same Haff fit over the same window as the run's T
+    (``haff_tau_theory``), with the fitted τ over it."""
+    from granmd.analysis.kinetic_theory import HaffPrediction
 
     if run.parameter("silo.enabled", False):
         return {}
-    rec = run.group_attrs(layout.RESTITUTION)
-    gamma = float(rec["gamma"]) if rec else float(run.parameter("dynamics.damping", 0.0))
-    if gamma <= 0.0:
+    law = _theory_law(run, notes)
+    if law is None:
         return {}
-    dt = min(float(run.parameter("dynamics.dt", 1e-3)), 1e-4)
-    rc = run.diameter
-
-    def e_of(sab, mu, energy):
-        return restitution_at(rc, gamma, energy, dt, sab, mu)
-
+    e_of, contact, assumed = law
     t0 = float(temperature.value[0])
-    pred = HaffPrediction(e_of).compute(run.diameters(), run.masses(), run.box[0] * run.box[1],
-                                        t0, rc)
+    pred = HaffPrediction(e_of, contact=contact).compute(
+        run.diameters(), run.masses(), run.box[0] * run.box[1], t0, run.diameter)
     times = temperature.time - temperature.time[0]
     theory = Cooling(cooling.t_from, cooling.t_to).compute(temperature.time,
                                                           pred.temperature(times))
@@ -173,9 +208,8 @@ def haff_theory(run, cooling, temperature, notes: list[str]) -> dict:
     return {"haff_tau_start_theory": pred.tau, "haff_tau_theory": theory.haff_tau,
             "haff_tau_over_theory": cooling.haff_tau / theory.haff_tau,
             "theory_area_fraction": pred.area_fraction(t0),
-            "theory": "inelastic hard disks, Enskog (Haff 1983; Jenkins & Mancini 1987 contact "
-                      "values; Barker–Henderson diameters and e averaged over the collisions at "
-                      "each T): granmd/analysis/kinetic_theory.py"}
+            "theory": f"inelastic hard disks, Enskog (Haff 1983; Jenkins & Mancini 1987 contact "
+                      f"values; {assumed}): granmd/analysis/kinetic_theory.py"}
 
 
 def clogging_section(run: RunFile, analysis: FileAnalysis, t_from, t_to, clog_time,
