@@ -28,9 +28,11 @@ from granmd.io.reader import RunFile
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def run(config: str, out: Path, seed: int) -> None:
+def run(config: str, out: Path, seed: int, sets: list[str] = ()) -> None:
+    """``granmd run configs/CONFIG`` into ``out`` with ``run.seed`` and the ``--set`` keys."""
+    more = [a for key in sets for a in ("--set", key)]
     done = subprocess.run([sys.executable, "-m", "granmd", "run", str(ROOT / "configs" / config),
-                           "-q", "--set", f"output.path={out}", "--set", f"run.seed={seed}"],
+                           "-q", "--set", f"output.path={out}", "--set", f"run.seed={seed}", *more],
                           capture_output=True, text=True)
     if done.returncode != 0:
         raise SystemExit(f"{config}: granmd run failed: {done.stderr.strip()}")
