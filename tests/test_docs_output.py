@@ -47,7 +47,11 @@ def test_recorder_writes_nothing_on_an_exception_or_without_a_path(tmp_path):
                                          ("beverloo_friction.md", "beverloo_table.py"),
                                          ("friction_silo.md", "beverloo_table.py"),
                                          ("clog_gaps.md", "clogging.py"),
-                                         ("clogging_sweep.md", "clogging.py")])
+                                         ("clogging_sweep.md", "clogging.py"),
+                                         ("contact_table.md", "contact_table.py"),
+                                         ("contact_scenes.md", "contact_scenes.py"),
+                                         ("hooke_silo.md", "beverloo_table.py"),
+                                         ("beverloo_hooke.md", "beverloo_table.py")])
 def test_measured_tables_name_their_command_and_commit(name, script):
     with open(os.path.join(ROOT, "docs", "generated", name), encoding="utf-8") as fh:
         first = fh.readline()
