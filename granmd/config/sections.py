@@ -70,8 +70,9 @@ class Contact(_Section):
                "dashpot, LAMMPS pair granular hooke) or hertz (k_n·a·δ, a = √(δR_eff), with "
                "Tsuji damping); see the Contact models page")
     kn: float | str = _key(
-        "auto", "normal stiffness k_n of hooke (force per overlap) or hertz (force per overlap "
-                "and contact radius); auto: from contact.collision_time", unit="ε/σ²")
+        "auto", "normal stiffness k_n of hooke (force per overlap, ε/σ²) or hertz (force per "
+                "overlap and contact radius, ε/σ³); auto: from contact.collision_time",
+        unit="ε/σ² (hooke), ε/σ³ (hertz)")
     collision_time: float = _key(
         0.05, "auto k_n: the duration of a head-on collision of two base grains (hooke: with "
               "its damping, at any speed; hertz: the elastic one at the impact speed "
@@ -103,10 +104,11 @@ class Friction(_Section):
     mu: float = _key(0.5, "Coulomb friction coefficient between grains: |F_t| ≤ μ|F_n|", ge=0.0,
                      le=1e3)
     kt: float | str = _key(
-        "auto", "tangential spring stiffness k_t; auto: κ/(1 + κ) of the WCA contact's normal "
-                "stiffness U″ at the closest approach of the head-on impact at "
+        "auto", "tangential spring stiffness k_t (mindlin: per contact radius, the spring k_t·a); "
+                "auto: κ/(1 + κ) of the normal stiffness — hooke's and hertz's k_n, or the WCA "
+                "contact's U″ at the closest approach of the head-on impact at "
                 "dynamics.restitution_speed (κ = inertia_factor; 1/3 for disks: the tangential "
-                "and normal contact periods match)", unit="ε/σ²")
+                "and normal contact periods match)", unit="ε/σ² (mindlin: ε/σ³)")
     gamma_t: float | str = _key(
         "auto", "tangential damping γ_t of the contact point's slip velocity; auto: half the "
                 "normal damping γ", unit="(mε)^(1/2)/σ")
