@@ -299,26 +299,9 @@ observables_every = 10
 def test_kill9_and_resume_of_a_hooke_rolling_silo_is_bitwise_identical(tmp_path):
     """The contacts' ξ and ψ rows (and the walls' histories) go through the checkpoint in the
     file and back: a run killed at step ~6000 and resumed equals the uninterrupted one."""
-    import signal
-    import subprocess
-    import sys
-    import time
+    from test_resume import assert_identical, killed_and_resumed
 
-    from test_resume import Live, _reference, assert_identical
-
-    reference = _reference(tmp_path / "ref", HOOKE_SILO)
-    d = tmp_path / "killed"
-    d.mkdir()
-    (d / "scene.toml").write_text(HOOKE_SILO)
-    live = Live(d)
-    if live.wait_for("step 6000/"):
-        time.sleep(0.01)
-    live.p.send_signal(signal.SIGKILL)
-    live.finish()
-    r = subprocess.run([sys.executable, "-m", "granmd", "run", "scene.toml", "--resume"],
-                       cwd=d, capture_output=True, text=True, timeout=900)
-    assert r.returncode == 0, r.stderr
-    assert_identical(d / "out.h5", reference)
+    assert_identical(*killed_and_resumed(tmp_path, HOOKE_SILO, 6000))
 
 
 def test_kn_auto_gives_the_collision_time():

@@ -6,10 +6,8 @@ bad input. Frictionless scenes keep their kernel: tests/test_golden.py."""
 from __future__ import annotations
 
 import math
-import signal
 import subprocess
 import sys
-import time
 
 import h5py
 import numpy as np
@@ -22,7 +20,7 @@ from granmd.errors import ConfigError, InputFileError
 from granmd.io import layout
 from granmd.scene import InitialState
 from granmd.simulation import Simulation
-from test_resume import Live, _reference, assert_identical
+from test_resume import assert_identical, killed_and_resumed
 
 RC = 2 ** (1 / 6)
 QUIET = ["output.steps_per_display=1000000", "output.observables_every=1000000"]
@@ -263,22 +261,11 @@ observables_every = 10
 
 
 def test_kill9_and_resume_of_a_frictional_silo_is_bitwise_identical(tmp_path):
-    reference = _reference(tmp_path / "ref", SILO)
+    resumed, reference = killed_and_resumed(tmp_path, SILO, 8000)
     with h5py.File(reference, "r") as f:
         assert f[layout.ANGULAR_VELOCITY + "/value"].shape == (41, 300)
         assert int(f[layout.COUNTERS].attrs["exited"]) > 10  # re-feeds happened
-    d = tmp_path / "killed"
-    d.mkdir()
-    (d / "scene.toml").write_text(SILO)
-    live = Live(d)
-    if live.wait_for("step 8000/"):
-        time.sleep(0.01)
-    live.p.send_signal(signal.SIGKILL)
-    live.finish()
-    r = subprocess.run([sys.executable, "-m", "granmd", "run", "scene.toml", "--resume"],
-                       cwd=d, capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stderr
-    assert_identical(d / "out.h5", reference)
+    assert_identical(resumed, reference)
 
 
 # --- bad input --------------------------------------------------------------------------------

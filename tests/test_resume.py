@@ -132,6 +132,24 @@ def cli(cwd, *args, scene="scene.toml"):
     return subprocess.CompletedProcess(args, r.exit_code, r.stdout, r.stderr)
 
 
+def killed_and_resumed(tmp_path, text: str, step: int):
+    """``text`` run in the background, killed (SIGKILL) once it reports ``step``, then
+    ``--resume``d to its end: (the resumed file, the file of an uninterrupted run)."""
+    reference = _reference(tmp_path / "ref", text)
+    d = tmp_path / "killed"
+    d.mkdir()
+    (d / "scene.toml").write_text(text)
+    live = Live(d)
+    if live.wait_for(f"step {step}/"):
+        time.sleep(0.01)
+    live.p.send_signal(signal.SIGKILL)
+    live.finish()
+    r = subprocess.run([sys.executable, "-m", "granmd", "run", "scene.toml", "--resume"],
+                       cwd=d, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr
+    return d / "out.h5", reference
+
+
 class Live:
     """A ``granmd run`` in the background whose stdout lines can be waited for.
 
