@@ -229,7 +229,7 @@ def relax(scene, x: np.ndarray, kernel=None, size=None) -> tuple[np.ndarray, Rel
     grains = new_grains(x, np.zeros((n, 2)), size.copy(), np.ones(n), rotating)
     r_list = numbers["r_list"]
     lists = new_lists(n, initial_capacity(n, n / (s.lx * s.ly), r_list), kernel.terms_width,
-                      kernel.history_width)
+                      kernel.history_width if kernel.structure.rotating else 0)
     scratch = new_scratch(n, rotating)
     icnt = np.zeros(len(kernel.slots.counter), np.int64)
     dt = scene.dynamics.dt

@@ -91,7 +91,8 @@ class Simulation(CheckpointState):
         r_list = numbers["r_list"]
         # pairs, links and terms are derived from the rows at every build (not saved)
         self.lists = new_lists(n, initial_capacity(n, n / (s.lx * s.ly), r_list),
-                               self.kernel.terms_width, self.kernel.history_width)
+                               self.kernel.terms_width,
+                               self.kernel.history_width if self.rotating else 0)
         self.scratch = new_scratch(n, rot)
         sl = self.kernel.slots
         width, vmin, nbins = histogram_bins(scene)

@@ -108,12 +108,14 @@ def new_grains(x, v, size, mass, rotating: bool) -> Grains:
                   wxi=np.zeros((r, 4)))
 
 
-def new_lists(n: int, capacity: int, terms_width: int, history_width: int = 1) -> Lists:
-    """An empty neighbour list of ``capacity`` entries per row (pairs, terms and the contacts'
-    histories, ``history_width`` floats each, grow at the first build)."""
+def new_lists(n: int, capacity: int, terms_width: int, history_width: int = 0) -> Lists:
+    """An empty neighbour list of ``capacity`` entries per row (pairs, terms and, for rotating
+    grains, the contacts' histories, ``history_width`` floats each, grow at the first build;
+    0: grains that do not rotate, whose kernel never reads ``xi``, an empty 1-D stand-in)."""
+    xi = np.zeros((0, history_width)) if history_width else np.zeros(0)
     return Lists(nbr=np.zeros((n, capacity), np.int32), nnb=np.zeros(n, np.int32),
                  pairs=np.zeros((0, 3), np.int32), links=np.zeros((2, n + 1), np.int64),
-                 terms=np.zeros((0, terms_width)), xi=np.zeros((0, history_width)),
+                 terms=np.zeros((0, terms_width)), xi=xi,
                  cpair=np.zeros(0, np.int64),
                  cterm=np.zeros((0, 0)))
 
