@@ -15,6 +15,7 @@ seconds (a warm load is well under that).
 
 from __future__ import annotations
 
+import shutil
 import sys
 import threading
 import time
@@ -52,10 +53,21 @@ def any_compiles(calls) -> bool | None:
     return None if any(a is None for a in answers) else False
 
 
+def fit(text: str, columns: int | None = None) -> str:
+    """``text`` cut to one row of a terminal ``columns`` wide (the terminal's width when None),
+    ending in "…" when cut: a line redrawn with ``\\r`` wider than its terminal wraps, and each
+    redraw then leaves a row behind."""
+    width = (columns or shutil.get_terminal_size().columns) - 1  # the cursor's column stays free
+    if len(text) <= width:
+        return text
+    return text[:max(width - 1, 0)] + "…"
+
+
 class Notice:
-    """Where the compile line goes. ``say``: a callable taking the plain line (None: nowhere);
-    ``tty``: show a spinner with the elapsed seconds on ``stream`` instead of the plain line,
-    which then goes to ``log`` only (``granmd run``'s ``--log``)."""
+    """Where the compile line goes. ``say``: a callable taking the plain line (None: nowhere),
+    said once a phase that compiles; ``tty``: show a spinner with the elapsed seconds on
+    ``stream`` instead, redrawn in place and cut to the terminal's width (:func:`fit`), the plain
+    line then going to ``log`` only (``granmd run``'s ``--log``)."""
 
     def __init__(self, say=None, tty: bool = False, log=None, stream=None):
         self.say, self.tty, self.log = say, tty, log
@@ -83,7 +95,7 @@ class Notice:
             thread.join()
             if self.tty and self._shown:
                 self._write(f"\r\033[K{line.replace('compiling', 'compiled', 1)}: "
-                            f"{time.monotonic() - t0:.1f} s\n")
+                            f"{time.monotonic() - t0:.1f} s\n")  # once, whole: it may wrap
 
     _shown = False
 
@@ -99,7 +111,7 @@ class Notice:
             return
         k = 0
         while not done.is_set():
-            self._write(f"\r{_FRAMES[k % 4]} {line} ({time.monotonic() - t0:.0f} s)")
+            self._write(f"\r\033[K{fit(f'{_FRAMES[k % 4]} {time.monotonic() - t0:.0f} s {line}')}")
             k += 1
             done.wait(SPIN_EVERY)
 
