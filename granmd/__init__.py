@@ -3,17 +3,21 @@
 The public Python API, for notebooks and scripts (the command line is a thin layer over it)::
 
     import granmd
+    import numpy as np
 
     scene = granmd.load_scene("configs/silo.toml", {"silo.aperture": 4.0, "run.steps": 5000})
-    result = granmd.run_to_file(scene, "silo4.h5")   # the same runner as `granmd run`
+    result = granmd.run_to_file(scene, "silo4.h5", force=True)  # `granmd run --force`: re-run
+    print(result.status, result.summary["final_temperature"])   # a cell and it overwrites
 
     sim = granmd.Simulation(scene)                    # or step it in memory
     sim.start()
-    sim.advance(1000)                                 # to step 1000, buffers kept
+    sim.run_until(1000)                               # to step 1000, the buffers drained
     x, v = sim.positions(), sim.velocities()          # grains in their original order
-    rows = sim.take_observables()                     # columns: sim.observable_columns
-    saved = sim.state()                               # a checkpoint, restored with
-    sim.restore(saved)                                # sim.restore(...) bit for bit
+    saved = {k: np.array(a) for k, a in sim.state().items()}  # a checkpoint (state(): views)
+    sim.advance(2000)                                 # to step 2000 or a full buffer, whose
+    rows = sim.take_observables()                     # rows: columns sim.observable_columns
+    sim.drain()                                       # the frames and events too
+    sim.restore(saved)                                # back to step 1000, bit for bit
 
 The flow of a run, one package a stage: ``config`` (TOML scene → validated model) → ``scene``
 (numbers the kernel needs, initial state) → ``engine`` (the enabled ``effects`` assembled into one
@@ -64,7 +68,9 @@ def run_to_file(scene, output=None, *, force: bool = False, resume: bool = False
                 quiet: bool = True):
     """Run ``scene`` to its H5MD file (``output`` overrides ``output.path``) with the runner of
     ``granmd run``: lock, checkpoints, resume, summary (``granmd.run`` is the run-loop
-    package, hence the longer name). Returns the
+    package, hence the longer name). An existing file is refused (a
+    :class:`granmd.errors.GranmdError`) unless ``force`` (``--force``: overwrite it) or
+    ``resume`` (``--resume``: continue it). Returns the
     :class:`granmd.run.runner.RunResult` (status, summary, exit code, message)."""
     from granmd import config
     from granmd.run.runner import Run
