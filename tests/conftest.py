@@ -1,6 +1,7 @@
 """Shared helpers for the tests: build scenes from overrides and run them to a file; small real
 runs (one periodic, one silo) run once a session and copied, with or without grain sizes; the CI
-guard (`ci_guard`: under GRANMD_CI=1 a skip is a failure)."""
+guard (`ci_guard`: under GRANMD_CI=1 a skip is a failure); the default selection (`selection`: the
+tests marked slow are deselected unless GRANMD_SLOW=1 or GRANMD_CI=1)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ import shutil
 import pytest
 
 from ci_guard import pytest_make_collect_report, pytest_runtest_makereport  # noqa: F401
+from selection import (pytest_addoption, pytest_collection_modifyitems,  # noqa: F401
+                       pytest_terminal_summary)
 from granmd import config
 from rows import COLUMNS, wide  # noqa: F401  (re-exported for the tests)
 

@@ -1,5 +1,7 @@
 """The CI guard of ``tests/ci_guard.py``: under GRANMD_CI=1 a skip fails with its reason, without
-it a skip stays a skip. Run in a pytest of its own on a small file of skips."""
+it a skip stays a skip; and the default selection of ``tests/selection.py``: a test marked slow is
+deselected (not skipped) unless GRANMD_SLOW=1 or GRANMD_CI=1. Run in a pytest of its own on a
+small file of skips or marks."""
 
 from __future__ import annotations
 
@@ -61,3 +63,42 @@ def test_without_it_a_skip_stays_a_skip(tmp_path):
         last = r.stdout.strip().splitlines()[-1]
         assert "3 skipped" in last and "1 passed" in last and "1 xfailed" in last, last
         assert "GRANMD_CI" not in r.stdout
+
+
+MARKED = '''
+import pytest
+
+@pytest.mark.slow
+def test_long():
+    pass
+
+def test_short():
+    pass
+'''
+
+
+def _select(tmp_path, env_add: dict, *args) -> str:
+    (tmp_path / "test_marked.py").write_text(MARKED)
+    env = {k: v for k, v in os.environ.items() if k not in ("GRANMD_CI", "GRANMD_SLOW")}
+    env.update(env_add)
+    env["PYTHONPATH"] = os.pathsep.join([str(TESTS), env.get("PYTHONPATH", "")])
+    r = subprocess.run([sys.executable, "-m", "pytest", "-p", "selection", "-p", "ci_guard",
+                        "-p", "no:cacheprovider", "-W", "ignore::pytest.PytestUnknownMarkWarning",
+                        "-c", os.devnull, *args, str(tmp_path)], cwd=tmp_path, env=env,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout
+    return r.stdout
+
+
+def test_slow_tests_are_deselected_by_default_and_selected_by_ci(tmp_path):
+    out = _select(tmp_path, {})
+    last = out.strip().splitlines()[-1]
+    assert "1 passed" in last and "1 deselected" in last and "skipped" not in last, last
+    assert "1 slow test(s) deselected: GRANMD_SLOW=1" in out
+    for env in ({"GRANMD_SLOW": "1"}, {"GRANMD_CI": "1"}):
+        last = _select(tmp_path, env).strip().splitlines()[-1]
+        assert "2 passed" in last and "deselected" not in last, (env, last)
+    for args in (("--runslow",), ("-m", "slow")):
+        last = _select(tmp_path, {}, *args).strip().splitlines()[-1]
+        assert "passed" in last and "skipped" not in last, (args, last)
+    assert "2 passed" in _select(tmp_path, {}, "--runslow").strip().splitlines()[-1]
