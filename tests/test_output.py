@@ -112,3 +112,38 @@ def test_advancing_without_draining_stops_at_a_full_buffer():
     step, _, x, _ = sim.take_frames()
     assert len(step) == cap and step[-1] == cap
     assert sim.advance(sim.step + 5) == Status.END and sim.step == cap + 5
+
+
+def test_a_live_file_is_flushed_by_wall_time_too(tmp_path):
+    """output.flush_every is 1000 frames, the run writes a frame every 5000 steps: without the
+    wall-time flush a reader sees step 0 only for the first 1000 frames. With FLUSH_SECONDS set to
+    0.5 s in the running process, frames appear in the file long before that."""
+    import time
+    from pathlib import Path
+
+    from granmd.io.reader import RunFile
+
+    repo = Path(__file__).resolve().parents[1]
+    path = tmp_path / "live.h5"
+    start = ("import sys, granmd.run.output as o; o.FLUSH_SECONDS = 0.5; "
+             "from granmd.cli import main; sys.exit(main())")
+    run = subprocess.Popen([sys.executable, "-c", start, "run", str(repo / "configs/kicks.toml"),
+                            "-o", str(path), "-q", "--set", "run.steps=100000000",
+                            "--set", "output.steps_per_display=5000",
+                            "--set", "output.observables_every=100"], cwd=tmp_path,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        frames, seen = 0, []
+        while frames < 3 and run.poll() is None:
+            try:
+                with RunFile(path) as live:
+                    frames = live.n_frames
+                    seen.append(frames)
+            except InputFileError:  # not yet published, or met mid-flush
+                pass
+            time.sleep(0.05)
+        assert run.poll() is None, run.stderr.read().decode()
+        assert 3 <= frames < 1000, seen
+    finally:
+        run.kill()
+        run.wait(timeout=60)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import os
+import time
 
 import numpy as np
 
@@ -25,6 +26,10 @@ from granmd.io import layout
 from granmd.io.writer import H5MDWriter, write_failure
 from granmd.run.appender import Appender
 from granmd.run.result import fault_message, last_recorded, summary_of
+
+#: Wall seconds after which a drain flushes the file even before ``output.flush_every`` frames,
+#: so a file read while its run goes on (``granmd analyze``, ``render``) is at most this old.
+FLUSH_SECONDS = 10.0
 
 
 def check_output_path(path: str, force: bool, resume: bool = False) -> None:
@@ -72,6 +77,7 @@ class RunOutput:
         self.checkpoints: checkpoint.CheckpointWriter | None = None
         self.appender: Appender | None = None
         self.frames_posted = 0  # frames handed to the writer since its last flush
+        self.flushed_at = time.monotonic()
         self.published = False  # PATH (not PATH.new) is the file: it holds a checkpoint
 
     @property
@@ -122,7 +128,8 @@ class RunOutput:
     @_writes
     def drain(self, sim, final: bool = False) -> None:
         """Hand what the kernel's buffers hold to the appender; flush every ``flush_every``
-        frames and at the end, after the appends before it are written."""
+        frames, every FLUSH_SECONDS of wall time and at the end, after the appends before it
+        are written."""
         w = self.writer
         rows = sim.take_observables()
         frames = sim.take_frames()
@@ -143,10 +150,12 @@ class RunOutput:
         else:
             self.appender.post(functools.partial(append, w))
         self.frames_posted += len(frames[0])
-        if final or self.frames_posted >= self.scene.output.flush_every:
+        due = (self.frames_posted >= self.scene.output.flush_every
+               or time.monotonic() - self.flushed_at >= FLUSH_SECONDS)
+        if final or due:
             self.write_state(sim, "running")  # after every posted append (it syncs)
             w.flush()
-            self.frames_posted = 0
+            self.frames_posted, self.flushed_at = 0, time.monotonic()
 
     @_writes
     def write_state(self, sim, status: str, summary: dict | None = None) -> None:
