@@ -84,3 +84,34 @@ def test_insertion_places_the_same_grains_on_a_coarser_grid():
     d -= [lx, ly] * np.rint(d / [lx, ly])
     r = np.sqrt((d**2).sum(-1)) + np.eye(n) * 1e9
     assert r.min() >= rc
+
+
+def _rows(nbr, nnb):
+    return [nbr[i, :nnb[i]].tolist() for i in range(len(nnb))]
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+@pytest.mark.parametrize("sized", [False, True])
+def test_a_grid_stored_whole_or_by_sorted_cells_gives_the_same_rows(periodic, sized):
+    """The builder stores a grid of few cells a grain whole, a dilute one as its grains' sorted
+    cell numbers (engine/neighbors.py, Cost): forced either way, the rows are the same, entry for
+    entry and in order, for a dense box and for a cluster in a capped 3000σ box."""
+    from granmd.engine.neighbors import make_builder
+    from granmd.engine.space import make_space
+
+    displacement, _ = make_space(periodic)
+    whole, _ = make_builder(displacement, periodic, False, sized, dense=(10**9, 10**9))
+    sorted_cells, _ = make_builder(displacement, periodic, False, sized, dense=(0, 0))
+    gen = np.random.default_rng(5)
+    rc, r_list = 2 ** (1 / 6), 1.3 * 2 ** (1 / 6)
+    for n, lx, spread in ((400, 30.0, 30.0), (300, 3000.0, 24.0)):
+        x = np.mod(gen.uniform(0, spread, (n, 2)) - (spread / 2 if periodic else 0.0), lx)
+        size = gen.choice([1.0, 1.4], n) if sized else np.ones(n)
+        reach = r_list * (1.4 if sized else 1.0)
+        got = []
+        for build in (whole, sorted_cells):
+            nnb = np.zeros(n, np.int32)
+            nbr = build(x, size, lx, lx, reach, rc, r_list - rc, np.empty((n, 4), np.int32), nnb)
+            got.append(_rows(nbr, nnb))
+        assert sum(map(len, got[0])) > n  # real neighbours
+        assert got[0] == got[1]

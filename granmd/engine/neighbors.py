@@ -34,6 +34,13 @@ Grid size. The grid follows the box (cells of side r_list) up to ``grid_shape``'
 MAX_CELLS_PER_GRAIN cells per grain (at least MIN_GRID_CELLS): a box far larger than its grains
 (64 grains in 10⁶ × 10⁶σ) would otherwise need ~10¹¹ cells. Above the cap the cells are larger
 than r_list, which a cell list allows; the stencil still holds every pair within r_list.
+
+Cost. Where the grid has at most DENSE_CELLS_PER_GRAIN cells a grain, each cell's first
+position is one array over the cells (``cell_start``); a grid with more cells than that — a
+dilute scene in a big box — is not stored at all: its grains sorted by cell (the same stable
+order the counting sort makes) and a cell's first position found by bisection in their sorted
+cell numbers. Both give the same ranges, so the rows do not depend on which is used, and a build
+costs O(N) (O(N log N) sparse) whatever the box's area.
 """
 
 import math
@@ -50,6 +57,11 @@ MAX_CELLS_PER_GRAIN = 8
 #: Cells any grid may have whatever N (8 MB of start indices): small scenes keep cells of side
 #: r_list up to boxes of ~1500 r_list a side.
 MIN_GRID_CELLS = 1 << 20
+#: Cells per grain (beyond DENSE_MIN_CELLS) up to which a cell's first position is looked up in
+#: an array over the cells; above, by bisection in the grains' sorted cell numbers, so that a
+#: build does not clear and sum an array over ~10⁶ mostly empty cells for a few grains.
+DENSE_CELLS_PER_GRAIN = 16
+DENSE_MIN_CELLS = 4096
 
 
 @jit
@@ -68,16 +80,20 @@ def grid_shape(lx, ly, side, n):
 
 
 def make_builder(displacement, periodic: bool, parallel: bool = False, sized: bool = False,
-                 rotating: bool = False):
+                 rotating: bool = False, dense=(DENSE_CELLS_PER_GRAIN, DENSE_MIN_CELLS)):
     """Return ``build(x, size, lx, ly, r_list, rc, skin, nbr, nnb) -> nbr`` and
     ``sort_and_build(x, v, ids, size, mass, omega, theta, wxi, lx, ly, r_list, rc, skin, nbr,
     nnb) -> nbr`` for one boundary kind. One size (``sized`` False): every pair within r_list
     (``size``, ``mass``, ``rc`` and ``skin`` unread). Several: pair i, j within
     ½(size_i + size_j)·rc + skin, cells of side r_list, and sorting moves ``size`` and ``mass``
     with the grains; rotating grains: sorting moves ``omega``, ``theta`` and, in a closed box,
-    the wall histories ``wxi`` too (a periodic box has no walls). (Over 150 lines:
+    the wall histories ``wxi`` too (a periodic box has no walls). ``dense``: (cells per grain,
+    cells) up to the larger of which a grid is stored whole (tests force either way; the rows
+    are the same). (Over 150 lines:
     its jitted pieces close over the same boundary functions and grid; as one factory they are
     compiled, and read, as one builder.)"""
+
+    DENSE_PER_GRAIN, DENSE_MIN = int(dense[0]), int(dense[1])
 
     @jit(inline="always")
     def row_cell(k, o, nc):
@@ -109,6 +125,14 @@ def make_builder(displacement, periodic: bool, parallel: bool = False, sized: bo
         return max(cx - 1, 0), min(cx + 1, nc - 1), 1, 0
 
     @jit(inline="always")
+    def first(cell_start, dense, c):
+        """The first cell-sorted position of cell c (``cells``: the dense array over the cells,
+        or the grains' sorted cell numbers)."""
+        if dense:
+            return cell_start[c]
+        return np.searchsorted(cell_start, c)
+
+    @jit(inline="always")
     def upper_run(j, xj, yj, p0, p1, a, x, lx, ly, r_list2, nbr, order, last, size, hrc, skin):
         """fill's inner loop over the cell-sorted positions p0…p1 − 1: the grains i > j within
         r_list (several sizes: within (size_i + size_j)·hrc + skin, hrc = r_c/2), appended to row
@@ -128,7 +152,7 @@ def make_builder(displacement, periodic: bool, parallel: bool = False, sized: bo
         return a
 
     @jit(parallel=parallel)
-    def fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, cell_of, ncx, ncy,
+    def fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, dense, cell_of, ncx, ncy,
              identity, size, hrc, skin):
         """The rows: row j holds the grains i > j within r_list in stencil order.
         Each row depends only on the positions, so threads build rows side by side and the
@@ -149,19 +173,22 @@ def make_builder(displacement, periodic: bool, parallel: bool = False, sized: bo
                 if ky < 0:
                     continue
                 base = ky * ncx
-                a = upper_run(j, xj, yj, max(cell_start[base + a0], lo),
-                              cell_start[base + b0 + 1], a, x, lx, ly, r_list2, nbr, order, last,
-                              size, hrc, skin)
+                a = upper_run(j, xj, yj, max(first(cell_start, dense, base + a0), lo),
+                              first(cell_start, dense, base + b0 + 1), a, x, lx, ly, r_list2,
+                              nbr, order, last, size, hrc, skin)
                 if a1 <= b1:
-                    a = upper_run(j, xj, yj, max(cell_start[base + a1], lo),
-                                  cell_start[base + b1 + 1], a, x, lx, ly, r_list2, nbr, order,
-                                  last, size, hrc, skin)
+                    a = upper_run(j, xj, yj, max(first(cell_start, dense, base + a1), lo),
+                                  first(cell_start, dense, base + b1 + 1), a, x, lx, ly, r_list2,
+                                  nbr, order, last, size, hrc, skin)
             nnb[j] = a
 
     @jit
     def cells(x, lx, ly, r_list):
-        """Counting sort of the grains by cell: order[cell_start[c]:cell_start[c+1]] lie in
-        cell c (row-major), each cell's grains in ascending index."""
+        """The grains sorted by cell: order[first(c):first(c+1)] lie in cell c (row-major), each
+        cell's grains in ascending index. Returns (order, cell_start, dense, cell_of, ncx, ncy):
+        ``dense``, cell_start[c] is first(c) (a counting sort); otherwise cell_start holds the
+        sorted cell numbers of the grains (a stable sort), where first(c) is found by
+        bisection."""
         n = x.shape[0]
         ncx, ncy = grid_shape(lx, ly, r_list, n)
         if periodic:
@@ -173,13 +200,16 @@ def make_builder(displacement, periodic: bool, parallel: bool = False, sized: bo
         wy = ly / ncy
         ncell = ncx * ncy
         cell_of = np.empty(n, np.int64)
-        cell_start = np.zeros(ncell + 1, np.int64)
         for i in range(n):
             cx = min(max(int(x[i, 0] / wx), 0), ncx - 1)
             cy = min(max(int(x[i, 1] / wy), 0), ncy - 1)
-            c = cy * ncx + cx
-            cell_of[i] = c
-            cell_start[c + 1] += 1
+            cell_of[i] = cy * ncx + cx
+        if ncell > max(DENSE_PER_GRAIN * n, DENSE_MIN):
+            order = np.argsort(cell_of, kind="mergesort")  # stable: ascending index in a cell
+            return order, cell_of[order], False, cell_of, ncx, ncy
+        cell_start = np.zeros(ncell + 1, np.int64)
+        for i in range(n):
+            cell_start[cell_of[i] + 1] += 1
         for c in range(ncell):
             cell_start[c + 1] += cell_start[c]
         fillp = cell_start[:-1].copy()
@@ -188,31 +218,31 @@ def make_builder(displacement, periodic: bool, parallel: bool = False, sized: bo
             c = cell_of[i]
             order[fillp[c]] = i
             fillp[c] += 1
-        return order, cell_start, cell_of, ncx, ncy
+        return order, cell_start, True, cell_of, ncx, ncy
 
     @jit
-    def rows(x, lx, ly, r_list, nbr, nnb, order, cell_start, cell_of, ncx, ncy, identity,
-             size, rc, skin):
+    def rows(x, lx, ly, r_list, nbr, nnb, order, cell_start, dense, cell_of, ncx, ncy,
+             identity, size, rc, skin):
         """Fill the rows; widen the list and fill again when a row did not fit."""
         n = x.shape[0]
         r_list2 = r_list * r_list
         hrc = 0.5 * rc
-        fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, cell_of, ncx, ncy, identity,
-             size, hrc, skin)
+        fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, dense, cell_of, ncx, ncy,
+             identity, size, hrc, skin)
         most = 0
         for i in range(n):
             most = max(most, nnb[i])
         if most > nbr.shape[1]:
             nbr = np.empty((n, most + most // 4 + 4), np.int32)
-            fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, cell_of, ncx, ncy, identity,
-                 size, hrc, skin)
+            fill(x, lx, ly, r_list2, nbr, nnb, order, cell_start, dense, cell_of, ncx, ncy,
+                 identity, size, hrc, skin)
         return nbr
 
     @jit
     def build(x, size, lx, ly, r_list, rc, skin, nbr, nnb):
         """The list for the grains as they are stored."""
-        order, cell_start, cell_of, ncx, ncy = cells(x, lx, ly, r_list)
-        return rows(x, lx, ly, r_list, nbr, nnb, order, cell_start, cell_of, ncx, ncy,
+        order, cell_start, dense, cell_of, ncx, ncy = cells(x, lx, ly, r_list)
+        return rows(x, lx, ly, r_list, nbr, nnb, order, cell_start, dense, cell_of, ncx, ncy,
                     False, size, rc, skin)
 
     WALL_HISTORIES = rotating and not periodic
@@ -225,7 +255,7 @@ def make_builder(displacement, periodic: bool, parallel: bool = False, sized: bo
         build the list on that order (cell c then holds the contiguous positions
         cell_start[c]…, and one counting sort serves both)."""
         n = x.shape[0]
-        order, cell_start, cell_of, ncx, ncy = cells(x, lx, ly, r_list)
+        order, cell_start, dense, cell_of, ncx, ncy = cells(x, lx, ly, r_list)
         xs = x.copy()
         vs = v.copy()
         si = ids.copy()
@@ -256,7 +286,7 @@ def make_builder(displacement, periodic: bool, parallel: bool = False, sized: bo
             if WALL_HISTORIES:
                 for k in range(hs.shape[1]):
                     wxi[p, k] = hs[i, k]
-        return rows(x, lx, ly, r_list, nbr, nnb, order, cell_start, cell_of, ncx, ncy,
+        return rows(x, lx, ly, r_list, nbr, nnb, order, cell_start, dense, cell_of, ncx, ncy,
                     True, size, rc, skin)
 
     return build, sort_and_build
