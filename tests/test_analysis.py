@@ -136,6 +136,15 @@ def test_flow_rate_from_given_start_and_no_discharge():
     assert still.flow_rate == 0.0
 
 
+def test_grains_drained_counts_the_window_only():
+    t = np.linspace(0, 10, 101)
+    count = 500.0 - 10 * t  # ten grains leave every τ
+    assert SiloFlow().compute(t, count).drained == 100
+    assert SiloFlow(t_from=2.0, t_to=6.0).compute(t, count).drained == 40
+    assert SiloFlow(t_to=5.0).compute(t, count).drained == 50
+    assert SiloFlow(t_from=7.0).compute(t, count).drained == 30
+
+
 def test_beverloo_recovers_c_and_k_and_exponent():
     d = np.array([3.0, 4, 5, 6, 8, 10, 12])
     c, k = 2.3, 1.4

@@ -9,7 +9,8 @@ The silo count drops by one per exit and the re-feed keeps the silo filled, so t
 stays steady once started. The start-up transient (grains settling, the flow accelerating) is
 detected from the drained amount d(t) = count(t0) − count(t): it is over once
 ``transient_fraction`` of the amount drained by the end has left. ``t_from`` replaces the detected
-start, ``t_to`` ends the fit before the last sample.
+start, ``t_to`` ends the fit before the last sample. ``drained`` is what left the silo between
+``t_from`` and ``t_to`` (the whole run without them), as everything else with ``--from``/``--to``.
 """
 
 from __future__ import annotations
@@ -43,9 +44,11 @@ class SiloFlow:
         time, count = np.asarray(time, float), np.asarray(count, float)
         if time.size < 3:
             raise ValueError("a flow rate needs at least three silo_count samples")
-        self.drained = int(count[0] - count[-1])
         lo = self._detected_start(time, count) if self.t_from is None else self.t_from
         hi = float(time[-1]) if self.t_to is None else self.t_to
+        asked = (time >= (time[0] if self.t_from is None else self.t_from)) & (time <= hi)
+        if np.any(asked):
+            self.drained = int(round(count[asked][0] - count[asked][-1]))
         keep = (time >= lo) & (time <= hi)
         if np.count_nonzero(keep) < 3:
             raise ValueError(f"fewer than three silo_count samples between t = {lo:g} and {hi:g}")
