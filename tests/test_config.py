@@ -57,6 +57,20 @@ def test_set_overrides_and_their_errors():
         config.load_scene(None, ["dynamics.dtt=1"])
 
 
+def test_an_unknown_key_given_by_set_is_blamed_on_set(tmp_path):
+    scene_file = tmp_path / "scene.toml"
+    scene_file.write_text("[silo]\nenabled = true\n")
+    with pytest.raises(ConfigError) as err:
+        config.load_scene(str(scene_file), ["silo.aperure=3"])
+    assert str(err.value) == ("--set 'silo.aperure=3': unknown key 'silo.aperure' "
+                              "(did you mean 'silo.aperture'?)")
+    with pytest.raises(ConfigError, match=r"^--set 'sillo.aperture=3': unknown section \[sillo\]"):
+        config.load_scene(str(scene_file), ["sillo.aperture=3"])
+    scene_file.write_text("[silo]\naperure = 3\n")  # the file's own mistake stays the file's
+    with pytest.raises(ConfigError, match=f"^{scene_file}: unknown key 'silo.aperure'"):
+        config.load_scene(str(scene_file), [])
+
+
 def test_granmd_config_round_trips():
     text = config.default_scene_toml()
     assert config.scene_from_toml_text(text, "config") == config.load_scene(None)

@@ -60,6 +60,13 @@ def apply_overrides(data: dict, overrides: list[str], source: str = "--set") -> 
             raise ConfigError(f"{source} {_quoted(item)}: key must be section.key"
                               f"{_closest(key, all_keys())}")
         sec, name = key.split(".")
+        if sec not in SECTIONS:  # named here: the scene file is not to blame
+            raise ConfigError(f"{source} {_quoted(item)}: unknown section [{sec}]"
+                              f"{_closest(sec, SECTIONS)}")
+        if name not in SECTIONS[sec].model_fields:
+            full = [f"{sec}.{k}" for k in SECTIONS[sec].model_fields] + all_keys()
+            raise ConfigError(f"{source} {_quoted(item)}: unknown key '{key}'"
+                              f"{_closest(key, full)}")
         data.setdefault(sec, {})
         if not isinstance(data[sec], dict):
             raise ConfigError(f"{source} {_quoted(item)}: [{sec}] is not a section")
