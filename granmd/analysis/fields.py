@@ -377,6 +377,7 @@ class CoarseGrainedFields:
         import h5py
 
         from granmd import __version__
+        from granmd.io.modes import follow_umask
 
         path = Path(path)
         fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
@@ -427,6 +428,7 @@ class CoarseGrainedFields:
                     prof.attrs["fits"] = ("Janda, Zuriguel & Maza, PRL 108, 248001 (2012): "
                                           "v = v_c sqrt(1 - (2x/D)^2), "
                                           "nu = nu_c (1 - (2x/D)^2)^inverse_exponent")
+            follow_umask(part)
             os.replace(part, path)
         finally:
             if part.exists():

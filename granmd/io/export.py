@@ -38,6 +38,7 @@ import numpy as np
 from granmd import __version__
 from granmd.io.reader import RunFile
 from granmd.errors import InputFileError
+from granmd.io.modes import follow_umask
 
 
 def _check_target(source: Path, out: Path, force: bool) -> None:
@@ -156,6 +157,7 @@ def export_file(file: Path, out: Path, mdanalysis: bool = False, force: bool = F
         part = _temporary_beside(out)
         try:
             frames = (write_mdanalysis_h5md if mdanalysis else write_gsd)(run, part)
+            follow_umask(part)
             os.replace(part, out)
         finally:
             if part.exists():

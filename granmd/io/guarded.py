@@ -27,7 +27,7 @@ class GuardedFile:
         flags = os.O_RDWR | (os.O_CREAT | os.O_TRUNC if create else 0) | (
             os.O_EXCL if exclusive else 0)
         self.path = path
-        self.fd = os.open(path, flags, 0o644)
+        self.fd = os.open(path, flags, 0o666)  # as any new file: 0666 less the umask
         self.pos = 0
         self.size = os.fstat(self.fd).st_size  # the file's length as HDF5 sees it
         self.failure: OSError | None = None
