@@ -136,6 +136,17 @@ def test_render_while_granmd_run_writes_then_is_killed(tmp_path):
     assert _cli("render", path, tmp_path / "after.gif", "--no-progress").exit_code == 0
 
 
+def test_no_progress_bar_off_a_terminal(small_runs, tmp_path):
+    """stderr to a file or a pipe (a log): no bar, no carriage returns; the line saying what was
+    written stays."""
+    done = subprocess.run([sys.executable, "-m", "granmd", "render", str(small_runs["periodic"]),
+                           str(tmp_path / "film.gif")], capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert "\r" not in done.stderr and "frame/s" not in done.stderr, done.stderr
+    assert done.stdout.startswith("wrote 6 frames to"), done.stdout
+
+
 @pytest.mark.parametrize("content", [b"", b"GIF89a not hdf5"])
 def test_bad_file_gets_one_line(tmp_path, content):
     bad = tmp_path / "bad.h5"

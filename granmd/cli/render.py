@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import click
@@ -18,13 +19,14 @@ import click
 @click.option("--from", "t_from", metavar="T", type=float, default=None, help="Start at time T.")
 @click.option("--to", "t_to", metavar="T", type=float, default=None, help="End at time T.")
 @click.option("--force", is_flag=True, help="Overwrite OUT if it exists.")
-@click.option("--no-progress", is_flag=True, help="No progress bar.")
+@click.option("--no-progress", is_flag=True,
+              help="No progress bar (there is none when stderr is not a terminal).")
 def render(file, out, dashboard, every, fps, t_from, t_to, force, no_progress):
     """Animate FILE into OUT.gif or OUT.mp4, or draw its dashboard into OUT.png (--dashboard)."""
     from granmd.analysis.render import render_file
 
     written, frames = render_file(file, out, dashboard=dashboard, every=every, fps=fps,
                                   t_from=t_from, t_to=t_to, force=force,
-                                  progress=not no_progress,
+                                  progress=not no_progress and sys.stderr.isatty(),
                                   warn=lambda line: click.echo(line, err=True))
     click.echo(f"wrote {written}" if frames is None else f"wrote {frames} frames to {written}")
