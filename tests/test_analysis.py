@@ -447,3 +447,41 @@ def test_bad_sizes_get_one_clear_line(sized_run, bad, says):
         result = _cli("analyze", str(path), *args)
         assert result.exit_code == 2
         assert result.output.strip().splitlines() == [f"granmd: error: {path}: {says}"]
+
+
+def test_counts_print_whole_and_left_out_exits_only_after_a_clog():
+    from granmd.analysis.table import _num, clogging_rows
+
+    assert _num(100000) == "100000" and _num(1234567) == "1234567"
+    assert _num(68.0) == "68" and _num(3.14159265) == "3.1416"
+    base = {"clog_time": 5.0, "exits": 571, "open_clog": None, "avalanches": 0,
+            "incomplete_first": 571, "incomplete_last": 0, "mean_size": None,
+            "mean_size_err": None, "size_median": None, "size_std": None, "size_max": None,
+            "tail": {"from": 1, "decay_length": None, "decay_length_err": None, "p_clog": None,
+                     "samples": 0},
+            "clog_duration": {"mean": None, "median": None, "min": None, "max": None},
+            "flow_rate": None, "flow_rate_err": None}
+    text = "\n".join(clogging_rows({**base, "clogs": 0}))
+    assert "left out" not in text and "no clog: the 571 exits are one flow" in text
+    text = "\n".join(clogging_rows({**base, "clogs": 2, "avalanches": 1, "incomplete_first": 40,
+                                    "incomplete_last": 9}))
+    assert "left out: 40 exits before the first clog, 9 after the last" in text
+
+
+def test_a_clogged_silo_in_a_beverloo_fit_gets_a_note():
+    from types import SimpleNamespace
+
+    from granmd.analysis.batch import unsteady_notes
+
+    t = np.linspace(0, 50, 501)
+    steady = SiloFlow().compute(t, 1000 - 6.0 * t)
+    stopped = SiloFlow().compute(t, np.where(t < 10, 1000 - 6.0 * t, 940.0))
+    assert stopped.r2 < 0.9 < steady.r2
+    files = [SimpleNamespace(path="open.h5", flow=steady, clogging=None),
+             SimpleNamespace(path="clogged.h5", flow=stopped, clogging=None),
+             SimpleNamespace(path="clogs.h5", flow=steady, clogging=SimpleNamespace(n_clogs=3)),
+             SimpleNamespace(path="cooling.h5", flow=None, clogging=None)]
+    notes = unsteady_notes(files)
+    assert len(notes) == 2
+    assert notes[0].startswith("clogged.h5: not a steady discharge (flow-rate line R² ")
+    assert notes[1].startswith("clogs.h5: not a steady discharge (3 clog(s), ")

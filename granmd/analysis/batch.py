@@ -24,6 +24,28 @@ def beverloo_over(analyses):
                                  [a.flow.flow_rate_err for a in analyses])
 
 
+#: R² of the flow-rate line below which a silo's discharge was not steady: a steady discharge
+#: fits its line with R² ≥ 0.997 (the Beverloo sweep of the manual); a flow that stopped and
+#: started again (clogs) fits it far worse.
+STEADY_R2 = 0.9
+
+
+def unsteady_notes(analyses) -> list[str]:
+    """A note for each silo file whose flow rate is not that of a steady discharge (a poor line,
+    or clogs): it enters the Beverloo fits all the same, and the reader should know."""
+    notes = []
+    for a in analyses:
+        if a.flow is None:
+            continue
+        clogs = a.clogging.n_clogs if a.clogging is not None else 0
+        if not a.flow.r2 >= STEADY_R2 or clogs:  # nan: no discharge at all
+            why = f"{clogs} clog(s), " if clogs else ""
+            notes.append(f"{a.path}: not a steady discharge ({why}flow-rate line R² "
+                         f"{a.flow.r2:.2g}); its W = {a.flow.flow_rate:.4g} enters the fits as "
+                         f"it is (leave the file out, or fit a window with --from/--to)")
+    return notes
+
+
 @dataclass
 class Batch:
     """The analyses of the files, the Beverloo fit across them (or None) and its JSON form."""
@@ -96,7 +118,7 @@ def analyse_files(files, t_from: float | None = None, t_to: float | None = None,
         from granmd.analysis.beverloo import unit_notes
 
         notes = unit_notes([a.polydisperse for a in analyses],
-                           [a.aperture_unit for a in analyses])
+                           [a.aperture_unit for a in analyses]) + unsteady_notes(analyses)
         if notes:
             beverloo["notes"] = notes
     return Batch(analyses, fit, beverloo, t_from, t_to)

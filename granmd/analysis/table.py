@@ -8,6 +8,8 @@ def _num(value, err=None, fmt=".5g") -> str:
         return "—"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return str(value)
+    if isinstance(value, int) and err is None:
+        return str(value)  # a count: every digit, never 1e+05
     text = format(value, fmt)
     return f"{text} ± {err:.2g}" if err is not None else text
 
@@ -91,9 +93,7 @@ def clogging_rows(c: dict) -> list[str]:
             ("clogs", f"{_num(c['clogs'])}" + (f" (the last still open after "
                                                f"{_num(c['open_clog'])} τ)"
                                                if c["open_clog"] is not None else "")),
-            ("complete avalanches", f"{_num(c['avalanches'])} (left out: {c['incomplete_first']} "
-                                    f"exits before the first clog, {c['incomplete_last']} after "
-                                    f"the last)"),
+            ("complete avalanches", _avalanches(c)),
             ("mean avalanche size ⟨s⟩", _num(c["mean_size"], c["mean_size_err"])),
             ("sizes: median, std, max", f"{_num(c['size_median'])}, {_num(c['size_std'])}, "
                                         f"{_num(c['size_max'])}"),
@@ -110,6 +110,15 @@ def clogging_rows(c: dict) -> list[str]:
                                           f"{_num(b['grains_kicked'])} grains with "
                                           f"{_num(b['energy'])} ε"))
     return lines + _rows(rows)
+
+
+def _avalanches(c: dict) -> str:
+    """How many avalanches are complete, and which exits are left out (only with a clog: without
+    one, every exit belongs to the one flow that never stopped)."""
+    if not c["clogs"]:
+        return f"{_num(c['avalanches'])} (no clog: the {_num(c['exits'])} exits are one flow)"
+    return (f"{_num(c['avalanches'])} (left out: {c['incomplete_first']} exits before the first "
+            f"clog, {c['incomplete_last']} after the last)")
 
 
 def _field_rows(f: dict) -> list[str]:
