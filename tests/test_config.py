@@ -131,3 +131,19 @@ def test_version_and_help():
     assert r.returncode == 0 and "granmd" in r.stdout
     for cmd in ("run", "config"):
         assert _cli(cmd, "--help").returncode == 0
+
+
+def test_an_option_named_as_a_scene_key_points_to_set(tmp_path):
+    from click.testing import CliRunner
+
+    from granmd.cli import main
+
+    scene_file = tmp_path / "s.toml"
+    scene_file.write_text("")
+    runner = CliRunner()
+    r = runner.invoke(main, ["run", str(scene_file), "--steps", "100"], prog_name="granmd")
+    assert r.exit_code == 2 and not (tmp_path / "out.h5").exists()
+    assert r.output.strip() == ("granmd: error: no such option '--steps'; a scene key is set with "
+                                "--set run.steps=… (see 'granmd run --help')")
+    r = runner.invoke(main, ["run", str(scene_file), "--bogus"])
+    assert r.exit_code == 2 and "--set" not in r.output.split(";")[-1].split("(see")[0]

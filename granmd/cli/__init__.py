@@ -75,6 +75,23 @@ def os_error(err: OSError, targets=()) -> GranmdError:
     return InputFileError(f"cannot read {where}{reason}")
 
 
+def _key_hint(err: click.UsageError) -> str:
+    """For an unknown option named as a scene key (``--steps``, ``--aperture``) of a command
+    that takes ``--set``: the line saying how to set that key (else "")."""
+    if not isinstance(err, click.NoSuchOption) or err.ctx is None:
+        return ""
+    if not any("--set" in p.opts for p in err.ctx.command.params):
+        return ""
+    from granmd.config import all_keys
+
+    name = err.option_name.lstrip("-").replace("-", "_")
+    keys = [k for k in all_keys() if k.split(".", 1)[1] == name]
+    if not keys:
+        return ""
+    return (f"no such option {err.option_name!r}; a scene key is set with "
+            + " or ".join(f"--set {k}=…" for k in keys))
+
+
 class _Results:
     """What the result paths of one command (RESULT_PARAMS) held before it ran, so that the
     files a failed write left there can be removed; files that were there before stay."""
@@ -119,7 +136,8 @@ class _Group(click.Group):
     @classmethod
     def _usage(cls, err: click.UsageError):
         where = err.ctx.command_path if err.ctx is not None else "granmd"
-        cls._refuse(f"{err.format_message()} (see '{where} --help')", err.exit_code)
+        cls._refuse(f"{_key_hint(err) or err.format_message()} (see '{where} --help')",
+                    err.exit_code)
 
     def make_context(self, info_name, args, parent=None, **extra):
         try:
