@@ -197,12 +197,24 @@ def test_local_cluster_of_two_workers_runs_every_point(local_sweep):
     assert group.table["seeds"].tolist() == [2, 2] and group.fit["C"] is None
 
 
-def test_rerunning_a_finished_sweep_does_no_work(local_sweep):
+def test_rerunning_a_finished_sweep_does_no_work(local_sweep, monkeypatch):
+    """Nothing to run: the finished points are read in this process, no cluster is started and
+    no kernel compiled or loaded."""
+    from granmd.studies.sweep import cluster
+
+    def no_cluster(*args):
+        raise AssertionError("a cluster was started for a finished sweep")
+
     root, spec, report, _, _ = local_sweep
     out = root / "out"
     before = _stamps(out)
-    again = run_sweep(spec, out, workers=2, echo=lambda line: None)
+    monkeypatch.setattr(cluster, "_Cluster", no_cluster)
+    monkeypatch.setattr(cluster, "_compile_first", no_cluster)
+    lines = []
+    again = run_sweep(spec, out, workers=2, echo=lines.append)
     assert [o.action for o in again.outcomes] == ["skipped"] * 4
+    assert all(o.worker.endswith(f":{os.getpid()}") for o in again.outcomes)
+    assert lines[0].endswith(": 4 of 4 point(s) need no run; read here")
     assert _stamps(out) == before
     flow = "silo.flow_rate"
     assert again.table[flow].tolist() == report.table[flow].tolist()

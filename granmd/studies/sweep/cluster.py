@@ -1,11 +1,14 @@
 """Run the points of a sweep on ``dask.distributed`` and collect the table and the fits.
 
 Order of work: every point's scene is validated here first (a point that does not validate is
-reported at once and not submitted); the valid points are submitted, one task each
+reported at once and not submitted); a point whose file needs no run (finished, or one ``--resume``
+refuses without running: a fault, another scene's file) is read here, in this process; the
+points left to run are submitted, one task each
 (:func:`granmd.studies.sweep.point.run_point`), to a ``LocalCluster`` of process workers with one thread
 each — as many as cores, or ``workers`` — or to the scheduler at ``scheduler`` (an address, or
-the file ``dask scheduler --scheduler-file`` wrote). A line is printed
-as each point finishes. Then the table is printed and written to ``DIR/sweep.csv``, and for an
+the file ``dask scheduler --scheduler-file`` wrote). With no point left to run, no
+cluster is started and no kernel loaded: re-running a finished sweep costs the reading of its
+files. A line is printed as each point finishes. Then the table is printed and written to ``DIR/sweep.csv``, and for an
 aperture sweep the Beverloo fit is printed and written to ``DIR/beverloo.csv`` and
 ``DIR/beverloo.json``.
 
@@ -83,6 +86,29 @@ def _tasks(spec, out_dir: Path, echo) -> tuple[list[PointTask | None], dict[int,
             continue
         tasks.append(PointTask(point.name, path, scene))
     return tasks, invalid
+
+
+def _needs_no_run(task: PointTask) -> bool:
+    """True when the point's file exists and ``--resume`` would run nothing: the file is finished,
+    or it is refused as it stands (a fault, another scene's or a foreign file)."""
+    from granmd.run.resume import inspect
+
+    if not os.path.exists(task.path):
+        return False
+    try:
+        return inspect(task.path, task.scene).done is not None
+    except GranmdError:
+        return True
+
+
+def _read_here(tasks: list[PointTask], echo, done: int, total: int, t0: float) -> dict:
+    """The outcomes of points that need no run, by name: :func:`run_point` in this process."""
+    outcomes = {}
+    for task in tasks:
+        outcomes[task.name] = outcome = run_point(task)
+        done += 1
+        echo(_progress_line(done, total, outcome, time.monotonic() - t0))
+    return outcomes
 
 
 class _Cluster:
@@ -208,15 +234,20 @@ def run_sweep(spec, out_dir: Path, scheduler: str | None = None, workers: int | 
     tasks, invalid = _tasks(spec, out_dir, echo)
     valid = [t for t in tasks if t is not None]
     total = len(spec.points)
-    outcomes_by_name: dict[str, PointOutcome] = {}
-    if valid:
-        n = min(workers or cores(), len(valid))
+    here = [t for t in valid if _needs_no_run(t)]
+    todo = [t for t in valid if t not in here]
+    if here:
+        echo(f"sweep {spec.path}: {len(here)} of {total} point(s) need no run; read here")
+    outcomes_by_name = _read_here(here, echo, len(invalid), total, t0)
+    if todo:
+        n = min(workers or cores(), len(todo))
         cluster = _Cluster(scheduler, n)  # first: a scheduler that does not answer fails at once
         try:
-            _compile_first(valid, echo, remote=scheduler is not None)
-            echo(f"sweep {spec.path}: {total} point(s), {len(valid)} to run or check, into "
+            _compile_first(todo, echo, remote=scheduler is not None)
+            echo(f"sweep {spec.path}: {total} point(s), {len(todo)} to run, into "
                  f"{out_dir}/ on {cluster.where}")
-            outcomes_by_name = _submit_all(cluster, valid, echo, len(invalid), total, t0)
+            outcomes_by_name.update(_submit_all(cluster, todo, echo, len(invalid) + len(here),
+                                                total, t0))
         finally:
             cluster.close()
     outcomes = [invalid[i] if i in invalid else outcomes_by_name[t.name]
