@@ -297,6 +297,7 @@ def test_analyze_table_and_bad_inputs(tmp_path):
 
 
 # -- real runs ----------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_real_nearly_elastic_kicked_run_has_sigma2_equal_to_its_temperature(tmp_path):
     """Kicks (one grain a step redrawn from a Maxwellian) with weak damping γ = 1: a gas close to
     equilibrium, so vx and vy are Gaussian with σ² = T. The histograms of the 600 frames after
@@ -318,6 +319,7 @@ def test_real_nearly_elastic_kicked_run_has_sigma2_equal_to_its_temperature(tmp_
     assert result["temperature"]["haff_tau"] is None
 
 
+@pytest.mark.slow
 def test_real_silo_and_cooling_runs(tmp_path):
     silo = real_run(tmp_path, "silo", "run.steps=20000", "output.steps_per_display=200",
                     "output.observables_every=10")
@@ -356,6 +358,7 @@ def test_grain_sizes_and_their_mass_rules():
     assert GrainSizes().compute(spread, spread**2).table is None   # more than 10 sizes
 
 
+@pytest.mark.slow
 def test_a_mixture_gets_its_sizes_in_the_summary_and_the_aperture_note(sized_run):
     path, diameters, _ = sized_run("silo")
     result = analyse_file(path).result
@@ -381,6 +384,7 @@ def test_a_mixture_gets_its_sizes_in_the_summary_and_the_aperture_note(sized_run
     assert doc["summary"]["sizes"] == json.loads(json.dumps(sizes))
 
 
+@pytest.mark.slow
 def test_a_periodic_mixture_gets_its_sizes_but_no_aperture_note(sized_run):
     path, _, _ = sized_run("periodic")
     result = analyse_file(path).result
@@ -485,3 +489,37 @@ def test_a_clogged_silo_in_a_beverloo_fit_gets_a_note():
     assert len(notes) == 2
     assert notes[0].startswith("clogged.h5: not a steady discharge (flow-rate line R² ")
     assert notes[1].startswith("clogs.h5: not a steady discharge (3 clog(s), ")
+
+
+def _lattice(spacing: float, rows: int = 8):
+    """A triangular lattice of ``spacing``: each grain has six neighbours at that distance."""
+    x = [((i + 0.5 * (j % 2)) * spacing, j * spacing * np.sqrt(3) / 2)
+         for j in range(rows) for i in range(rows)]
+    return np.array(x) + 2.0
+
+
+def test_squeezed_contacts_get_the_overlap_note():
+    from granmd.analysis.overlap import contact_overlaps, overlap_note
+
+    d = np.full(64, 2 ** (1 / 6))
+    squeezed = contact_overlaps(_lattice(0.9 * d[0]), d, (40.0, 40.0), periodic=False)
+    assert squeezed.median == pytest.approx(0.9, rel=1e-9) and squeezed.contacts > 150
+    note = overlap_note(squeezed, 12.0, silo=True)
+    assert note.startswith("overlaps: at t = 12 the median contact is at 0.9 of its contact")
+    assert "silo.gravity" in note
+    assert "kicks.desired_ke" in overlap_note(squeezed, 12.0, silo=False)
+    touching = contact_overlaps(_lattice(0.99 * d[0]), d, (40.0, 40.0), periodic=False)
+    assert touching.median == pytest.approx(0.99) and overlap_note(touching, 1.0, True) is None
+    apart = contact_overlaps(_lattice(1.5 * d[0]), d, (40.0, 40.0), periodic=False)
+    assert apart.contacts == 0 and overlap_note(apart, 1.0, True) is None
+    # across a periodic edge: two grains 0.8 r_c apart through x = 0
+    pair = contact_overlaps(np.array([[0.1, 5.0], [39.9 - 0.8 * d[0] + 0.2, 5.0]]), d[:2],
+                            (40.0, 40.0), periodic=True)
+    assert pair.contacts == 1 and pair.median == pytest.approx(0.8)
+
+
+def test_analyze_reports_the_last_frames_contacts(small_runs):
+    a = analyse_file(small_runs["silo"]).result
+    o = a["overlaps"]
+    assert o["contacts"] >= 0 and o["time"] == pytest.approx(3.0)
+    assert not any(n.startswith("overlaps:") for n in a["notes"])  # a loose 64-grain start

@@ -9,6 +9,8 @@
                  mean_speed_mb}}}
     temperature {T0, final, t_50pct, t_10pct, haff_T0, haff_tau, haff_tau_err, haff_r2, ...}
     silo        {aperture, flow_rate, flow_rate_err, r2, t_from, t_to, drained}   (silo scenes)
+    overlaps    {time, contacts, median_distance_ratio, min_distance_ratio}  (the window's last
+                frame: granmd.analysis.overlap; None without frames)
     clogging    {clog_time, exits, clogs, avalanches, mean_size, mean_size_err, tail {...},
                  clog_duration {...}, flow_rate, ..., distribution {size, count}, blasts {...}}
                 (silo scenes with an exit log: granmd.analysis.clogging)
@@ -210,6 +212,22 @@ def clogging_section(run: RunFile, analysis: FileAnalysis, t_from, t_to, clog_ti
     return out
 
 
+def _overlaps(run: RunFile, t_from, t_to, notes: list) -> dict | None:
+    """How squeezed the contacts of the window's last frame are (granmd.analysis.overlap), and
+    the note when they are squeezed past a few per cent; None without a frame."""
+    from granmd.analysis.overlap import contact_overlaps, overlap_note
+
+    indices = run.frame_indices(t_from, t_to)
+    if indices.size == 0:
+        return None
+    t, _, x, _ = run.frame(int(indices[-1]))
+    found = contact_overlaps(x, run.diameters(), run.box, run.periodic)
+    note = overlap_note(found, t, run.is_silo)
+    if note:
+        notes.append(note)
+    return {"time": t, **found.as_dict()}
+
+
 def analyse_file(path, t_from: float | None = None, t_to: float | None = None,
                  clog_time: float | None = None, clogging: bool = False) -> FileAnalysis:
     """Analyse one output file in the window [t_from, t_to] (whole run when None). A silo file
@@ -262,6 +280,7 @@ def analyse_file(path, t_from: float | None = None, t_to: float | None = None,
                 result["silo"] = {"aperture": run.aperture, **analysis.flow.as_dict()}
             except InputFileError as err:
                 notes.append(str(err))
+        result["overlaps"] = _overlaps(run, t_from, t_to, notes)
         result["clogging"] = None
         if run.is_silo and run.has_events("exit"):
             try:
