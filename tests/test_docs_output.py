@@ -47,7 +47,8 @@ def test_recorder_writes_nothing_on_an_exception_or_without_a_path(tmp_path):
                                          ("beverloo_friction.md", "beverloo_table.py"),
                                          ("friction_silo.md", "beverloo_table.py"),
                                          ("clog_gaps.md", "clogging.py"),
-                                         ("clogging_sweep.md", "clogging.py")])
+                                         ("clogging_sweep.md", "clogging.py"),
+                                         ("seed_scenes.md", "seed_table.py")])
 def test_measured_tables_name_their_command_and_commit(name, script):
     with open(os.path.join(ROOT, "docs", "generated", name), encoding="utf-8") as fh:
         first = fh.readline()
