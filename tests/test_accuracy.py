@@ -24,6 +24,7 @@ def default_study():
     return AccuracyStudy(horizon=0.5, repeats=1, neighbors=False).compute(scene())
 
 
+@pytest.mark.slow
 def test_energy_error_at_zero_damping_is_second_order(default_study):
     # Velocity Verlet is symplectic and second order: with γ = 0 the energy error about E(0)
     # scales as dt² (the shifted-force potential has a continuous force, so no O(dt) kick at r_c).
@@ -120,6 +121,7 @@ def test_command_rejects_a_bad_horizon(tmp_path):
     assert res.output.strip().count("\n") == 0 and "--horizon" in res.output
 
 
+@pytest.mark.slow
 def test_replayed_kicks_are_the_kernels_own():
     """The study replays the kicks the kernel draws: at the scene's dt, unsorted, a run kicked from
     Python equals the kernel's kicked run bit for bit (the kernel kicks after the second half

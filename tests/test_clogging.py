@@ -141,6 +141,7 @@ def silo_run(tmp_path_factory):
     return path
 
 
+@pytest.mark.slow
 def test_analyze_reports_clogging_of_a_real_silo_with_tables_and_plots(silo_run, tmp_path):
     """Every exit is accounted for: the complete avalanches plus the incomplete first and last
     ones add up to the exits the run counted."""
@@ -177,6 +178,7 @@ def test_bad_clog_time_is_one_line_and_writes_nothing(silo_run, tmp_path, args, 
 
 
 @pytest.mark.parametrize("args", [("--clogging",), ("--clog-time", 5)])
+@pytest.mark.slow
 def test_clogging_asked_for_a_periodic_run_is_one_line_and_writes_nothing(small_runs, tmp_path,
                                                                           args):
     out = tmp_path / "csv"
@@ -202,6 +204,7 @@ def test_unclog_is_no_code_when_off_and_needs_a_silo():
 
 @pytest.mark.parametrize("extra", [(), ('grains.dispersity="bidisperse"',),
                                    ('grains.dispersity="bidisperse"', "friction.enabled=true")])
+@pytest.mark.slow
 def test_a_blast_kicks_the_grains_near_the_aperture_with_its_energy(extra):
     """Grains at rest without gravity, none touching: after unclog_after (0.1 τ = 100 steps)
     without an exit the three within the radius get kicks of kinetic energy E = 3 ε in total
@@ -234,6 +237,7 @@ def test_a_blast_kicks_the_grains_near_the_aperture_with_its_energy(extra):
 
 @pytest.mark.parametrize("extra", [(), ("friction.enabled=true",),
                                    ("friction.enabled=true", "silo.wall_friction=0.5")])
+@pytest.mark.slow
 def test_unclog_energy_booking_closes_the_budget(extra):
     """A closed silo (aperture 0.5: almost nothing leaves) of 60 grains of two sizes, blasted
     every 0.5 τ with 5 ε: over 20 τ the blasts inject ≈ 180 ε, 0.2 of the energy scale. The
@@ -260,6 +264,7 @@ def test_unclog_energy_booking_closes_the_budget(extra):
     assert np.abs(conserved - conserved[0]).max() < 2e-3 * scale
 
 
+@pytest.mark.slow
 def test_a_silo_with_unclogging_resumes_bit_for_bit_from_its_state():
     """The exit stash, the blast clock and the generator are all in the saved state: a run cut in
     two by state()/restore() ends with the same grains, counters and event rows, bit for bit."""

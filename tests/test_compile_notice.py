@@ -6,6 +6,9 @@ from __future__ import annotations
 import re
 import threading
 
+import pytest
+
+from granmd.engine import compile_notice
 from granmd.engine.compile_notice import Notice, fit
 
 LONG = ("the step kernel for this kind of scene (lj, damping, friction, silo, kicks, gravity; "
@@ -28,6 +31,14 @@ class Screen:
 
 
 UNKNOWN = [(object(), ())]  # not a dispatcher: "cannot tell", announced after UNKNOWN_AFTER
+
+
+@pytest.fixture(autouse=True)
+def quick(monkeypatch):
+    """Announce an unpredictable compile at once and redraw every 10 ms: the same code paths,
+    in a fraction of the time."""
+    monkeypatch.setattr(compile_notice, "UNKNOWN_AFTER", 0.0)
+    monkeypatch.setattr(compile_notice, "SPIN_EVERY", 0.01)
 
 
 def test_fit_cuts_to_one_row_leaving_the_cursor_column():

@@ -90,6 +90,7 @@ def resume_when_there_is_room(reference, d, big) -> None:
     assert_identical(reference, big / "out.h5")
 
 
+@pytest.mark.slow
 def test_a_file_size_limit_mid_run_is_one_line_exit_4_and_resume_is_bitwise(reference,
                                                                             tmp_path):
     d = tmp_path / "limited"
@@ -133,6 +134,7 @@ def small_disk(reference, tmp_path):
     subprocess.run(["umount", str(where)], capture_output=True, timeout=60)
 
 
+@pytest.mark.slow
 def test_a_full_disk_mid_run_is_one_line_exit_4_and_resume_is_bitwise(reference, small_disk,
                                                                       tmp_path):
     d = small_disk
@@ -171,6 +173,7 @@ class _Budget:
         return os.pwrite(fd, data, offset)
 
 
+@pytest.mark.slow
 def test_a_disk_full_at_any_byte_keeps_a_checkpoint_that_resumes_bitwise(reference, tmp_path,
                                                                          monkeypatch):
     """The disk fills at 12 bytes spread over the run's writes (appends in the background

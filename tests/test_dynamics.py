@@ -40,6 +40,7 @@ def test_energy_conserved_without_damping():
 
 
 @pytest.mark.parametrize("gamma", [0.0, 100.0])
+@pytest.mark.slow
 def test_momentum_conserved(gamma):
     sim = Simulation(scene(f"dynamics.damping={gamma}", "output.steps_per_display=1000"), threads=1)
     _run(sim, 3000)
@@ -120,6 +121,7 @@ def _exact(value):
     return repr(a.tolist()) if a.dtype.kind in "OSU" else a.dtype.str.encode() + a.tobytes()
 
 
+@pytest.mark.slow
 def test_same_seed_gives_bit_identical_files(tmp_path, run):
     out = tmp_path / "out.h5"
     paths = [tmp_path / "first.h5", tmp_path / "second.h5"]
@@ -150,6 +152,7 @@ def test_same_seed_gives_bit_identical_files(tmp_path, run):
                                     "safeguards.temperature_reduction=true"),
                                    ("safeguards.slow_time_down=true", "dynamics.adaptive=true",
                                     "system.initial_ke=40")])
+@pytest.mark.slow
 def test_results_do_not_depend_on_the_thread_count(extra):
     """The serial kernel (one loop over the pair array, Newton's third law) and the parallel one
     (each pair's term once, then each grain's sum in the serial loop's order) add the same
@@ -168,6 +171,7 @@ def test_results_do_not_depend_on_the_thread_count(extra):
     np.testing.assert_array_equal(runs[0][2], runs[1][2])
 
 
+@pytest.mark.slow
 def test_reordering_grains_in_memory_changes_nothing_but_round_off(tmp_path, run):
     """neighbors.sort_from = 1 reorders the grains by cell at every list build. The file lists
     them in the original order (its /particles/all/id is 0…N−1), so a sorted and an unsorted run

@@ -64,6 +64,7 @@ def with_drag(monkeypatch):
     monkeypatch.setattr(effects, "REGISTRY", effects.REGISTRY + [ConstantDrag])
 
 
+@pytest.mark.slow
 def test_a_registered_effect_reaches_the_file_and_the_budget(with_drag, tmp_path):
     sc = scene("dynamics.damping=0", "run.steps=4000", "output.steps_per_display=1000",
                path=tmp_path / "drag.h5")
@@ -82,6 +83,7 @@ def test_a_registered_effect_reaches_the_file_and_the_budget(with_drag, tmp_path
         assert run.group_attrs("/granmd/counters")["drag_steps"] == 4000
 
 
+@pytest.mark.slow
 def test_without_the_registry_line_the_kernel_has_no_drag(tmp_path):
     sc = scene("dynamics.damping=0", "run.steps=10", path=tmp_path / "plain.h5")
     run_scene(sc)

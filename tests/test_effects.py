@@ -28,6 +28,7 @@ def _run(sim, steps, events=None):
     return wide(sim, np.concatenate(rows)), fr
 
 
+@pytest.mark.slow
 def test_free_fall_is_the_parabola():
     """Velocity Verlet integrates a constant force exactly: y = y0 + v0 t − g t²/2 to rounding."""
     sc = scene("silo.enabled=true", "silo.gravity=2", "system.n_particles=2", "system.lx=40",
@@ -80,6 +81,7 @@ def test_elastic_reflection_at_each_wall(start, vel):
     assert sim.counter("exited") == 0
 
 
+@pytest.mark.slow
 def test_kicks_thermalise_at_desired_ke():
     """γ = 0, kicks on: T → desired_ke, and v_x is Gaussian with variance T.
 
@@ -99,6 +101,7 @@ def test_kicks_thermalise_at_desired_ke():
     assert abs((z**4).mean() - 3.0) < 0.3 and abs((z**3).mean()) < 0.15
 
 
+@pytest.mark.slow
 def test_silo_drains_linearly_and_refeeds_without_overlap():
     sc = scene("silo.enabled=true", "dynamics.damping=5", "run.steps=30000",
                "output.steps_per_display=1")
@@ -126,6 +129,7 @@ def test_silo_drains_linearly_and_refeeds_without_overlap():
     assert fit[0] < 0 and r2 > 0.95
 
 
+@pytest.mark.slow
 def test_every_exit_is_logged_with_its_step_grain_and_x():
     """The exit log has one row per exit, at the step the exit count rose, naming the grain that
     was fed back at that step (original index: the grains are reordered in memory here) and its
@@ -157,11 +161,13 @@ def default_counters():
     return sim
 
 
+@pytest.mark.slow
 def test_safeguards_do_not_fire_in_the_default_scene(default_counters):
     c = default_counters.counters()
     assert c["close_cutoff"] == 0 and c["temperature_reductions"] == 0 and c["slowed_steps"] == 0
 
 
+@pytest.mark.slow
 def test_close_cutoff_fires_when_built_to():
     """close_distance 0.7 at KE 50: pairs come within 0.7σ on both axes and feel no force."""
     sc = scene("safeguards.close_cutoff=true", "safeguards.close_distance=0.7",
@@ -174,6 +180,7 @@ def test_close_cutoff_fires_when_built_to():
     assert sim.counter("close_cutoff") > 0
 
 
+@pytest.mark.slow
 def test_temperature_reduction_fires_and_books_energy():
     sc = scene("safeguards.temperature_reduction=true", "safeguards.ke_factor=1.5",
                "dynamics.damping=0", "run.steps=3000", "output.steps_per_display=1000")
@@ -190,6 +197,7 @@ def test_temperature_reduction_fires_and_books_energy():
     assert np.abs(budget - budget[0]).max() / obs[0, 5] < 1e-3  # VV error (see test_dynamics)
 
 
+@pytest.mark.slow
 def test_slow_time_down_shortens_the_step_and_time_stays_exact():
     sc = scene("safeguards.slow_time_down=true", "safeguards.close_distance=0.7",
                "system.initial_ke=50", "dynamics.damping=0", "output.steps_per_display=1000")
@@ -216,6 +224,7 @@ def test_disabled_effects_compile_nothing():
         "temperature_reduction", "slow_time_down", "adaptive_step"}
 
 
+@pytest.mark.slow
 def test_absent_section_and_disabled_effect_give_identical_files(tmp_path, run):
     from test_dynamics import _exact
 
@@ -239,6 +248,7 @@ def test_absent_section_and_disabled_effect_give_identical_files(tmp_path, run):
 
 @pytest.mark.parametrize("extra", [("silo.enabled=true", "dynamics.damping=5"),
                                    ("kicks.enabled=true", "dynamics.damping=5")])
+@pytest.mark.slow
 def test_energy_budget_across_effects(extra):
     """E_kin + U + Σg·y + W_damping − E_kicks + E_safeguards − E_refeed stays constant to
     integration accuracy (VV's bounded collision error ≈ 2e-4 of E; wall reflections add

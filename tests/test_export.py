@@ -92,6 +92,7 @@ def test_mdanalysis_opens_the_export(run_file, tmp_path):
     np.testing.assert_allclose(u.dimensions[:2], [20.0, 12.0])
 
 
+@pytest.mark.slow
 def test_freud_reads_the_gsd_box_as_2d(run_file, tmp_path):
     freud = pytest.importorskip("freud", reason="freud not importable: "
                                 "pip install '.[clients]' (freud-analysis)")
@@ -111,6 +112,7 @@ def test_freud_reads_the_gsd_box_as_2d(run_file, tmp_path):
 
 
 # -- grains of several sizes --------------------------------------------------------------------
+@pytest.mark.slow
 def test_gsd_frames_carry_each_grains_diameter_and_mass(sized_run, tmp_path):
     gsd_hoomd = pytest.importorskip("gsd.hoomd")
     path, diameters, masses = sized_run("periodic")

@@ -99,6 +99,7 @@ def brute_force_virial(run: RunFile, indices) -> tuple[float, float]:
 
 
 @pytest.mark.parametrize("name", ["gas", "mixture"])
+@pytest.mark.slow
 def test_homogeneous_gas_density_and_virial_pressure(runs, name):
     with RunFile(runs[name]) as run:
         f = CoarseGrainedFields().compute(run)
@@ -141,6 +142,7 @@ def _frames_file(path, scene, frames):
         params.create_dataset("scene_toml", data=scene.to_toml(), dtype=h5py.string_dtype())
 
 
+@pytest.mark.slow
 def test_contact_stress_of_one_pair_is_its_line_integral(tmp_path):
     """Two grains in contact at rest, across the periodic edge: σᶜ at every node against the
     line integral of the cut Gaussian, ∫₀¹ φ(r − r_i + s r_ij) ds (a 20 000-point midpoint rule,
@@ -242,6 +244,7 @@ def test_deposits_wrap_across_the_edges_as_the_sum_of_every_image(box, periodic)
         assert lines[..., k] == pytest.approx(q * want, rel=1e-12, abs=1e-14)
 
 
+@pytest.mark.slow
 def test_fields_do_not_depend_on_the_order_of_the_grains(runs):
     """The grains in file order, in cell order and shuffled: the same fields to round-off
     (cell_order is a permutation, and both passes take every grain and contact once)."""
@@ -278,6 +281,7 @@ def test_fields_do_not_depend_on_the_order_of_the_grains(runs):
         assert sums == pytest.approx(fields[0][2], rel=1e-12)
 
 
+@pytest.mark.slow
 def test_silo_at_rest_carries_the_weight_above(runs):
     with RunFile(runs["rest"]) as run:
         assert float(run.observable("temperature").value[-1]) < 1e-4  # at rest
@@ -297,6 +301,7 @@ def test_silo_at_rest_carries_the_weight_above(runs):
     assert lx == 12.0 and f.profiles is not None
 
 
+@pytest.mark.slow
 def test_analyze_fields_writes_the_file_maps_and_json(runs, small_runs, tmp_path):
     out = tmp_path / "fields"
     result = _cli("analyze", str(small_runs["silo"]), "--fields", str(out), "--json")

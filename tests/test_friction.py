@@ -34,6 +34,7 @@ def scene(*overrides):
 
 # --- rolling and collisions -------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_a_disk_sliding_on_a_frictional_floor_ends_rolling():
     """v₀ = 3, no spin, μ_w = 0.5, g = 1: sliding friction μg decelerates it and spins it up
     until v = aω; the rigid-body result for I = ½ma² is v = v₀/(1 + ½) = 2 after
@@ -120,6 +121,7 @@ def _granmd_collision(mu, b, speed, t_end, dt):
 
 
 @pytest.mark.parametrize("mu", [10.0, 0.1])
+@pytest.mark.slow
 def test_oblique_collision_agrees_with_an_independent_integration(mu):
     """Impact parameter 0.4σ at relative speed 4: μ = 10 sticks throughout, μ = 0.1 slides
     then sticks. Outgoing velocities and spins at dt = 1e-4 within 2e-3 of the reference
@@ -136,6 +138,7 @@ def test_oblique_collision_agrees_with_an_independent_integration(mu):
     assert errs[1] < errs[0]
 
 
+@pytest.mark.slow
 def test_isolated_cluster_conserves_angular_and_linear_momentum():
     """L = Σ m (r − R) × v + Σ I ω about the centre of mass, in a box 200σ wide (no image
     ever meets): the contact torques' lever arms add up to r, so L changes only by rounding.
@@ -198,6 +201,7 @@ def test_energy_budget_closes_to_second_order_in_dt():
     assert 3.0 < coarse / fine < 5.0
 
 
+@pytest.mark.slow
 def test_histories_survive_rebuilds_and_sorting():
     """The same sticking gas with the list rebuilt every step and every 10 steps, sorted by cell
     or not: the contacts' histories carried over, the runs agree to rounding (1e-9 after 2000
@@ -220,6 +224,7 @@ def test_histories_survive_rebuilds_and_sorting():
 
 @pytest.mark.parametrize("boundary", [[], ["silo.enabled=true", "silo.wall_friction=0.5",
                                              "system.ly=40"]])
+@pytest.mark.slow
 def test_serial_and_parallel_kernels_are_bit_identical(boundary):
     common = ["system.n_particles=300", "system.lx=28", "system.ly=28", "dynamics.damping=10",
               'grains.dispersity="bidisperse"', "neighbors.sort_from=64", *boundary]
@@ -262,6 +267,7 @@ observables_every = 10
 """
 
 
+@pytest.mark.slow
 def test_kill9_and_resume_of_a_frictional_silo_is_bitwise_identical(tmp_path):
     reference = _reference(tmp_path / "ref", SILO)
     with h5py.File(reference, "r") as f:
@@ -298,6 +304,7 @@ def test_wall_friction_needs_friction_and_a_silo():
         load_scene(None, ["silo.enabled=true", "silo.wall_friction=0.5"])
 
 
+@pytest.mark.slow
 def test_a_start_file_with_malformed_spins_is_refused(tmp_path):
     out = tmp_path / "spin.h5"
     r = subprocess.run([sys.executable, "-m", "granmd", "run",
@@ -319,6 +326,7 @@ def test_a_start_file_with_malformed_spins_is_refused(tmp_path):
         initial_state(sc, rng.new_state(1))
 
 
+@pytest.mark.slow
 def test_frames_hold_the_rotation_and_gsd_exports_it(tmp_path):
     """The run file's angle and angular velocity frames, and the GSD export: orientation the
     rotation θ about z, angmom the quaternion 2q ⊗ (0, 0, 0, Iω), moment_inertia (0, 0, ½ma²)."""

@@ -67,6 +67,7 @@ def test_constant_e_and_diameter_give_haffs_law(monkeypatch):
                                rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_seed_cooling_gas_follows_the_kinetic_theory(tmp_path):
     """configs/cooling.toml (64 grains, area fraction 0.16, γ = 0.181): the fitted Haff τ within
     10 % of the theory's. Why 10 %: Enskog's theory of a dilute hard-disk gas holds to a few per

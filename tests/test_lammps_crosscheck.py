@@ -100,6 +100,7 @@ def test_bidisperse_scene_has_no_overlap_and_exact_energy():
     assert np.all(np.abs((mass[:, None] * v).sum(axis=0)) < 1e-12 * n * 2.0 * 4.5)
 
 
+@pytest.mark.slow
 def test_bidisperse_start_has_no_overlap_in_granmd():
     # granmd-only: granmd loads the start with its sizes and masses and finds no pair inside its
     # contact distance — no force and no pair energy at step 0 (and it is accepted as a start)
@@ -199,6 +200,7 @@ def test_run_lammps_keeps_input_order_and_unwraps():
 # ----------------------------------------------------------------------------------- cross-check
 
 @needs_lammps
+@pytest.mark.slow
 def test_crosscheck_machinery_against_lammps_itself():
     # a "runner" that is LAMMPS with another neighbour setup: differs only by summation order,
     # so it must pass the 1e-8 criterion of issue 9 (measured ≲ 2e-11 after 1000 steps)
@@ -210,6 +212,7 @@ def test_crosscheck_machinery_against_lammps_itself():
 
 
 @needs_lammps
+@pytest.mark.slow
 def test_granmd_agrees_with_lammps():
     """Same start, 1000 steps, γ = 0 and 100, N = 64 and 1024: |Δx| ≤ 1e-8, |Δv| ≤ 1e-6 (round-off
     of two summation orders, amplified by collisions; LAMMPS against itself: ≲ 2e-11)."""
@@ -218,6 +221,7 @@ def test_granmd_agrees_with_lammps():
 
 
 @needs_lammps
+@pytest.mark.slow
 def test_granmd_agrees_with_lammps_bidisperse():
     """Two sizes (1 : 1.4, 50 : 50, m ∝ d², N = 1024 at area fraction 0.6), same start, 1000 steps
     at dt = 0.001 (γ·dt = 0.1 ≤ 1/6 at γ = 100, the dt of the single-size case), γ = 0 and 100:

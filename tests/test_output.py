@@ -25,6 +25,7 @@ def short_run(tmp_path_factory):
     return out, r.stdout
 
 
+@pytest.mark.slow
 def test_h5md_layout(short_run):
     out, _ = short_run
     with h5py.File(out, "r") as f:
@@ -114,6 +115,7 @@ def test_advancing_without_draining_stops_at_a_full_buffer():
     assert sim.advance(sim.step + 5) == Status.END and sim.step == cap + 5
 
 
+@pytest.mark.slow
 def test_a_live_file_is_flushed_by_wall_time_too(tmp_path):
     """output.flush_every is 1000 frames, the run writes a frame every 5000 steps: without the
     wall-time flush a reader sees step 0 only for the first 1000 frames. With FLUSH_SECONDS set to

@@ -90,6 +90,7 @@ def test_refusal_is_one_line_exit_2_and_no_file(pile_file, tmp_path):
     assert list(tmp_path.iterdir()) == [pile_file]  # neither o.h5 nor o.h5.new
 
 
+@pytest.mark.slow
 def test_hot_dense_frame_of_a_run_restarts(tmp_path):
     """A run at number density 0.7 and initial_ke = 10 (γ = 0: it stays hot) leaves pairs
     closer than the former fixed limit of 0.8σ in its last frame; started from that frame, the
@@ -116,6 +117,7 @@ def test_hot_dense_frame_of_a_run_restarts(tmp_path):
     assert abs(e[-1] - e[0]) < 1e-4 * abs(e[0])
 
 
+@pytest.mark.slow
 def test_fire_separates_the_pile(pile_file):
     """FIRE leaves the WCA pile with every pair where U_sf < 10⁻⁸ ε: a residual force below
     FORCE_TOLERANCE = 10⁻³ ε/σ at a contact of stiffness U″(r_c) ≈ 57 ε/σ² leaves at most
@@ -135,6 +137,7 @@ def test_fire_separates_the_pile(pile_file):
     sim.start()  # and the relaxed start passes the resolution checks
 
 
+@pytest.mark.slow
 def test_fire_finds_the_attractive_minimum(tmp_path):
     """With attraction (cutoff_factor 2.5) the pile relaxes to an equilateral triangle of side
     r_m, F_sf(r_m) = 0. The residual force on a grain, F < 10⁻³ ε/σ, is the sum of its two
@@ -152,6 +155,7 @@ def test_fire_finds_the_attractive_minimum(tmp_path):
     assert r.energy < 0 < r.initial_energy
 
 
+@pytest.mark.slow
 def test_fire_keeps_grains_inside_the_silo(tmp_path):
     """Piles pressed into a corner and onto the aperture: the pair forces push the outer grains
     out of the box; FIRE's walls keep every centre inside [0, Lx] × [0, Ly] (the aperture is

@@ -62,6 +62,7 @@ def test_every_and_window_select_frames(tmp_path):
         assert gif.n_frames == 3
 
 
+@pytest.mark.slow
 def test_dashboard_png_size_and_content(tmp_path):
     for silo in (False, True):
         path = tmp_path / f"run_{silo}.h5"
@@ -88,6 +89,7 @@ def test_gif_stream_writes_as_it_goes(tmp_path):
         assert back.n_frames == 4 and back.size == (60, 40)
 
 
+@pytest.mark.slow
 def test_real_run_renders_to_gif_and_dashboard(tmp_path):
     path = real_run(tmp_path, "default", "run.steps=2000", "output.steps_per_display=100")
     gif, png = tmp_path / "default.gif", tmp_path / "default.png"
@@ -101,6 +103,7 @@ def test_real_run_renders_to_gif_and_dashboard(tmp_path):
         assert dash.size == DASHBOARD_PIXELS and _is_drawn(dash)
 
 
+@pytest.mark.slow
 def test_render_while_granmd_run_writes_then_is_killed(tmp_path):
     """A long run flushing every two frames is rendered mid-run, then killed: the partial file
     still renders and analyses, with the note that it is partial."""
@@ -136,6 +139,7 @@ def test_render_while_granmd_run_writes_then_is_killed(tmp_path):
     assert _cli("render", path, tmp_path / "after.gif", "--no-progress").exit_code == 0
 
 
+@pytest.mark.slow
 def test_no_progress_bar_off_a_terminal(small_runs, tmp_path):
     """stderr to a file or a pipe (a log): no bar, no carriage returns; the line saying what was
     written stays."""
@@ -222,6 +226,7 @@ def test_a_file_of_one_size_is_drawn_as_before(sized_run):
     np.testing.assert_array_equal(pictures[0], pictures[1])
 
 
+@pytest.mark.slow
 def test_a_mixture_renders_to_gif_and_dashboard(sized_run, tmp_path):
     path, _, _ = sized_run("silo")
     gif, png = tmp_path / "sized.gif", tmp_path / "sized.png"

@@ -40,6 +40,7 @@ def _head_on(gamma: float, dt: float, speed: float, steps: int) -> float:
     return (sim.v[1, 0] - sim.v[0, 0]) / (2 * speed)
 
 
+@pytest.mark.slow
 def test_chosen_gamma_gives_the_requested_e_in_a_hand_made_head_on_run():
     """e = 0.9 at the default scene's speed √(2·10): the chosen γ, used as dynamics.damping in a
     two-grain run set up by hand, gives e within 1e-4 (the search claims 1e-6)."""
@@ -72,6 +73,7 @@ def test_damping_scenes_report_as_before():
     assert R.describe(sc).startswith("restitution: γ = 1 gives e = 0.")
 
 
+@pytest.mark.slow
 def test_restitution_and_a_changed_damping_is_one_config_line(tmp_path):
     done = subprocess.run([sys.executable, "-m", "granmd", "run", "--set",
                            "dynamics.restitution=0.9", "--set", "dynamics.damping=5", "-q",
@@ -127,6 +129,7 @@ def test_restitution_scene_runs_and_records_gamma(tmp_path):
         np.testing.assert_array_equal(a["table_e"], [e for _, _, e in c.table])
 
 
+@pytest.mark.slow
 def test_a_sweep_grid_over_restitution_finds_each_points_gamma(tmp_path):
     (tmp_path / "base.toml").write_text("[run]\nsteps = 30\n[output]\nsteps_per_display = 1000\n")
     (tmp_path / "sweep.toml").write_text('base = "base.toml"\n[grid]\n'

@@ -184,6 +184,7 @@ def _resume_to_end(cwd, *args):
     return r
 
 
+@pytest.mark.slow
 def test_kill9_at_random_moments_then_resume_is_bitwise_identical(reference, tmp_path):
     from granmd.io.reader import RunFile
 
@@ -235,6 +236,7 @@ def test_stale_lock_of_a_dead_process_is_taken_over(reference, work):
     assert_identical(work / "out.h5", reference)
 
 
+@pytest.mark.slow
 def test_sigterm_checkpoints_exits_143_and_a_second_writer_is_refused(reference, work):
     # stopped at its first status line (step 1000 of 60 000): the second writer is tried and
     # SIGTERM sent while the run is alive and mid-run, however long the try takes
@@ -264,6 +266,7 @@ def test_sigterm_checkpoints_exits_143_and_a_second_writer_is_refused(reference,
     assert_identical(work / "out.h5", reference)
 
 
+@pytest.mark.slow
 def test_sigint_exits_130_and_a_second_sigint_stops_at_once(reference, work):
     live = Live(work, stop_at="step 1000/")  # mid-run when SIGINT comes (as SIGTERM's test)
     assert live.wait_for("step 1000/")
@@ -285,6 +288,7 @@ def test_sigint_exits_130_and_a_second_sigint_stops_at_once(reference, work):
     assert_identical(work / "out.h5", reference)
 
 
+@pytest.mark.slow
 def test_max_wall_pauses_before_the_limit_and_resume_goes_on(tmp_path):
     """Paused at whatever step this machine reaches before the limit (the run is far too long
     to end first), then resumed to 20 000 steps further; the reference has that length."""
@@ -315,6 +319,7 @@ def test_max_wall_pauses_before_the_limit_and_resume_goes_on(tmp_path):
     assert_identical(d / "out.h5", _reference(tmp_path / "ref", LONG_SCENE, f"run.steps={total}"))
 
 
+@pytest.mark.slow
 def test_resume_extends_a_complete_run_when_run_steps_grows(reference, work):
     r = cli(work, "--set", "run.steps=12000")
     assert r.returncode == 0, r.stderr
@@ -342,6 +347,7 @@ def test_resume_refused_on_a_file_of_another_scene(reference, work):
     assert r.returncode == 2 and "--max-wall '3 hours'" in r.stderr
 
 
+@pytest.mark.slow
 def test_a_torn_checkpoint_write_leaves_the_previous_one(reference, tmp_path):
     """A write that dies after marking its slot invalid: the current slot stays the one read,
     and resuming from it still gives the reference file."""

@@ -97,6 +97,7 @@ def test_silo_start_keeps_each_grain_its_own_radius_from_the_walls():
 # --- forces and dynamics -----------------------------------------------------------------------
 
 @pytest.mark.parametrize("cutoff_factor", [1.0, 1.5])
+@pytest.mark.slow
 def test_pair_force_is_shifted_force_lj_at_sigma_ij(cutoff_factor):
     """F on each grain = Σ_j F_sf(r/s_ij)/s_ij·r̂ (U_ij(r) = U_sf(r/s_ij)), against numpy."""
     sc = sized(*BIDISPERSE, "dynamics.damping=0", f"system.cutoff_factor={cutoff_factor}",
@@ -132,6 +133,7 @@ def _energy_error(dt: float) -> float:
     return worst / abs(e0)
 
 
+@pytest.mark.slow
 def test_elastic_mixture_conserves_energy_to_second_order_in_dt():
     """Velocity Verlet's energy error is O(dt²): halving dt divides it by ≈ 4 (3–5.5 allowed:
     the error fluctuates with collisions), and at dt = 1e-3 it is below 1e-4 of E over 2 τ."""
@@ -140,6 +142,7 @@ def test_elastic_mixture_conserves_energy_to_second_order_in_dt():
     assert 3.0 < coarse / fine < 5.5
 
 
+@pytest.mark.slow
 def test_momentum_with_masses_is_conserved_to_round_off():
     sc = sized(*BIDISPERSE, "dynamics.damping=50", n=256, side=26)
     sim = Simulation(sc, threads=1)
@@ -166,6 +169,7 @@ def test_dissipated_work_closes_the_budget_with_masses():
 
 @pytest.mark.parametrize("boundary", [[], ["silo.enabled=true", "silo.aperture=4",
                                              "system.ly=40"]])
+@pytest.mark.slow
 def test_sorted_parallel_and_serial_runs_are_bit_identical(boundary):
     """Periodic, and a silo (gravity on the masses, walls with the grains' accelerations,
     re-feeds into spots free for each grain's size)."""
@@ -201,6 +205,7 @@ def test_checkpoint_restore_continues_bit_for_bit():
     np.testing.assert_array_equal(a.velocities(), b.velocities())
 
 
+@pytest.mark.slow
 def test_kicked_grains_get_the_desired_kinetic_energy_whatever_their_mass():
     """v ~ N(0, desired_ke/m) per axis: ⟨½m|v|²⟩ of the kicked grain is desired_ke for small and
     large grains alike (its KE is exponential: s.e. desired_ke/√k over k kicks; 5 s.e.)."""
@@ -225,6 +230,7 @@ def test_kicked_grains_get_the_desired_kinetic_energy_whatever_their_mass():
 
 # --- output, starts from a file, bad input ----------------------------------------------------
 
+@pytest.mark.slow
 def test_output_holds_diameters_and_masses_and_a_run_restarts_from_them(tmp_path):
     out = tmp_path / "mix.h5"
     base = [*BIDISPERSE, "system.n_particles=200", "system.lx=30", "system.ly=30",
@@ -249,6 +255,7 @@ def test_output_holds_diameters_and_masses_and_a_run_restarts_from_them(tmp_path
         initial_state(mono, rng.new_state(9))
 
 
+@pytest.mark.slow
 def test_start_file_without_or_with_wrong_diameters_is_refused(tmp_path):
     out = tmp_path / "mono.h5"
     done = subprocess.run([sys.executable, "-m", "granmd", "run", DEFAULT, "-q", "--set",
@@ -291,6 +298,7 @@ def test_uniform_min_above_max_and_a_mixture_that_cannot_fit_are_refused():
         sized(*BIDISPERSE, "grains.size_ratio=3", n=256, side=26)
 
 
+@pytest.mark.slow
 def test_relax_separates_an_overlapping_mixture_to_its_contact_distances():
     """FIRE on the mixture's own pair forces (initial.relax): from uniformly random, overlapping
     positions at area fraction 0.5 (below jamming, ≈ 0.84 in 2D) to a state where no grain feels
@@ -312,6 +320,7 @@ def test_relax_separates_an_overlapping_mixture_to_its_contact_distances():
     assert ratio.min() > 1 - 1e-4
 
 
+@pytest.mark.slow
 def test_a_refed_grain_lands_where_its_own_size_fits():
     """A large grain leaves through the aperture: it is put back with no centre closer than its
     pair's contact distance (d_i + d_j)/2 (a spot free for a small grain may not be free for

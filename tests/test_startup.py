@@ -25,6 +25,7 @@ def fresh_cache(tmp_path):
     return granmd, tmp_path
 
 
+@pytest.mark.slow
 def test_compile_line_on_a_fresh_cache_only(fresh_cache):
     granmd, tmp = fresh_cache
     args = ["run", str(tmp / "scene.toml"), "--set", "run.steps=20", "--set", "system.n_particles=16",
@@ -44,6 +45,7 @@ def test_compile_line_on_a_fresh_cache_only(fresh_cache):
     assert LINE not in (tmp / "run.log").read_text()
 
 
+@pytest.mark.slow
 def test_compile_command(fresh_cache):
     granmd, tmp = fresh_cache
     (tmp / "kicks.toml").write_text("[system]\nn_particles = 16\n[kicks]\nenabled = true\n")
@@ -59,6 +61,7 @@ def test_compile_command(fresh_cache):
     assert len(bad.stderr.splitlines()) == 1 and "n_particles" in bad.stderr
 
 
+@pytest.mark.slow
 def test_a_frictional_kernel_loads_from_the_cache(fresh_cache):
     """The frictional kernel's contact loop and the fields' passes reach intrinsics: their cache
     keys must not change from one process to the next (an intrinsic with a per-process UUID
@@ -71,6 +74,7 @@ def test_a_frictional_kernel_loads_from_the_cache(fresh_cache):
     assert again.returncode == 0 and "already cached (" in again.stdout, again.stdout
 
 
+@pytest.mark.slow
 def test_the_fields_passes_load_from_the_cache(fresh_cache):
     granmd, tmp = fresh_cache
     (tmp / "s.toml").write_text("[system]\nn_particles = 16\n")

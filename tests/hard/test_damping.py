@@ -14,6 +14,7 @@ def gamma_1000():
     return cases.large_damping(steps=5_000)
 
 
+@pytest.mark.slow
 def test_gamma_1000_at_default_dt_is_refused_naming_keys_and_a_dt(gamma_1000):
     msg = gamma_1000.data["refusal"]
     assert "dynamics.damping·dynamics.dt = 1 " in msg

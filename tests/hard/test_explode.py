@@ -16,6 +16,7 @@ def _check(out):
     assert d["non_finite"] == []
 
 
+@pytest.mark.slow
 def test_ke_jump_guard_stops_the_explosion_before_its_frame_is_written(workdir):
     """With observables every step the KE-jump guard fires at the first exploded step; the file
     keeps only the frames before it."""

@@ -11,6 +11,7 @@ def adaptive():
     return cases.head_on(adaptive=True)
 
 
+@pytest.mark.slow
 def test_adaptive_step_conserves_energy_within_1e_3(adaptive):
     """The issue's target: |E − E0|/E0 < 1e-3 at every step of the collision (measured 2.7e-4:
     Verlet's excursion ≈ 0.6·η² of the pair's energy at η = 0.02)."""
@@ -48,6 +49,7 @@ def test_adaptive_time_is_the_sum_of_the_steps(adaptive):
     assert dts.min() == pytest.approx(0.02 / omega_min, rel=0.2)
 
 
+@pytest.mark.slow
 def test_default_step_is_refused_with_the_step_that_would_resolve_it():
     """At the default dt the collision has ω·dt ≈ 1.35 at r_min (2.4 % of E would be lost in one
     collision): the run is refused before it starts, naming ω·dt, the closest approach, and a dt

@@ -29,6 +29,7 @@ def test_fixed_step_is_refused_with_a_clear_message(fixed):
     assert "kicks.desired_ke 10000" in d["message"] and "dynamics.adaptive" in d["message"]
 
 
+@pytest.mark.slow
 def test_adaptive_step_runs_without_fault_and_keeps_the_budget(adaptive):
     """With the adaptive step: 2·10⁴ steps, no fault, every step kicked one grain, the budget
     E + W_damping − E_kicks constant to 1e-3 of E (measured 2e-5) although the kicks injected

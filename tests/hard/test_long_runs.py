@@ -34,6 +34,7 @@ def test_default_scene_1e6_steps():
     _check_default(out, 1_000_000)
 
 
+@pytest.mark.slow
 def test_stale_list_under_hot_kicks_never_misses_a_pair():
     """A list that can fail: skin 0.05 r_c (radius_factor 1.05), scheduled rebuilds never
     (interval 10⁶), kicks at desired_ke = 100 so grains cross the skin in a few steps. Only the
@@ -61,6 +62,7 @@ def _check_dense(out, steps):
     assert d["checks"] >= 2 and d["missed"] == 0
 
 
+@pytest.mark.slow
 def test_4096_grains_at_area_fraction_0_7_2e3_steps():
     _check_dense(cases.big_dense(2_000, every=1_000), 2_000)
 

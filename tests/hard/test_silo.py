@@ -30,6 +30,7 @@ def fast():
 
 
 @pytest.mark.parametrize("kind", list(CASES))
+@pytest.mark.slow
 def test_silo_bookkeeping_2e4_steps(fast, kind):
     """Budget E + U_grav + W_damping − E_refeed to 1e-3 of the energy scale (measured ≤ 4e-4)."""
     _check_bookkeeping(fast[kind])
