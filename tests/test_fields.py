@@ -383,4 +383,5 @@ def test_janda_fits_recover_known_profiles():
                         fine)
     assert fits["flow_rate_fit_area"] == pytest.approx(flux, rel=1e-6)
     flat = janda_fits(x, speed, np.where(np.abs(x) < 3, 0.9, 0.0), width)
-    assert flat["inverse_exponent"] < 1e-3 and flat["nu_exp"] is None
+    assert flat["inverse_exponent"] == 0.0 and flat["nu_exp"] is None  # the bound, said
+    assert "ran to its lower bound 0" in flat["fraction_note"]

@@ -26,6 +26,10 @@ from granmd.analysis.outlet import fraction_profile, speed_profile  # noqa: E402
 
 #: At most this many arrows along the longer side of the box.
 ARROWS = 24
+#: Percentiles of a map's finite values its colour scale spans when it is clipped (values
+#: beyond are drawn in the end colours, the colour bar's arrows say so): a few hot re-fed grains
+#: raining onto a silo's pile must not take the temperature scale from the pile.
+CLIP_PERCENTILES = (1.0, 99.0)
 
 
 def _extent(fields):
@@ -33,13 +37,28 @@ def _extent(fields):
     return (0.0, lx, 0.0, ly)
 
 
-def _map(ax, fields, values, label, cmap):
+def clipped_range(values) -> tuple[float, float] | None:
+    """(low, high) of ``values``' finite entries at CLIP_PERCENTILES (None when there are none)."""
+    finite = np.asarray(values, float)
+    finite = finite[np.isfinite(finite)]
+    if finite.size == 0:
+        return None
+    lo, hi = np.percentile(finite, CLIP_PERCENTILES)
+    return float(lo), float(hi if hi > lo else lo + 1.0)
+
+
+def _map(ax, fields, values, label, cmap, clip: bool = False):
+    limits = clipped_range(values) if clip else None
     image = ax.imshow(values, origin="lower", extent=_extent(fields), cmap=cmap,
-                      interpolation="nearest")
+                      interpolation="nearest", **({} if limits is None else
+                                                  dict(vmin=limits[0], vmax=limits[1])))
     ax.set_xlabel("x / σ")
     ax.set_ylabel("y / σ")
     ax.set_aspect("equal")
-    ax.figure.colorbar(image, ax=ax, label=label, shrink=0.85)
+    if limits is not None:
+        label += f" ({CLIP_PERCENTILES[0]:g}–{CLIP_PERCENTILES[1]:g} % of the nodes)"
+    ax.figure.colorbar(image, ax=ax, label=label, shrink=0.85,
+                       extend="both" if limits is not None else "neither")
     return image
 
 
@@ -74,7 +93,7 @@ def draw_pressure(ax, fields) -> None:
 
 
 def draw_temperature(ax, fields) -> None:
-    _map(ax, fields, fields.temperature, "granular temperature T / ε", "inferno")
+    _map(ax, fields, fields.temperature, "granular temperature T / ε", "inferno", clip=True)
     _aperture_marks(ax, fields)
     ax.set_title("granular temperature")
 
@@ -95,7 +114,9 @@ def draw_aperture(ax, fields) -> None:
     if p.get("nu_c") is not None:
         other.plot(xs / width, fraction_profile(xs, p["nu_c"], p["inverse_exponent"], width),
                    color="tab:red", label=f"ν_c(1−(2x/D)²)^(1/ν), ν_c = {p['nu_c']:.3g}, "
-                                          f"1/ν = {p['inverse_exponent']:.2f}")
+                                          + ("1/ν = 0 (at its bound: flat)"
+                                             if p["inverse_exponent"] == 0.0 else
+                                             f"1/ν = {p['inverse_exponent']:.2f}"))
     other.set_ylabel("area fraction ν", color="tab:red")
     lines = ax.get_legend_handles_labels()
     more = other.get_legend_handles_labels()

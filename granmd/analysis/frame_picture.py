@@ -28,6 +28,7 @@ class FramePicture:
         lx, ly = run.box
         n = run.n_particles
         sizes = run.diameters()
+        self.masses = run.masses()
         d = run.aperture_unit
         self.disks = EllipseCollection(sizes, sizes, np.zeros(n), units="xy",
                                        offsets=np.zeros((n, 2)), offset_transform=ax.transData,
@@ -71,17 +72,31 @@ class FramePicture:
         """Move the disks to ``position`` and colour them by |``velocity``|."""
         self.disks.set_offsets(position)
         self.disks.set_array(np.hypot(velocity[:, 0], velocity[:, 1]))
-        temperature = 0.5 * float(np.mean(np.sum(velocity**2, axis=1)))
+        temperature = frame_temperature(velocity, self.masses)
         self.label.set_text(f"t = {time:.4g}\nT = {temperature:.4g}")
 
 
+def frame_temperature(velocity: np.ndarray, masses: np.ndarray) -> float:
+    """granmd's T of one frame: the mean kinetic energy per grain, Σ½m_i|v_i|²/N (the
+    ``temperature`` observable's definition, docs/physics.md)."""
+    return 0.5 * float(np.mean(masses * np.sum(velocity**2, axis=1)))
+
+
 def speed_scale(run: RunFile, velocity: np.ndarray) -> float:
-    """Upper end of the speed colour scale: the 99.5th percentile of the stored speed histogram,
-    else of the given velocities."""
-    if run.has_histogram("speed"):
-        counts, edges, _ = run.histogram("speed")
-        if counts.sum() > 0:
-            cdf = np.cumsum(counts) / counts.sum()
-            return float(edges[1:][min(np.searchsorted(cdf, 0.995), cdf.size - 1)])
+    """Upper end of the speed colour scale of one frame: the 99.5th percentile of its speeds."""
     speeds = np.hypot(velocity[:, 0], velocity[:, 1])
     return float(np.percentile(speeds, 99.5)) or 1.0
+
+
+#: Frames a film's speed scale is taken from, spread evenly over the film.
+SCALE_FRAMES = 40
+
+
+def film_speed_scale(run: RunFile, indices: np.ndarray) -> float:
+    """Upper end of a film's speed colour scale: the median over up to SCALE_FRAMES of its frames
+    of each frame's 99th speed percentile, so a hot start (or any short burst) does not set the
+    scale for the whole film and leave the rest of it one colour."""
+    picked = np.unique(indices[np.linspace(0, indices.size - 1,
+                                           min(SCALE_FRAMES, indices.size)).astype(int)])
+    tops = [np.percentile(np.hypot(v[:, 0], v[:, 1]), 99.0) for _, _, _, v in run.frames(picked)]
+    return float(np.median(tops)) or 1.0

@@ -74,6 +74,10 @@ def janda_fits(x, speed, fraction, width) -> dict:
         out["fraction_note"] = (f"the inverse exponent ran to its bound ({q:.3g}): the area "
                                 f"fraction across the outlet is not of the self-similar form")
         return out
+    if q < FLAT:  # at the lower bound: said, and reported as the bound itself
+        out["fraction_note"] = (f"the inverse exponent 1/ν ran to its lower bound 0 ({q:.2g}): "
+                                f"the area fraction is flat across the outlet (ν infinite)")
+        q = 0.0
     out.update(nu_c=float(nu_c), nu_c_err=float(nu_c_err), inverse_exponent=float(q),
                inverse_exponent_err=float(q_err), nu_exp=1.0 / q if q > FLAT else None,
                fraction_r2=r_squared(fs, fraction_profile(xs, nu_c, q, width)))

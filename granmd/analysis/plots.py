@@ -31,8 +31,17 @@ from granmd.io.reader import RunFile  # noqa: E402
 from granmd.analysis.report import FileAnalysis  # noqa: E402
 
 
+def no_data(ax, what: str) -> None:
+    """An empty panel says so, instead of showing empty 0–1 axes."""
+    ax.set_axis_off()
+    ax.text(0.5, 0.5, f"no data: {what}", transform=ax.transAxes, ha="center", va="center",
+            color="0.4", wrap=True)
+
+
 def draw_temperature(ax, analysis: FileAnalysis, run: RunFile, t_from=None, t_to=None) -> None:
     series = run.observable("temperature").window(t_from, t_to)
+    if series.value.size == 0:
+        return no_data(ax, "no temperature samples in the window")
     ax.plot(series.time, series.value, lw=1, label="T (mean KE per grain)")
     cooling = analysis.cooling
     if cooling is not None and cooling.haff_tau is not None:
@@ -61,7 +70,9 @@ def draw_component(ax, analysis: FileAnalysis, name: str) -> None:
     """Histogram ``name`` (vx or vy) as a density with its Gaussian fit."""
     h = analysis.histograms[name]
     total = h.counts.sum()
-    dens = h.counts / (total * np.diff(h.edges)) if total > 0 else h.counts
+    if total <= 0:
+        return no_data(ax, f"the {name} histogram is empty")
+    dens = h.counts / (total * np.diff(h.edges))
     ax.stairs(dens, h.edges, fill=True, alpha=0.4, label=f"{name} histogram")
     fit = analysis.fits.get(name)
     if fit is not None:
@@ -77,7 +88,9 @@ def draw_component(ax, analysis: FileAnalysis, name: str) -> None:
 def draw_speed(ax, analysis: FileAnalysis) -> None:
     h = analysis.histograms["speed"]
     total = h.counts.sum()
-    dens = h.counts / (total * np.diff(h.edges)) if total > 0 else h.counts
+    if total <= 0:
+        return no_data(ax, "the speed histogram is empty")
+    dens = h.counts / (total * np.diff(h.edges))
     ax.stairs(dens, h.edges, fill=True, alpha=0.4, color="tab:green", label="speed histogram")
     if analysis.maxwell is not None:
         s = np.linspace(*_populated(h), 400)
@@ -91,19 +104,24 @@ def draw_speed(ax, analysis: FileAnalysis) -> None:
 
 def draw_silo(ax, analysis: FileAnalysis, run: RunFile, t_from=None, t_to=None) -> None:
     series = run.observable("silo_count").window(t_from, t_to)
-    ax.plot(series.time, series.value, lw=1, label="grains in the silo")
+    if series.value.size == 0:
+        return no_data(ax, "no silo_count samples in the window")
+    ax.plot(series.time, series.value, lw=1,
+            label="silo_count = −(grains drained); each is re-fed at the top")
     flow = analysis.flow
     if flow is not None:
         t = np.array(flow.window)
         ax.plot(t, flow.line(t), "--", color="tab:red",
                 label=f"W = {flow.flow_rate:.4g} ± {flow.flow_rate_err:.2g} grains/τ")
     ax.set_xlabel("time t / τ")
-    ax.set_ylabel("silo count")
+    ax.set_ylabel("silo_count = −(grains drained)")
     ax.legend(fontsize="small")
 
 
 def draw_budget(ax, analysis: FileAnalysis) -> None:
     budget = analysis.budget
+    if budget is None or len(budget.time) == 0:
+        return no_data(ax, "no energy samples in the window")
     ax.plot(budget.time, budget.total_energy, lw=1, label="total_energy (KE + U)")
     for name, series in budget.terms.items():
         sign = budget.signs[name]
@@ -118,8 +136,7 @@ def draw_budget(ax, analysis: FileAnalysis) -> None:
 def draw_last_frame(ax, run: RunFile, t_to=None, colorbar=True) -> None:
     indices = run.frame_indices(None, t_to)
     if indices.size == 0:
-        ax.text(0.5, 0.5, "no frames written", transform=ax.transAxes, ha="center")
-        return
+        return no_data(ax, "no frames written")
     time, _, pos, vel = run.frame(int(indices[-1]))
     picture = FramePicture(ax, run, speed_scale(run, vel), colorbar=colorbar)
     picture.update(time, pos, vel)

@@ -61,7 +61,7 @@ def render_film(path: Path, out: Path, every: int = 1, fps: float = 20.0,
     from tqdm import tqdm
 
     from granmd.analysis.film import GifStream, Mp4Stream
-    from granmd.analysis.frame_picture import FramePicture, speed_scale
+    from granmd.analysis.frame_picture import FramePicture, film_speed_scale
     from granmd.io.reader import RunFile
 
     with RunFile(path) as run:
@@ -70,10 +70,9 @@ def render_film(path: Path, out: Path, every: int = 1, fps: float = 20.0,
             raise InputFileError(f"{path}: no frames to render"
                                  + ("" if t_from is None and t_to is None
                                     else f" between t = {t_from} and t = {t_to}"))
-        first = run.frame(int(indices[0]))
         fig = plt.figure(figsize=_film_size(*run.box), dpi=DPI)
         ax = fig.add_subplot()
-        picture = FramePicture(ax, run, speed_scale(run, first[3]))
+        picture = FramePicture(ax, run, film_speed_scale(run, indices))
         title = f"{path.name}" + ("  (partial file)" if run.partial else "")
         ax.set_title(title, fontsize="small")
         fig.tight_layout()

@@ -140,7 +140,9 @@ def _field_rows(f: dict) -> list[str]:
     if a is not None:
         rows += [("outlet: v_c", _num(a["v_c"], a["v_c_err"])),
                  ("outlet: ν_c, 1/ν", f"{_num(a['nu_c'], a['nu_c_err'])}, "
-                                     f"{_num(a['inverse_exponent'], a['inverse_exponent_err'])}"),
+                                     + ("0 (at the fit's bound: a flat profile)"
+                                        if a["inverse_exponent"] == 0.0 else
+                                        _num(a["inverse_exponent"], a["inverse_exponent_err"]))),
                  ("outlet: ∫n·v dx, from the fits", f"{_num(a['flux_from_profiles'])}, "
                                                    f"{_num(a.get('flow_rate_from_fits'))} "
                                                    f"grains/τ")]
