@@ -367,70 +367,7 @@ class CoarseGrainedFields:
 
     # -- writing -----------------------------------------------------------------------------
     def write(self, path) -> Path:
-        """The fields as one HDF5 file at ``path`` (written beside it, then renamed into place):
-        ``/grid/{x, y}``, ``/fields/<name>`` (attrs ``unit``, ``definition``), ``/parameters``
-        (the CG settings, the frames, the run's scene), ``/checks`` and, for a silo,
-        ``/profiles``."""
-        import os
-        import tempfile
+        """The fields as one HDF5 file at ``path`` (:func:`granmd.analysis.fields_file.write`)."""
+        from granmd.analysis.fields_file import write
 
-        import h5py
-
-        from granmd import __version__
-        from granmd.io.modes import follow_umask
-
-        path = Path(path)
-        fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-        os.close(fd)
-        part = Path(name)
-        try:
-            with h5py.File(part, "w") as h5:
-                h5.attrs.update({"creator": "granmd", "version": __version__,
-                                 "content": "coarse-grained fields (granmd.analysis.fields)",
-                                 "source": self.path, "notes": "; ".join(self.notes)})
-                grid = h5.create_group("grid")
-                grid.create_dataset("x", data=self.x)
-                grid.create_dataset("y", data=self.y)
-                grid.attrs.update({"spacing": list(self.spacing), "box": list(self.box),
-                                   "periodic": self.periodic, "unit": "σ",
-                                   "index_order": "[iy, ix] (then vector α, tensor α, β; x, y)"})
-                fields = h5.create_group("fields")
-                for field_name, (unit, definition) in FIELDS.items():
-                    dset = fields.create_dataset(field_name, data=self.field(field_name),
-                                                 compression="gzip", shuffle=True)
-                    dset.attrs.update({"unit": unit, "definition": definition})
-                params = h5.create_group("parameters")
-                params.attrs.update({
-                    "cg_function": "gaussian, cut and renormalised", "width": self.width,
-                    "cutoff": self.cut, "mean_diameter": self.mean_diameter,
-                    "line_integral": "Gauss-Legendre in s along r_ij",
-                    "line_nodes": self.line_nodes, "line_error": self.line_error,
-                    "frames": self.frames, "every": self.every,
-                    "t_from": float(self.times[0]), "t_to": float(self.times[-1]),
-                    "stress_sign": "positive in compression",
-                    "references": "Goldhirsch, Granular Matter 12, 239 (2010); Weinhart et al., "
-                                  "Granular Matter 14, 289 (2012)"})
-                params.create_dataset("frame_times", data=self.times)
-                params.create_dataset("frame_steps", data=self.steps)
-                params.create_dataset("scene_toml", data=self.scene_toml,
-                                      dtype=h5py.string_dtype())
-                checks = h5.create_group("checks")
-                checks.attrs.update({"virial_pressure": self.virial_pressure,
-                                     "kinetic_virial_pressure": self.kinetic_virial_pressure,
-                                     "contacts_per_frame": self.contacts_per_frame})
-                if self.profiles is not None:
-                    prof = h5.create_group("profiles")
-                    for key, value in self.profiles.items():
-                        if isinstance(value, np.ndarray):
-                            prof.create_dataset(key, data=value)
-                        elif value is not None:
-                            prof.attrs[key] = value
-                    prof.attrs["fits"] = ("Janda, Zuriguel & Maza, PRL 108, 248001 (2012): "
-                                          "v = v_c sqrt(1 - (2x/D)^2), "
-                                          "nu = nu_c (1 - (2x/D)^2)^inverse_exponent")
-            follow_umask(part)
-            os.replace(part, path)
-        finally:
-            if part.exists():
-                part.unlink()
-        return path
+        return write(self, path)
