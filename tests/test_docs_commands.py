@@ -9,7 +9,8 @@ pages (the tutorial first, then every page's commands, then their Python code), 
 temporary directory that holds what a checkout holds (configs/, scripts/, docs/) and where the
 README's Quick start has run. A run longer than STEPS_CAP steps gets ``--set
 run.steps=STEPS_CAP`` added: the commands are checked, not the physics (the pages' measured
-numbers come from scripts/, see docs/benchmarks.md).
+numbers come from scripts/, see docs/benchmarks.md). Each page gets a directory of its own: a
+page's commands are written to be run from a checkout, not after another page's.
 """
 
 from __future__ import annotations
@@ -124,9 +125,9 @@ def commands(block: Block) -> list[str]:
     return out
 
 
-def _capped(command: str) -> str:
-    """``command`` with ``--set run.steps=STEPS_CAP`` added to each ``granmd run`` in it that
-    would run longer."""
+def _capped(command: str, where: Path = ROOT) -> str:
+    """``command`` (run in ``where``) with ``--set run.steps=STEPS_CAP`` added to each
+    ``granmd run`` in it that would run longer."""
     from granmd.config import load_scene
 
     parts = []
@@ -134,7 +135,7 @@ def _capped(command: str) -> str:
         words = shlex.split(piece)
         if words[:2] == ["granmd", "run"]:
             sets = [w.split("=", 1)[1] for w in words if w.startswith("run.steps=")]
-            steps = int(sets[-1]) if sets else load_scene(ROOT / words[2]).run.steps
+            steps = int(sets[-1]) if sets else load_scene(where / words[2]).run.steps
             if steps > STEPS_CAP:
                 piece += f" --set run.steps={STEPS_CAP}"
         parts.append(piece)
@@ -173,15 +174,23 @@ def test_every_block_is_run_shown_or_excluded_with_a_reason():
 
 
 @pytest.fixture(scope="module")
-def checkout(tmp_path_factory):
-    """A directory holding what a checkout holds, where the Quick start has run."""
-    where = tmp_path_factory.mktemp("checkout")
-    for name in ("configs", "scripts", "docs"):
-        shutil.copytree(ROOT / name, where / name, ignore=shutil.ignore_patterns("_build"))
-    quick = _shell(_capped("granmd run configs/default.toml"), where)
-    assert quick.returncode == 0, quick.stderr
-    assert (where / "out.h5").exists()
-    return where
+def checkouts(tmp_path_factory):
+    """``checkout(page)``: the page's directory, holding what a checkout holds, where the
+    README's Quick start has run (made at the page's first block)."""
+    made = {}
+
+    def checkout(page: str) -> Path:
+        if page not in made:
+            where = tmp_path_factory.mktemp(page.replace(".", "_"))
+            for name in ("configs", "scripts", "docs"):
+                shutil.copytree(ROOT / name, where / name, ignore=shutil.ignore_patterns("_build"))
+            quick = _shell(_capped("granmd run configs/default.toml", where), where)
+            assert quick.returncode == 0, quick.stderr
+            assert (where / "out.h5").exists()
+            made[page] = where
+        return made[page]
+
+    return checkout
 
 
 def _env() -> dict:
@@ -201,7 +210,8 @@ def _shell(command: str, where: Path) -> subprocess.CompletedProcess:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("block", _ordered(), ids=lambda b: b.name)
-def test_the_block_runs_as_written(block, checkout):
+def test_the_block_runs_as_written(block, checkouts):
+    checkout = checkouts(block.page)
     if block.info == "python":
         for module in CLIENTS:
             if re.search(rf"\bimport {module}\b|\b{module} as\b|import gsd.hoomd, {module}",
@@ -215,5 +225,5 @@ def test_the_block_runs_as_written(block, checkout):
         assert done.returncode == 0, f"{block.name}:\n{block.text}\n{done.stderr[-3000:]}"
         return
     for command in commands(block):
-        done = _shell(_capped(command), checkout)
+        done = _shell(_capped(command, checkout), checkout)
         assert done.returncode == 0, f"{block.name}: {command}\n{done.stderr[-3000:]}"

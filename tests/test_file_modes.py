@@ -28,6 +28,7 @@ def _mode(path) -> int:
 
 
 @pytest.mark.parametrize("mask", [0o002, 0o077])
+@pytest.mark.slow
 def test_run_export_and_fields_files_follow_the_umask(mask, umask, small_runs, tmp_path):
     from granmd.analysis.fields import CoarseGrainedFields
     from granmd.io.reader import RunFile

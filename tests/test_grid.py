@@ -92,6 +92,7 @@ def _rows(nbr, nnb):
 
 @pytest.mark.parametrize("periodic", [True, False])
 @pytest.mark.parametrize("sized", [False, True])
+@pytest.mark.slow
 def test_a_grid_stored_whole_or_by_sorted_cells_gives_the_same_rows(periodic, sized):
     """The builder stores a grid of few cells a grain whole, a dilute one as its grains' sorted
     cell numbers (engine/neighbors.py, Cost): forced either way, the rows are the same, entry for

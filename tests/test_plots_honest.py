@@ -15,6 +15,7 @@ import pytest  # noqa: E402
 from conftest import run_scene, scene  # noqa: E402
 
 
+@pytest.mark.slow
 def test_the_frame_corner_t_is_the_runs_temperature(tmp_path):
     """A bidisperse gas (masses (d/r_c)²): the frame's T equals the temperature observable at
     the same step to round-off; the unweighted ½⟨|v|²⟩ does not."""

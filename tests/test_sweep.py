@@ -160,6 +160,7 @@ def test_cli_refuses_a_bad_sweep_file_before_starting_a_cluster(tmp_path):
 
 
 # -- running on Dask -----------------------------------------------------------------------------
+@pytest.mark.slow
 def test_local_cluster_of_two_workers_runs_every_point(local_sweep):
     root, spec, report, lines, reference = local_sweep
     out = root / "out"
@@ -197,6 +198,7 @@ def test_local_cluster_of_two_workers_runs_every_point(local_sweep):
     assert group.table["seeds"].tolist() == [2, 2] and group.fit["C"] is None
 
 
+@pytest.mark.slow
 def test_rerunning_a_finished_sweep_does_no_work(local_sweep, monkeypatch):
     """Nothing to run: the finished points are read in this process, no cluster is started and
     no kernel compiled or loaded."""
@@ -220,6 +222,7 @@ def test_rerunning_a_finished_sweep_does_no_work(local_sweep, monkeypatch):
     assert again.table[flow].tolist() == report.table[flow].tolist()
 
 
+@pytest.mark.slow
 def test_a_paused_file_is_resumed_and_the_others_are_skipped(local_sweep, tmp_path):
     root, spec, _, _, reference = local_sweep
     out = tmp_path / "out"
@@ -258,6 +261,7 @@ def _stop(proc: subprocess.Popen) -> None:
             proc.wait(timeout=30)
 
 
+@pytest.mark.slow
 def test_same_grid_on_a_hand_started_dask_scheduler_and_worker(local_sweep, tmp_path):
     from distributed import Client
 
@@ -324,6 +328,7 @@ def test_unreachable_scheduler_is_one_line(tmp_path, monkeypatch):
     assert result.output.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_failing_points_are_reported_and_the_others_finish(tmp_path, local_sweep):
     import pandas as pd
 
@@ -369,6 +374,7 @@ def root_file(local_sweep, name: str) -> Path:
 
 
 # -- one point, in this process ----------------------------------------------------------------
+@pytest.mark.slow
 def test_a_file_of_another_scene_is_reported_and_left_alone(local_sweep, tmp_path):
     path = tmp_path / "aperture-3_seed-1.h5"
     path.write_bytes(root_file(local_sweep, "aperture-3_seed-1").read_bytes())
@@ -382,6 +388,7 @@ def test_a_file_of_another_scene_is_reported_and_left_alone(local_sweep, tmp_pat
     assert path.stat().st_mtime_ns == before
 
 
+@pytest.mark.slow
 def test_a_foreign_file_at_a_point_path_is_reported_and_left_alone(local_sweep, tmp_path):
     path = tmp_path / "aperture-3_seed-1.h5"
     path.write_text("not a granmd file")
