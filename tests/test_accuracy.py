@@ -99,6 +99,7 @@ def test_pareto_front():
     assert pareto_front(cost, err).tolist() == [0, 2, 3]
 
 
+@pytest.mark.slow
 def test_command_json_and_plot(tmp_path):
     path = tmp_path / "scene.toml"
     path.write_text("[system]\nn_particles = 32\n")

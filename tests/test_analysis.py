@@ -269,6 +269,7 @@ def test_analyze_several_silos_fits_beverloo_and_writes_csv(tmp_path):
     assert (csv / "beverloo.csv").read_text().splitlines()[0] == "aperture,flow_rate,flow_rate_err"
 
 
+@pytest.mark.slow
 def test_analyze_writes_every_plot(tmp_path):
     plots = tmp_path / "plots"
     result = _cli("analyze", *_silos(tmp_path, [3.0, 6.0]), "--plots", str(plots))

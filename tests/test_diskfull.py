@@ -106,6 +106,7 @@ def test_a_file_size_limit_mid_run_is_one_line_exit_4_and_resume_is_bitwise(refe
     resume_when_there_is_room(reference, d, tmp_path / "big")
 
 
+@pytest.mark.slow
 def test_a_limit_before_the_first_checkpoint_leaves_nothing(reference, tmp_path):
     (tmp_path / "scene.toml").write_text(SCENE)
     line = assert_one_line_exit_4(limited_run(tmp_path, "-q", fsize=4096))

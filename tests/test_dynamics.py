@@ -196,6 +196,7 @@ def test_reordering_grains_in_memory_changes_nothing_but_round_off(tmp_path, run
         np.testing.assert_allclose(ea, eb, rtol=1e-10)
 
 
+@pytest.mark.slow
 def test_sorted_memory_order_is_really_different_and_ids_undo_it():
     """The reordering happens (a random start is far from cell order) and positions() returns
     the grains by their original index."""

@@ -43,6 +43,7 @@ def test_free_fall_is_the_parabola():
 
 
 @pytest.mark.parametrize("dt", [1e-3, 5e-4])
+@pytest.mark.slow
 def test_bouncing_on_the_floor_keeps_the_energy(dt):
     """A grain dropped from 0.5σ bounces every 2τ. Each bounce of a plain mirror changes the
     energy by g(2|y| − |v_h|·dt), up to ±2e-3 ε here (cancelling only for a uniform bounce

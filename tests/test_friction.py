@@ -193,6 +193,7 @@ def _budget_error(dt):
     return np.abs(total - total[0]).max() / total[0]
 
 
+@pytest.mark.slow
 def test_energy_budget_closes_to_second_order_in_dt():
     """E_kin + E_rot + U + W_diss + W_friction: the largest deviation over 3 τ falls by ≈ 4 when
     dt halves (3–5 allowed) and is below 1e-4 of E at dt = 1e-3."""

@@ -154,6 +154,7 @@ def test_momentum_with_masses_is_conserved_to_round_off():
     assert np.all(np.abs(p1 - p0) < 1e-11 * scale)
 
 
+@pytest.mark.slow
 def test_dissipated_work_closes_the_budget_with_masses():
     sc = sized(*BIDISPERSE, "dynamics.damping=30", n=256, side=26)
     sim = Simulation(sc, threads=1)
@@ -189,6 +190,7 @@ def test_sorted_parallel_and_serial_runs_are_bit_identical(boundary):
     np.testing.assert_array_equal(out[0][2], fresh.diameters())
 
 
+@pytest.mark.slow
 def test_checkpoint_restore_continues_bit_for_bit():
     sc = sized(*BIDISPERSE, "dynamics.damping=20", "neighbors.sort_from=64", n=300, side=28)
     a = Simulation(sc, threads=1)

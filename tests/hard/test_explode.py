@@ -29,6 +29,7 @@ def test_ke_jump_guard_stops_the_explosion_before_its_frame_is_written(workdir):
     assert d["vmax"] < 100.0  # the kept frames are the sane start (|v| ≈ 45)
 
 
+@pytest.mark.slow
 def test_the_resolution_check_refuses_it_before_a_file_exists(workdir):
     """With the check on (the default) the scene never starts: exit 2, one line, no file."""
     out = cases.explode(workdir, refuse=True)
@@ -38,6 +39,7 @@ def test_the_resolution_check_refuses_it_before_a_file_exists(workdir):
     assert d["stderr_lines"][0].startswith("granmd: error: dynamics.dt = 0.05 does not resolve")
 
 
+@pytest.mark.slow
 def test_frames_between_observations_are_guarded_too(workdir):
     """Observables every 100 steps, frames every step: the KE-jump guard runs before every
     recorded step, so no exploded frame reaches the file and the summary's final_* are those of
@@ -55,6 +57,7 @@ def test_frames_between_observations_are_guarded_too(workdir):
 
 @pytest.mark.parametrize("extra", [("guards.ke_jump_factor=0",),
                                    ("guards.ke_jump_factor=0", "output.observables_every=100")])
+@pytest.mark.slow
 def test_without_the_ke_check_the_box_guard_stops_it_and_the_file_stays_finite(workdir, extra):
     """With the KE check off the next guard, a grain outside the box, stops the run; still exit
     3, status fault, every value in the file finite."""

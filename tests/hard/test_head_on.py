@@ -22,6 +22,7 @@ def test_adaptive_step_conserves_energy_within_1e_3(adaptive):
     assert d["after_error"] < 1e-4
 
 
+@pytest.mark.slow
 def test_adaptive_step_resolves_the_turning_point_and_exchanges_velocities(adaptive):
     """Equal masses head on: the grains swap velocities; at the turning point all 2000 ε of the
     pair is potential energy (its largest sampled U within 0.5 % of 2000 ε shows steps short enough
@@ -64,6 +65,7 @@ def test_default_step_is_refused_with_the_step_that_would_resolve_it():
     assert out.data["status"] == 0 and out.data["after_error"] < 1e-4
 
 
+@pytest.mark.slow
 def test_fixed_step_error_shrinks_as_dt_squared():
     """Without the adaptive step a fixed dt small enough is accurate: velocity Verlet's energy
     excursion ∝ dt², so dt = 1e-4 → 1e-5 must cut it by ≈ 100 (asserted > 50)."""

@@ -36,6 +36,7 @@ def test_silo_bookkeeping_2e4_steps(fast, kind):
     _check_bookkeeping(fast[kind])
 
 
+@pytest.mark.slow
 def test_clogging_aperture_passes_far_fewer_grains_than_the_flood(fast):
     """Beverloo: the flow vanishes as the aperture nears a few grain diameters; at one diameter
     the silo arches over and clogs, so it lets through under a tenth of what the flood does."""

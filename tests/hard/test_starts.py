@@ -52,6 +52,7 @@ def test_overlapping_initial_file_is_refused_by_the_cli(workdir):
     assert not d["output_exists"]
 
 
+@pytest.mark.slow
 def test_start_just_outside_the_limit_runs_accurately(workdir):
     """Grains 0 and 1 at 0.85σ (U_sf = 18.5 ε, at rest, γ = 0; ω·dt = 0.10 ≤ 0.7) are accepted
     and fly apart: file
