@@ -24,11 +24,19 @@ with open(os.path.join(ROOT, "tests", "golden", "digests.json")) as fh:
     GOLDEN = json.load(fh)
 
 
+#: The guarded structures beyond the four seed scenes: each compiles a kernel of its own, so they
+#: run with the slow tests (GRANMD_SLOW=1, CI); the seed scenes run in the default selection.
+SLOW = {"sorted_2048", "adaptive_silo_kicks", "safeguards", "shifted_force_1.5"}
+CASES = [pytest.param(*s, id=s[0], marks=[pytest.mark.slow] if s[0] in SLOW else [])
+         for s in SCENES]
+assert SLOW <= {s[0] for s in SCENES}
+
+
 #: Digests of empty datasets: a reference dataset may be absent only when it held nothing.
 EMPTY = {hashlib.sha256(dt.encode() + b"(0,)").hexdigest() for dt in ("int64", "float64")}
 
 
-@pytest.mark.parametrize("name,cfg,sets", SCENES, ids=[s[0] for s in SCENES])
+@pytest.mark.parametrize("name,cfg,sets", CASES)
 def test_scene_output_is_bit_identical_to_the_reference(name, cfg, sets, tmp_path):
     path = tmp_path / f"{name}.h5"
     cmd = [sys.executable, "-m", "granmd", "run", os.path.join(ROOT, cfg), "-o", path.name, "-q"]

@@ -177,6 +177,7 @@ def test_fire_keeps_grains_inside_the_silo(tmp_path):
     np.testing.assert_array_equal(other.x, y)
 
 
+@pytest.mark.slow
 def test_relax_record_in_the_file_and_the_summary(pile_file, tmp_path):
     out = tmp_path / "o.h5"
     r = granmd_run(out, "system.n_particles=3", f"initial.file='{pile_file}'",
