@@ -35,6 +35,7 @@ def test_energy_error_at_zero_damping_is_second_order(default_study):
     assert all(a > b for a, b in zip(errs, errs[1:]))
 
 
+@pytest.mark.slow
 def test_damping_scheme_is_first_order_or_better_in_temperature(default_study):
     # The damping force uses the half-step velocity v(n+½), an O(dt) error in the force, and it
     # switches on abruptly at r_c: T(t) before chaos (t ≤ t_p) must converge at least linearly
@@ -43,6 +44,7 @@ def test_damping_scheme_is_first_order_or_better_in_temperature(default_study):
     assert default_study.order["early_temperature"] >= 0.9
 
 
+@pytest.mark.slow
 def test_position_horizon_is_one_lyapunov_time(default_study):
     st = default_study
     if st.lyapunov > 0:

@@ -338,6 +338,7 @@ def test_analyze_fields_writes_the_file_maps_and_json(runs, small_runs, tmp_path
     (("--from", "0.31", "--to", "0.39"), "frames between t = 0.31 and t = 0.39"),
     (("--fields-every", "0"), "--fields-every 0: must be a whole number ≥ 1"),
 ])
+@pytest.mark.slow
 def test_bad_field_settings_get_one_line_and_write_nothing(runs, tmp_path, args, says):
     out = tmp_path / "fields"
     result = _cli("analyze", str(runs["gas"]), "--fields", str(out), "--plots",

@@ -221,6 +221,7 @@ def test_kill9_at_random_moments_then_resume_is_bitwise_identical(reference, tmp
     assert any(0 < k < 60000 for k in resumed_at), resumed_at  # some kills came mid-run
 
 
+@pytest.mark.slow
 def test_stale_lock_of_a_dead_process_is_taken_over(reference, work):
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
@@ -331,6 +332,7 @@ def test_resume_extends_a_complete_run_when_run_steps_grows(reference, work):
     assert_identical(work / "out.h5", reference)
 
 
+@pytest.mark.slow
 def test_resume_refused_on_a_file_of_another_scene(reference, work):
     shutil.copy(reference, work / "out.h5")
     r = cli(work, "--resume", "--set", "run.seed=2", "--set", "dynamics.damping=50")

@@ -22,10 +22,12 @@ def test_gamma_1000_at_default_dt_is_refused_naming_keys_and_a_dt(gamma_1000):
     assert gamma_1000.data["named_dt"] == pytest.approx(config.MAX_GAMMA_DT / 1000, rel=1e-2)
 
 
+@pytest.mark.slow
 def test_the_dt_the_refusal_names_is_accepted(gamma_1000):
     assert gamma_1000.data["named_accepted"] is True
 
 
+@pytest.mark.slow
 def test_largest_accepted_dt_is_stable_on_a_dense_packing(gamma_1000):
     """γ = 1000 at dt = 1/(6γ) on the area-fraction-0.8 lattice (most grains with six
     contacts, the bound's worst case), 5 000 steps: no fault, energy never rises from one step

@@ -36,6 +36,7 @@ def test_adaptive_step_resolves_the_turning_point_and_exchanges_velocities(adapt
     assert d["slowed"] == d["steps"]
 
 
+@pytest.mark.slow
 def test_adaptive_time_is_the_sum_of_the_steps(adaptive):
     """Before contact grain 0 flies freely at v0 with steps of varying length (dt ≤ 0.01σ/|v|);
     velocity Verlet moves a free grain exactly, so x = 13.5 + v0·t holds to rounding (1e-12σ)
