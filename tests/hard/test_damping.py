@@ -40,6 +40,7 @@ def test_largest_accepted_dt_is_stable_on_a_dense_packing(gamma_1000):
     assert d["e_final"] < 0.01 * d["e0"]
 
 
+@pytest.mark.slow
 def test_the_refused_scene_really_is_unstable(gamma_1000):
     """The refusal is needed: γ = 1000 forced into the kernel at dt = 0.001 (γ·dt = 1, six times
     the bound) blows up on the same packing within a few hundred steps and the KE-jump guard
