@@ -54,6 +54,7 @@ def test_position_horizon_is_one_lyapunov_time(default_study):
     assert st.position_horizon in set(st.sample_times)
 
 
+@pytest.mark.slow
 def test_safety_never_misses_a_pair_and_a_stale_list_does():
     # Hot grains (T = 50, speed ≈ 10σ/τ) and the thinnest skin (radius 1.3 r_c, half skin
     # 0.17σ): in 100 steps of 0.001 a grain moves ≈ 1σ, far beyond the half skin, so a list

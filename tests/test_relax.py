@@ -201,6 +201,7 @@ def test_no_relax_group_without_relax(tmp_path):
         assert layout.RELAX not in f and "relax_iterations" not in f[layout.SUMMARY].attrs
 
 
+@pytest.mark.slow
 def test_unconverged_or_coincident_starts_are_refused(pile_file, tmp_path, monkeypatch):
     sc = scene("system.n_particles=3", f"initial.file='{pile_file}'", "initial.relax=true")
     monkeypatch.setattr(relax_module, "MAX_ITERATIONS", 1)
