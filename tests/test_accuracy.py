@@ -24,6 +24,7 @@ def default_study():
     return AccuracyStudy(horizon=0.5, repeats=1, neighbors=False).compute(scene())
 
 
+@pytest.mark.slow
 def test_energy_error_at_zero_damping_is_second_order(default_study):
     # Velocity Verlet is symplectic and second order: with γ = 0 the energy error about E(0)
     # scales as dt² (the shifted-force potential has a continuous force, so no O(dt) kick at r_c).
@@ -34,6 +35,7 @@ def test_energy_error_at_zero_damping_is_second_order(default_study):
     assert all(a > b for a, b in zip(errs, errs[1:]))
 
 
+@pytest.mark.slow
 def test_damping_scheme_is_first_order_or_better_in_temperature(default_study):
     # The damping force uses the half-step velocity v(n+½), an O(dt) error in the force, and it
     # switches on abruptly at r_c: T(t) before chaos (t ≤ t_p) must converge at least linearly
@@ -42,6 +44,7 @@ def test_damping_scheme_is_first_order_or_better_in_temperature(default_study):
     assert default_study.order["early_temperature"] >= 0.9
 
 
+@pytest.mark.slow
 def test_position_horizon_is_one_lyapunov_time(default_study):
     st = default_study
     if st.lyapunov > 0:
@@ -51,6 +54,7 @@ def test_position_horizon_is_one_lyapunov_time(default_study):
     assert st.position_horizon in set(st.sample_times)
 
 
+@pytest.mark.slow
 def test_safety_never_misses_a_pair_and_a_stale_list_does():
     # Hot grains (T = 50, speed ≈ 10σ/τ) and the thinnest skin (radius 1.3 r_c, half skin
     # 0.17σ): in 100 steps of 0.001 a grain moves ≈ 1σ, far beyond the half skin, so a list
@@ -98,6 +102,7 @@ def test_pareto_front():
     assert pareto_front(cost, err).tolist() == [0, 2, 3]
 
 
+@pytest.mark.slow
 def test_command_json_and_plot(tmp_path):
     path = tmp_path / "scene.toml"
     path.write_text("[system]\nn_particles = 32\n")
@@ -120,6 +125,7 @@ def test_command_rejects_a_bad_horizon(tmp_path):
     assert res.output.strip().count("\n") == 0 and "--horizon" in res.output
 
 
+@pytest.mark.slow
 def test_replayed_kicks_are_the_kernels_own():
     """The study replays the kicks the kernel draws: at the scene's dt, unsorted, a run kicked from
     Python equals the kernel's kicked run bit for bit (the kernel kicks after the second half

@@ -136,6 +136,15 @@ def test_flow_rate_from_given_start_and_no_discharge():
     assert still.flow_rate == 0.0
 
 
+def test_grains_drained_counts_the_window_only():
+    t = np.linspace(0, 10, 101)
+    count = 500.0 - 10 * t  # ten grains leave every τ
+    assert SiloFlow().compute(t, count).drained == 100
+    assert SiloFlow(t_from=2.0, t_to=6.0).compute(t, count).drained == 40
+    assert SiloFlow(t_to=5.0).compute(t, count).drained == 50
+    assert SiloFlow(t_from=7.0).compute(t, count).drained == 30
+
+
 def test_beverloo_recovers_c_and_k_and_exponent():
     d = np.array([3.0, 4, 5, 6, 8, 10, 12])
     c, k = 2.3, 1.4
@@ -260,6 +269,7 @@ def test_analyze_several_silos_fits_beverloo_and_writes_csv(tmp_path):
     assert (csv / "beverloo.csv").read_text().splitlines()[0] == "aperture,flow_rate,flow_rate_err"
 
 
+@pytest.mark.slow
 def test_analyze_writes_every_plot(tmp_path):
     plots = tmp_path / "plots"
     result = _cli("analyze", *_silos(tmp_path, [3.0, 6.0]), "--plots", str(plots))
@@ -288,6 +298,7 @@ def test_analyze_table_and_bad_inputs(tmp_path):
 
 
 # -- real runs ----------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_real_nearly_elastic_kicked_run_has_sigma2_equal_to_its_temperature(tmp_path):
     """Kicks (one grain a step redrawn from a Maxwellian) with weak damping γ = 1: a gas close to
     equilibrium, so vx and vy are Gaussian with σ² = T. The histograms of the 600 frames after
@@ -309,6 +320,7 @@ def test_real_nearly_elastic_kicked_run_has_sigma2_equal_to_its_temperature(tmp_
     assert result["temperature"]["haff_tau"] is None
 
 
+@pytest.mark.slow
 def test_real_silo_and_cooling_runs(tmp_path):
     silo = real_run(tmp_path, "silo", "run.steps=20000", "output.steps_per_display=200",
                     "output.observables_every=10")
@@ -347,6 +359,7 @@ def test_grain_sizes_and_their_mass_rules():
     assert GrainSizes().compute(spread, spread**2).table is None   # more than 10 sizes
 
 
+@pytest.mark.slow
 def test_a_mixture_gets_its_sizes_in_the_summary_and_the_aperture_note(sized_run):
     path, diameters, _ = sized_run("silo")
     result = analyse_file(path).result
@@ -372,6 +385,7 @@ def test_a_mixture_gets_its_sizes_in_the_summary_and_the_aperture_note(sized_run
     assert doc["summary"]["sizes"] == json.loads(json.dumps(sizes))
 
 
+@pytest.mark.slow
 def test_a_periodic_mixture_gets_its_sizes_but_no_aperture_note(sized_run):
     path, _, _ = sized_run("periodic")
     result = analyse_file(path).result
@@ -438,3 +452,75 @@ def test_bad_sizes_get_one_clear_line(sized_run, bad, says):
         result = _cli("analyze", str(path), *args)
         assert result.exit_code == 2
         assert result.output.strip().splitlines() == [f"granmd: error: {path}: {says}"]
+
+
+def test_counts_print_whole_and_left_out_exits_only_after_a_clog():
+    from granmd.analysis.table import _num, clogging_rows
+
+    assert _num(100000) == "100000" and _num(1234567) == "1234567"
+    assert _num(68.0) == "68" and _num(3.14159265) == "3.1416"
+    base = {"clog_time": 5.0, "exits": 571, "open_clog": None, "avalanches": 0,
+            "incomplete_first": 571, "incomplete_last": 0, "mean_size": None,
+            "mean_size_err": None, "size_median": None, "size_std": None, "size_max": None,
+            "tail": {"from": 1, "decay_length": None, "decay_length_err": None, "p_clog": None,
+                     "samples": 0},
+            "clog_duration": {"mean": None, "median": None, "min": None, "max": None},
+            "flow_rate": None, "flow_rate_err": None}
+    text = "\n".join(clogging_rows({**base, "clogs": 0}))
+    assert "left out" not in text and "no clog: the 571 exits are one flow" in text
+    text = "\n".join(clogging_rows({**base, "clogs": 2, "avalanches": 1, "incomplete_first": 40,
+                                    "incomplete_last": 9}))
+    assert "left out: 40 exits before the first clog, 9 after the last" in text
+
+
+def test_a_clogged_silo_in_a_beverloo_fit_gets_a_note():
+    from types import SimpleNamespace
+
+    from granmd.analysis.batch import unsteady_notes
+
+    t = np.linspace(0, 50, 501)
+    steady = SiloFlow().compute(t, 1000 - 6.0 * t)
+    stopped = SiloFlow().compute(t, np.where(t < 10, 1000 - 6.0 * t, 940.0))
+    assert stopped.r2 < 0.9 < steady.r2
+    files = [SimpleNamespace(path="open.h5", flow=steady, clogging=None),
+             SimpleNamespace(path="clogged.h5", flow=stopped, clogging=None),
+             SimpleNamespace(path="clogs.h5", flow=steady, clogging=SimpleNamespace(n_clogs=3)),
+             SimpleNamespace(path="cooling.h5", flow=None, clogging=None)]
+    notes = unsteady_notes(files)
+    assert len(notes) == 2
+    assert notes[0].startswith("clogged.h5: not a steady discharge (flow-rate line R² ")
+    assert notes[1].startswith("clogs.h5: not a steady discharge (3 clog(s), ")
+
+
+def _lattice(spacing: float, rows: int = 8):
+    """A triangular lattice of ``spacing``: each grain has six neighbours at that distance."""
+    x = [((i + 0.5 * (j % 2)) * spacing, j * spacing * np.sqrt(3) / 2)
+         for j in range(rows) for i in range(rows)]
+    return np.array(x) + 2.0
+
+
+def test_squeezed_contacts_get_the_overlap_note():
+    from granmd.analysis.overlap import contact_overlaps, overlap_note
+
+    d = np.full(64, 2 ** (1 / 6))
+    squeezed = contact_overlaps(_lattice(0.9 * d[0]), d, (40.0, 40.0), periodic=False)
+    assert squeezed.median == pytest.approx(0.9, rel=1e-9) and squeezed.contacts > 150
+    note = overlap_note(squeezed, 12.0, silo=True)
+    assert note.startswith("overlaps: at t = 12 the median contact is at 0.9 of its contact")
+    assert "silo.gravity" in note
+    assert "kicks.desired_ke" in overlap_note(squeezed, 12.0, silo=False)
+    touching = contact_overlaps(_lattice(0.99 * d[0]), d, (40.0, 40.0), periodic=False)
+    assert touching.median == pytest.approx(0.99) and overlap_note(touching, 1.0, True) is None
+    apart = contact_overlaps(_lattice(1.5 * d[0]), d, (40.0, 40.0), periodic=False)
+    assert apart.contacts == 0 and overlap_note(apart, 1.0, True) is None
+    # across a periodic edge: two grains 0.8 r_c apart through x = 0
+    pair = contact_overlaps(np.array([[0.1, 5.0], [39.9 - 0.8 * d[0] + 0.2, 5.0]]), d[:2],
+                            (40.0, 40.0), periodic=True)
+    assert pair.contacts == 1 and pair.median == pytest.approx(0.8)
+
+
+def test_analyze_reports_the_last_frames_contacts(small_runs):
+    a = analyse_file(small_runs["silo"]).result
+    o = a["overlaps"]
+    assert o["contacts"] >= 0 and o["time"] == pytest.approx(3.0)
+    assert not any(n.startswith("overlaps:") for n in a["notes"])  # a loose 64-grain start

@@ -57,6 +57,20 @@ def test_set_overrides_and_their_errors():
         config.load_scene(None, ["dynamics.dtt=1"])
 
 
+def test_an_unknown_key_given_by_set_is_blamed_on_set(tmp_path):
+    scene_file = tmp_path / "scene.toml"
+    scene_file.write_text("[silo]\nenabled = true\n")
+    with pytest.raises(ConfigError) as err:
+        config.load_scene(str(scene_file), ["silo.aperure=3"])
+    assert str(err.value) == ("--set 'silo.aperure=3': unknown key 'silo.aperure' "
+                              "(did you mean 'silo.aperture'?)")
+    with pytest.raises(ConfigError, match=r"^--set 'sillo.aperture=3': unknown section \[sillo\]"):
+        config.load_scene(str(scene_file), ["sillo.aperture=3"])
+    scene_file.write_text("[silo]\naperure = 3\n")  # the file's own mistake stays the file's
+    with pytest.raises(ConfigError, match=f"^{scene_file}: unknown key 'silo.aperure'"):
+        config.load_scene(str(scene_file), [])
+
+
 def test_granmd_config_round_trips():
     text = config.default_scene_toml()
     assert config.scene_from_toml_text(text, "config") == config.load_scene(None)
@@ -117,3 +131,19 @@ def test_version_and_help():
     assert r.returncode == 0 and "granmd" in r.stdout
     for cmd in ("run", "config"):
         assert _cli(cmd, "--help").returncode == 0
+
+
+def test_an_option_named_as_a_scene_key_points_to_set(tmp_path):
+    from click.testing import CliRunner
+
+    from granmd.cli import main
+
+    scene_file = tmp_path / "s.toml"
+    scene_file.write_text("")
+    runner = CliRunner()
+    r = runner.invoke(main, ["run", str(scene_file), "--steps", "100"], prog_name="granmd")
+    assert r.exit_code == 2 and not (tmp_path / "out.h5").exists()
+    assert r.output.strip() == ("granmd: error: no such option '--steps'; a scene key is set with "
+                                "--set run.steps=… (see 'granmd run --help')")
+    r = runner.invoke(main, ["run", str(scene_file), "--bogus"])
+    assert r.exit_code == 2 and "--set" not in r.output.split(";")[-1].split("(see")[0]

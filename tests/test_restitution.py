@@ -143,6 +143,7 @@ def test_damping_scenes_report_as_before():
     assert R.describe(sc).startswith("restitution: γ = 1 gives e = 0.")
 
 
+@pytest.mark.slow
 def test_restitution_and_a_changed_damping_is_one_config_line(tmp_path):
     done = subprocess.run([sys.executable, "-m", "granmd", "run", "--set",
                            "dynamics.restitution=0.9", "--set", "dynamics.damping=5", "-q",
@@ -258,6 +259,7 @@ def test_the_result_wall_counts_from_started(tmp_path):
     assert result.wall_seconds >= 100.0
 
 
+@pytest.mark.slow
 def test_a_sweep_grid_over_restitution_finds_each_points_gamma(tmp_path):
     (tmp_path / "base.toml").write_text("[run]\nsteps = 30\n[output]\nsteps_per_display = 1000\n")
     (tmp_path / "sweep.toml").write_text('base = "base.toml"\n[grid]\n'

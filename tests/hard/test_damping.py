@@ -14,6 +14,7 @@ def gamma_1000():
     return cases.large_damping(steps=5_000)
 
 
+@pytest.mark.slow
 def test_gamma_1000_at_default_dt_is_refused_naming_keys_and_a_dt(gamma_1000):
     msg = gamma_1000.data["refusal"]
     assert "dynamics.damping·dynamics.dt = 1 " in msg
@@ -21,10 +22,12 @@ def test_gamma_1000_at_default_dt_is_refused_naming_keys_and_a_dt(gamma_1000):
     assert gamma_1000.data["named_dt"] == pytest.approx(config.MAX_GAMMA_DT / 1000, rel=1e-2)
 
 
+@pytest.mark.slow
 def test_the_dt_the_refusal_names_is_accepted(gamma_1000):
     assert gamma_1000.data["named_accepted"] is True
 
 
+@pytest.mark.slow
 def test_largest_accepted_dt_is_stable_on_a_dense_packing(gamma_1000):
     """γ = 1000 at dt = 1/(6γ) on the area-fraction-0.8 lattice (most grains with six
     contacts, the bound's worst case), 5 000 steps: no fault, energy never rises from one step
@@ -37,6 +40,7 @@ def test_largest_accepted_dt_is_stable_on_a_dense_packing(gamma_1000):
     assert d["e_final"] < 0.01 * d["e0"]
 
 
+@pytest.mark.slow
 def test_the_refused_scene_really_is_unstable(gamma_1000):
     """The refusal is needed: γ = 1000 forced into the kernel at dt = 0.001 (γ·dt = 1, six times
     the bound) blows up on the same packing within a few hundred steps and the KE-jump guard

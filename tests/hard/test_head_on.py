@@ -11,6 +11,7 @@ def adaptive():
     return cases.head_on(adaptive=True)
 
 
+@pytest.mark.slow
 def test_adaptive_step_conserves_energy_within_1e_3(adaptive):
     """The issue's target: |E − E0|/E0 < 1e-3 at every step of the collision (measured 2.7e-4:
     Verlet's excursion ≈ 0.6·η² of the pair's energy at η = 0.02)."""
@@ -21,6 +22,7 @@ def test_adaptive_step_conserves_energy_within_1e_3(adaptive):
     assert d["after_error"] < 1e-4
 
 
+@pytest.mark.slow
 def test_adaptive_step_resolves_the_turning_point_and_exchanges_velocities(adaptive):
     """Equal masses head on: the grains swap velocities; at the turning point all 2000 ε of the
     pair is potential energy (its largest sampled U within 0.5 % of 2000 ε shows steps short enough
@@ -34,6 +36,7 @@ def test_adaptive_step_resolves_the_turning_point_and_exchanges_velocities(adapt
     assert d["slowed"] == d["steps"]
 
 
+@pytest.mark.slow
 def test_adaptive_time_is_the_sum_of_the_steps(adaptive):
     """Before contact grain 0 flies freely at v0 with steps of varying length (dt ≤ 0.01σ/|v|);
     velocity Verlet moves a free grain exactly, so x = 13.5 + v0·t holds to rounding (1e-12σ)
@@ -48,6 +51,7 @@ def test_adaptive_time_is_the_sum_of_the_steps(adaptive):
     assert dts.min() == pytest.approx(0.02 / omega_min, rel=0.2)
 
 
+@pytest.mark.slow
 def test_default_step_is_refused_with_the_step_that_would_resolve_it():
     """At the default dt the collision has ω·dt ≈ 1.35 at r_min (2.4 % of E would be lost in one
     collision): the run is refused before it starts, naming ω·dt, the closest approach, and a dt
@@ -62,6 +66,7 @@ def test_default_step_is_refused_with_the_step_that_would_resolve_it():
     assert out.data["status"] == 0 and out.data["after_error"] < 1e-4
 
 
+@pytest.mark.slow
 def test_fixed_step_error_shrinks_as_dt_squared():
     """Without the adaptive step a fixed dt small enough is accurate: velocity Verlet's energy
     excursion ∝ dt², so dt = 1e-4 → 1e-5 must cut it by ≈ 100 (asserted > 50)."""

@@ -30,11 +30,13 @@ def fast():
 
 
 @pytest.mark.parametrize("kind", list(CASES))
+@pytest.mark.slow
 def test_silo_bookkeeping_2e4_steps(fast, kind):
     """Budget E + U_grav + W_damping − E_refeed to 1e-3 of the energy scale (measured ≤ 4e-4)."""
     _check_bookkeeping(fast[kind])
 
 
+@pytest.mark.slow
 def test_clogging_aperture_passes_far_fewer_grains_than_the_flood(fast):
     """Beverloo: the flow vanishes as the aperture nears a few grain diameters; at one diameter
     the silo arches over and clogs, so it lets through under a tenth of what the flood does."""
