@@ -11,6 +11,7 @@ Timings exclude compilation (each kernel is compiled or loaded, then warmed up) 
     python scripts/bench.py --only sizes    # a mixture of two sizes against one size
     python scripts/bench.py --only friction # friction and rotation on against off
     python scripts/bench.py --only fields   # granmd analyze --fields against the run's stepping
+    python scripts/bench.py --only contact  # hooke against WCA, with friction and rolling
     python scripts/bench.py --docs docs/generated/bench.md   # also as the manual's page part
 """
 
@@ -142,7 +143,9 @@ def table_effects(args):
             base = ns
         ratio = f"{ns / base:.2f}" if base else ""
         print(f"| {name} | {ns:.1f} | {ratio} |", flush=True)
-    ns_hand = hand_written(n, density, steps, args.repeats)
+    from bench_hand import hand_written
+
+    ns_hand = hand_written(scene_for(n, density, 100.0), steps, args.repeats)
     print(f"| hand-written LJ + damping kernel (same list, same scheme) | {ns_hand:.1f} | "
           f"{ns_hand / base:.2f} |")
 
@@ -204,96 +207,6 @@ def table_friction(args):
         contacts = 2 * int(np.count_nonzero(on.lists.xi[:on.counter("pairs")])) / n
         print(f"| {gamma:g} | {ns['off']:.1f} | {ns['on']:.1f} | {contacts:.2f} | "
               f"{ns['on'] / ns['off']:.2f} |", flush=True)
-
-
-def hand_written(n, density, steps, repeats) -> float:
-    """A plain velocity-Verlet loop with WCA + damping on granmd's neighbour list, no hooks:
-    what the assembled kernel is measured against."""
-    from numba import njit
-
-    sc = scene_for(n, density, 100.0)
-    sim = Simulation(sc, threads=1)
-    sim.start()
-    sim.advance(200)
-    build = sim.kernel.build_list
-    lx = ly = sc.system.lx
-    rc2 = sc.cutoff**2
-    r_list = sc.neighbors.radius_factor * sc.cutoff
-    half_skin2 = (0.5 * (r_list - sc.cutoff)) ** 2
-
-    @njit(cache=True)
-    def forces(x, v, f, nbr, nnb, gamma, rc2, lx, ly):
-        f[:] = 0.0
-        for i in range(x.shape[0]):
-            fx = 0.0
-            fy = 0.0
-            for k in range(nnb[i]):  # row i: its neighbours j > i, each pair once
-                j = nbr[i, k]
-                dx = x[i, 0] - x[j, 0]
-                dy = x[i, 1] - x[j, 1]
-                if dx > 0.5 * lx:
-                    dx -= lx
-                elif dx < -0.5 * lx:
-                    dx += lx
-                if dy > 0.5 * ly:
-                    dy -= ly
-                elif dy < -0.5 * ly:
-                    dy += ly
-                r2 = dx * dx + dy * dy
-                if r2 < rc2:
-                    ir2 = 1.0 / r2
-                    ir6 = ir2 * ir2 * ir2
-                    vr = (v[i, 0] - v[j, 0]) * dx + (v[i, 1] - v[j, 1]) * dy
-                    c = 24.0 * ir6 * (2.0 * ir6 - 1.0) * ir2 - gamma * vr * ir2
-                    fx += c * dx
-                    fy += c * dy
-                    f[j, 0] -= c * dx
-                    f[j, 1] -= c * dy
-            f[i, 0] += fx
-            f[i, 1] += fy
-
-    @njit(cache=True)
-    def run(x, v, f, xb, nbr, nnb, steps, dt, gamma, rc2, lx, ly, r_list, half_skin2):
-        since = 0
-        for _ in range(steps):
-            most = 0.0
-            for i in range(x.shape[0]):
-                v[i, 0] += 0.5 * dt * f[i, 0]
-                v[i, 1] += 0.5 * dt * f[i, 1]
-                x[i, 0] += dt * v[i, 0]
-                x[i, 1] += dt * v[i, 1]
-                if x[i, 0] >= lx:
-                    x[i, 0] -= lx
-                elif x[i, 0] < 0.0:
-                    x[i, 0] += lx
-                if x[i, 1] >= ly:
-                    x[i, 1] -= ly
-                elif x[i, 1] < 0.0:
-                    x[i, 1] += ly
-                dx = x[i, 0] - xb[i, 0]
-                dy = x[i, 1] - xb[i, 1]
-                dx -= lx * np.rint(dx / lx)
-                dy -= ly * np.rint(dy / ly)
-                most = max(most, dx * dx + dy * dy)
-            since += 1
-            if since >= 10 or most > half_skin2:
-                nbr = build(x, lx, ly, r_list, nbr, nnb)
-                xb[:] = x
-                since = 0
-            forces(x, v, f, nbr, nnb, gamma, rc2, lx, ly)
-            for i in range(x.shape[0]):
-                v[i, 0] += 0.5 * dt * f[i, 0]
-                v[i, 1] += 0.5 * dt * f[i, 1]
-        return nbr
-
-    args = (sim.x, sim.v, sim.f, sim.grains.xb, sim.nbr, sim.nnb)
-    run(*args, 10, 0.001, 100.0, rc2, lx, ly, r_list, half_skin2)
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        run(*args, steps, 0.001, 100.0, rc2, lx, ly, r_list, half_skin2)
-        times.append(time.perf_counter() - t0)
-    return 1e9 * statistics.median(times) / (steps * n)
 
 
 def table_output(args):
@@ -409,6 +322,12 @@ def tables(args):
               "contacts with history per grain | on / off |\n|---|---|---|---|---|")
         table_friction(args)
         print()
+    if args.only in (None, "contact"):
+        from bench_contact import HEADER, table_contact
+
+        print(HEADER)
+        table_contact(args, sized_scene, alternating, steps_for)
+        print()
     if args.only in (None, "fields"):
         print("| N | frames | frames every (steps) | grid | line nodes | contacts per grain | "
               "run: stepping those frames | `--fields` | fields / stepping | a frame's fields | "
@@ -424,18 +343,21 @@ def tables(args):
 def main():
     ap = argparse.ArgumentParser(description="granmd benchmarks")
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=None,
+                    help="timed runs per number (default 5, --quick 3)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--only", choices=["scaling", "default", "effects", "sizes", "friction",
-                                       "fields", "output"], default=None)
+                                       "contact", "fields", "output"], default=None)
+    ap.add_argument("--contact-steps", type=int, default=0,
+                    help="--only contact: steps per timed run (default: as the other tables)")
     ap.add_argument("--frame-every", type=int, default=100,
                     help="--only fields: the run's frame stride in steps (default 100)")
     ap.add_argument("--docs", metavar="FILE",
                     help="also write the tables to FILE (Markdown, under a line naming the "
                          "command, date, commit and machine), e.g. docs/generated/bench.md")
     args = ap.parse_args()
-    if args.quick:
-        args.repeats = min(args.repeats, 3)
+    if args.repeats is None:
+        args.repeats = 3 if args.quick else 5
     with Recorder(args.docs):
         tables(args)
 
