@@ -9,6 +9,8 @@ medians and ratios granmd/LAMMPS, the performance targets, a cross-check and a p
     python scripts/bench_vs_lammps.py --docs docs/generated/bench_vs_lammps.md   # for the manual
     python scripts/bench_vs_lammps.py --friction --no-grid --no-default --bidisperse-sizes
                                                                 # the frictional rows only
+    python scripts/bench_vs_lammps.py --only contact --docs docs/generated/bench_vs_lammps_contact.md
+                        # hooke + friction + rolling against pair granular (bench_vs_lammps_contact)
 
 Cases: (a) the default scene, N = 64 in a 20 × 20 box (ρ = 0.16), 68 000 steps, γ = 0 and 100,
 granmd as the scene says (neighbour radius 1.3·r_c, the seed's forced rebuild every 10 steps
@@ -644,6 +646,12 @@ def parse_args(argv=None):
     p.add_argument("--friction-gammas", type=float, nargs="+", default=list(GAMMAS),
                    help="normal damping γ_n of the frictional cases (γ_t = γ_n/2; default 0 "
                         "100)")
+    p.add_argument("--only", choices=["contact"],
+                   help="contact: only the contact-law rows of bench_vs_lammps_contact.py "
+                        "(hooke + coeff_restitution + linear_history + rolling sds against "
+                        "LAMMPS pair granular)")
+    p.add_argument("--contact-sizes", type=int, nargs="+", default=[65536],
+                   help="--only contact: N of the packings (default 65536)")
     p.add_argument("--no-grid", action="store_true",
                    help="skip the WCA grid cases (--sizes × --densities)")
     p.add_argument("--no-default", action="store_true", help="skip the default-scene case")
@@ -678,7 +686,13 @@ def main(argv=None):
     if not lref.lammps_available():
         sys.exit("lammps is not installed: pip install 'lammps[mpi]'")
     with Recorder(args.docs):
-        report(args)
+        if args.only == "contact":
+            import bench_vs_lammps_contact
+
+            print(machine_line() + "\n")
+            bench_vs_lammps_contact.report(args)
+        else:
+            report(args)
 
 
 def report(args):

@@ -163,7 +163,7 @@ def _read_state(lmp, n):
 def run_lammps_contact(positions, velocities, omegas, box, diameters, masses, *, normal, kn,
                        restitution=None, damping=None, limit_damping=False, tangential=None,
                        rolling=None, steps, dt, skin, neigh_every=1, neigh_check=True,
-                       thermo_every=0, runs=None, keep_log=None):
+                       thermo_every=0, runs=None, keep_log=None, warmup=0):
     """Run 2D disks with a ``pair_style granular`` contact model in a periodic box; return the
     final state in input order and the timing.
 
@@ -179,7 +179,9 @@ def run_lammps_contact(positions, velocities, omegas, box, diameters, masses, *,
     ``runs``: split the ``steps`` into several ``run`` commands of these lengths (they must
     sum to ``steps``; each run's setup re-evaluates the forces at the full-step velocities
     without updating the histories, fact (a) of the module docstring). ``thermo_every`` > 0
-    records step, ke, erot (Σ½Iω²) of the last run in ``result["thermo"]``.
+    records step, ke, erot (Σ½Iω²) of the last run in ``result["thermo"]``. ``warmup`` > 0: that
+    many untimed steps (one ``run``) after the setup, before the timed ``runs`` (a benchmark's
+    warm-up; the final state is then that of ``warmup + steps`` steps).
 
     Returns a dict: ``positions`` (N, 2) unwrapped (continuous with the input), ``velocities``,
     ``omega`` (N,), ``forces`` (N, 2) and ``torques`` (N,) of the last evaluation (at
@@ -211,6 +213,8 @@ def run_lammps_contact(positions, velocities, omegas, box, diameters, masses, *,
                neigh_check, dt, thermo_every)
         lmp.command("run 0 post no")
         setup_seconds = time.perf_counter() - t0
+        if warmup > 0:
+            lmp.command(f"run {int(warmup)} post no")
         t0 = time.perf_counter()
         for k in runs:
             lmp.command(f"run {k} post yes")
