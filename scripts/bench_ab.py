@@ -1,12 +1,14 @@
-"""Stepping speed of this checkout against another one (default: a worktree of 90de96c), the
-same scenes timed alternately so that the machine's drift hits both alike.
+"""Stepping speed of this checkout against another one (a worktree of an older commit: 90de96c,
+the layout before the engine became a package of factories; 7ec8bab, the last commit before the
+contact laws, for the WCA kernel they must leave as it was), the same scenes timed alternately
+so that the machine's drift hits both alike.
 
 Each timing is one fresh process per checkout (``PYTHONPATH`` selects the code) that builds the
 scene, starts it (compiling or loading the kernel), warms up, then times ``Simulation.advance``
 over a fixed number of steps with the buffers drained — the stepping alone, no output. Reported:
 the median ns per particle-step of each checkout over ``--rounds`` and their ratio.
 
-    git worktree add /tmp/granmd-base 90de96c
+    git worktree add --detach /tmp/granmd-base 7ec8bab
     python scripts/bench_ab.py --base /tmp/granmd-base --docs docs/generated/bench_ab.md
 """
 
