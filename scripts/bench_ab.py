@@ -6,7 +6,9 @@ so that the machine's drift hits both alike.
 Each timing is one fresh process per checkout (``PYTHONPATH`` selects the code) that builds the
 scene, starts it (compiling or loading the kernel), warms up, then times ``Simulation.advance``
 over a fixed number of steps with the buffers drained — the stepping alone, no output. Reported:
-the median ns per particle-step of each checkout over ``--rounds`` and their ratio.
+the median ns per particle-step of each checkout over ``--rounds``, their ratio, and the median
+of each round's ratio (the two timings of a round are back to back, so the load's drift between
+rounds, large on a shared machine, cancels in it).
 
     git worktree add --detach /tmp/granmd-base 7ec8bab
     python scripts/bench_ab.py --base /tmp/granmd-base --docs docs/generated/bench_ab.md
@@ -80,13 +82,17 @@ def main() -> None:
         print(f"Stepping speed, {base_commit(args.base)} (base) against {commit()} (this), "
               f"medians of {args.rounds} alternating rounds, serial kernel, γ = 100:\n")
         print("| N | density | base ns/particle-step | this ns/particle-step | this / base | "
-              "spread of this (min–max) |")
-        print("|---|---|---|---|---|---|")
+              "spread of this (min–max) | median of the rounds' this / base (min–max) |")
+        print("|---|---|---|---|---|---|---|")
         for n, rho, _, _ in CASES:
             b = statistics.median(times[("base", n)])
             t = statistics.median(times[("this", n)])
             lo, hi = min(times[("this", n)]), max(times[("this", n)])
-            print(f"| {n} | {rho} | {b:.2f} | {t:.2f} | {t / b:.3f} | {lo:.2f}–{hi:.2f} |")
+            # each round times both checkouts back to back: its ratio is what a drift of the
+            # machine's load between rounds does not reach
+            per = [x / y for x, y in zip(times[("this", n)], times[("base", n)])]
+            print(f"| {n} | {rho} | {b:.2f} | {t:.2f} | {t / b:.3f} | {lo:.2f}–{hi:.2f} | "
+                  f"{statistics.median(per):.3f} ({min(per):.3f}–{max(per):.3f}) |")
 
 
 if __name__ == "__main__":
