@@ -58,8 +58,8 @@ def packing(n):
     path = Path(tempfile.gettempdir()) / f"granmd_contact_packing_{n}_{AREA_FRACTION}_{SEED}.npz"
     if path.exists():
         z = np.load(path)
-        return (z["x"], z["v"], z["w"], tuple(float(b) for b in z["box"]), z["size"],
-                    z["mass"])
+        box = tuple(float(b) for b in z["box"])
+        return z["x"], z["v"], z["w"], box, z["size"], z["mass"]
     t0 = time.perf_counter()
     x, v, w, box, size, mass = contact_packing_scene(n=n, area_fraction=AREA_FRACTION, seed=SEED)
     print(f"packing of {n} grains built in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
