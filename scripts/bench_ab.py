@@ -12,6 +12,15 @@ rounds, large on a shared machine, cancels in it).
 
     git worktree add --detach /tmp/granmd-base 7ec8bab
     python scripts/bench_ab.py --base /tmp/granmd-base --docs docs/generated/bench_ab.md
+    python scripts/bench_ab.py --base /tmp/granmd-base --asm --docs docs/generated/bench_ab_asm.md
+
+``--asm`` compares the compiled code instead of timing it: each checkout compiles the WCA
+scenes of the first two sizes afresh (an empty numba cache of its own) and hands back the
+machine code of the step loop (``Kernel.run_chunk``) and of the force pass
+(``Kernel.compute_forces``), with symbol names, stack offsets, registers, labels and assembler
+directives left out, so that code moved between modules compares equal; the table says whether
+each is the same instruction for instruction, the instruction counts, and which instructions
+the difference is made of.
 """
 
 from __future__ import annotations
@@ -52,6 +61,71 @@ print(json.dumps(1e9 * (time.perf_counter() - t0) / (steps * n)))
 """
 
 
+ASM = r"""
+import json, math, re, sys
+from granmd import config
+from granmd.simulation import Simulation
+n, rho, gamma = json.loads(sys.argv[1])
+side = math.sqrt(n / rho)
+sc = config.load_scene(None, [f"system.n_particles={n}", f"system.lx={side}",
+    f"system.ly={side}", f"dynamics.damping={gamma}", "output.steps_per_display=1000000000",
+    "output.observables_every=1000000000", "run.steps=1000000000", "run.threads=1"])
+sim = Simulation(sc, threads=1)
+sim.start()
+out = {}
+for name in ("run_chunk", "compute_forces"):
+    lines = []
+    for asm in getattr(sim.kernel, name).inspect_asm().values():
+        for ln in asm.splitlines():
+            s = ln.split("#")[0].strip()
+            if not s or s.startswith(".") or s.endswith(":"):
+                continue
+            s = re.sub(r'"[^"]*"|_ZN[0-9A-Za-z_$]+', "SYM", s)
+            s = re.sub(r"-?\d*\(%rsp\)", "STACK", s)
+            s = re.sub(r"%[a-z0-9]+", "REG", s)
+            s = re.sub(r"\.L[A-Za-z_]*[0-9_]+", "LABEL", s)
+            lines.append(s)
+    out[name] = lines
+print(json.dumps(out))
+"""
+
+
+def machine_code(tree: Path, case) -> dict:
+    """{function: normalised instructions} of ``case``'s WCA kernel compiled afresh in ``tree``."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=cache)
+        out = subprocess.run([sys.executable, "-c", ASM, json.dumps(case[:3])], env=env,
+                             check=True, capture_output=True, text=True, cwd=tree)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def compare_code(trees) -> None:
+    """Print the ``--asm`` table: each function of each of the first two cases, base against
+    this."""
+    from collections import Counter
+
+    print(f"Compiled WCA kernel, {base_commit(trees['base'])} (base) against {commit()} (this), "
+          "serial, γ = 100; instructions with symbols, stack offsets, registers and labels "
+          "left out:\n")
+    print("| N | function | base instructions | this instructions | same code | "
+          "this − base by instruction |")
+    print("|---|---|---|---|---|---|")
+    for case in CASES[:2]:
+        code = {name: machine_code(tree, case) for name, tree in trees.items()}
+        print(f"N={case[0]}: compiled in both checkouts", file=sys.stderr)
+        for fn in ("run_chunk", "compute_forces"):
+            a, b = code["base"][fn], code["this"][fn]
+            ca = Counter(x.split()[0] for x in a)
+            cb = Counter(x.split()[0] for x in b)
+            delta = {k: cb[k] - ca[k] for k in sorted(set(ca) | set(cb)) if cb[k] != ca[k]}
+            shown = ", ".join(f"{k} {v:+d}" for k, v in sorted(delta.items(),
+                                                              key=lambda t: -abs(t[1])))
+            print(f"| {case[0]} | {fn} | {len(a)} | {len(b)} | {'yes' if a == b else 'no'} | "
+                  f"{shown or '–'} |")
+
+
 def timing(tree: Path, case) -> float:
     env = dict(os.environ, PYTHONPATH=str(tree))
     out = subprocess.run([sys.executable, "-c", TIMER, json.dumps(case)], env=env, check=True,
@@ -68,9 +142,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--base", type=Path, default=Path("/tmp/granmd-base"))
     ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--asm", action="store_true",
+                    help="compare the compiled machine code instead of timing (see above)")
     ap.add_argument("--docs", metavar="FILE", help="also write the table as Markdown to FILE")
     args = ap.parse_args()
     trees = {"base": args.base.resolve(), "this": ROOT}
+    if args.asm:
+        with Recorder(args.docs):
+            compare_code(trees)
+        return
     times = {(name, c[0]): [] for name in trees for c in CASES}
     for r in range(args.rounds):
         for case in CASES:
