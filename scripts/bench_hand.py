@@ -26,6 +26,7 @@ def hand_written(sc, steps, repeats) -> float:
     rc2 = sc.cutoff**2
     r_list = sc.neighbors.radius_factor * sc.cutoff
     half_skin2 = (0.5 * (r_list - sc.cutoff)) ** 2
+    rc, skin = sc.cutoff, r_list - sc.cutoff
 
     @njit(cache=True)
     def forces(x, v, f, nbr, nnb, gamma, rc2, lx, ly):
@@ -59,7 +60,8 @@ def hand_written(sc, steps, repeats) -> float:
             f[i, 1] += fy
 
     @njit(cache=True)
-    def run(x, v, f, xb, nbr, nnb, steps, dt, gamma, rc2, lx, ly, r_list, half_skin2):
+    def run(x, v, f, xb, size, nbr, nnb, steps, dt, gamma, rc2, lx, ly, r_list, rc, skin,
+            half_skin2):
         since = 0
         for _ in range(steps):
             most = 0.0
@@ -83,7 +85,7 @@ def hand_written(sc, steps, repeats) -> float:
                 most = max(most, dx * dx + dy * dy)
             since += 1
             if since >= 10 or most > half_skin2:
-                nbr = build(x, lx, ly, r_list, nbr, nnb)
+                nbr = build(x, size, lx, ly, r_list, rc, skin, nbr, nnb)
                 xb[:] = x
                 since = 0
             forces(x, v, f, nbr, nnb, gamma, rc2, lx, ly)
@@ -92,11 +94,11 @@ def hand_written(sc, steps, repeats) -> float:
                 v[i, 1] += 0.5 * dt * f[i, 1]
         return nbr
 
-    args = (sim.x, sim.v, sim.f, sim.grains.xb, sim.nbr, sim.nnb)
-    run(*args, 10, 0.001, 100.0, rc2, lx, ly, r_list, half_skin2)
+    args = (sim.x, sim.v, sim.f, sim.grains.xb, sim.grains.size, sim.nbr, sim.nnb)
+    run(*args, 10, 0.001, 100.0, rc2, lx, ly, r_list, rc, skin, half_skin2)
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        run(*args, steps, 0.001, 100.0, rc2, lx, ly, r_list, half_skin2)
+        run(*args, steps, 0.001, 100.0, rc2, lx, ly, r_list, rc, skin, half_skin2)
         times.append(time.perf_counter() - t0)
     return 1e9 * statistics.median(times) / (steps * n)
