@@ -119,6 +119,8 @@ def shortest_collision_time(scene, smallest: float, lightest: float) -> tuple[fl
                  if d.restitution > 0.0 else d.damping)
         return hooke_collision_time(kn, meff, gamma), "at any speed"
     v = impact_relative_speed(scene)
+    if v <= 0.0:  # (no impact speed: a Hertz collision's time is not set by the scene)
+        return math.inf, "at no impact speed"
     return hertz_collision_time(kn, meff, reff, v), f"at relative speed {v:.4g}"
 
 
@@ -157,6 +159,7 @@ def describe(scene) -> str:
     else:
         damp = f"a fixed dashpot γ_n = {d.damping:g} (dynamics.damping)"
     when = "" if rec["model"] == "hooke" else f" at relative speed {rec['impact_relative_speed']:.4g}"
+    lasts = (f"; two base grains collide for {t_c:.4g} τ{when} ({t_c / d.dt:.4g} steps)"
+             if t_c > 0.0 else "")
     return (f"contact: {rec['model']}, {law}, k_n = {rec['kn']:.6g}; {damp}"
-            f"{'; limit_damping' if scene.contact.limit_damping else ''}; two base grains "
-            f"collide for {t_c:.4g} τ{when} ({t_c / d.dt:.4g} steps)")
+            f"{'; limit_damping' if scene.contact.limit_damping else ''}{lasts}")

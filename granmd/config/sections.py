@@ -4,7 +4,7 @@ name, unit and allowed range (the field metadata), and the whole :class:`Scene`.
 from __future__ import annotations
 
 import math
-from typing import Any, Literal, get_args, get_origin
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
@@ -70,8 +70,9 @@ class Contact(_Section):
                "dashpot, LAMMPS pair granular hooke) or hertz (k_n·a·δ, a = √(δR_eff), with "
                "Tsuji damping); see the Contact models page")
     kn: float | str = _key(
-        "auto", "normal stiffness k_n of hooke (force per overlap) or hertz (force per overlap "
-                "and contact radius); auto: from contact.collision_time", unit="ε/σ²")
+        "auto", "normal stiffness k_n of hooke (force per overlap, ε/σ²) or hertz (force per "
+                "overlap and contact radius, ε/σ³); auto: from contact.collision_time",
+        unit="ε/σ² (hooke), ε/σ³ (hertz)")
     collision_time: float = _key(
         0.05, "auto k_n: the duration of a head-on collision of two base grains (hooke: with "
               "its damping, at any speed; hertz: the elastic one at the impact speed "
@@ -103,10 +104,11 @@ class Friction(_Section):
     mu: float = _key(0.5, "Coulomb friction coefficient between grains: |F_t| ≤ μ|F_n|", ge=0.0,
                      le=1e3)
     kt: float | str = _key(
-        "auto", "tangential spring stiffness k_t; auto: κ/(1 + κ) of the WCA contact's normal "
-                "stiffness U″ at the closest approach of the head-on impact at "
+        "auto", "tangential spring stiffness k_t (mindlin: per contact radius, the spring k_t·a); "
+                "auto: κ/(1 + κ) of the normal stiffness — hooke's and hertz's k_n, or the WCA "
+                "contact's U″ at the closest approach of the head-on impact at "
                 "dynamics.restitution_speed (κ = inertia_factor; 1/3 for disks: the tangential "
-                "and normal contact periods match)", unit="ε/σ²")
+                "and normal contact periods match)", unit="ε/σ² (mindlin: ε/σ³)")
     gamma_t: float | str = _key(
         "auto", "tangential damping γ_t of the contact point's slip velocity; auto: half the "
                 "normal damping γ", unit="(mε)^(1/2)/σ")
@@ -263,6 +265,22 @@ class Initial(_Section):
                               "the velocities stay as drawn or read; see granmd/relax.py")
 
 
+class Adhesion(_Section):
+    max_force: float = _key(0.0, "adhesion: the pull f between grains in contact, falling "
+                                 "linearly to 0 at a gap f/stiffness beyond contact (MercuryDPM's "
+                                 "linear reversible adhesion; 0: none)", unit="ε/σ", ge=0.0,
+                            le=1e8)
+    stiffness: float = _key(0.0, "adhesion: the stiffness k of the pull beyond contact, "
+                                 "F = −(f + k·δ) at a gap −δ; > 0 with max_force > 0",
+                            unit="ε/σ²", ge=0.0, le=1e12)
+
+
+class Drag(_Section):
+    coefficient: float = _key(0.0, "Stokes drag F = −b·v of a still fluid on every grain (0: "
+                                   "none; see granmd/effects/stokes_drag.py)",
+                              unit="(mε)^(1/2)/σ", ge=0.0, le=1e8)
+
+
 class Scene(BaseModel):
     """A whole scene: every section with its defaults."""
 
@@ -281,6 +299,8 @@ class Scene(BaseModel):
     run: Run = Run()
     guards: Guards = Guards()
     initial: Initial = Initial()
+    adhesion: Adhesion = Adhesion()
+    drag: Drag = Drag()
 
     # Derived numbers used throughout.
     @property
@@ -358,30 +378,3 @@ class Scene(BaseModel):
 SECTIONS: dict[str, type[_Section]] = {
     name: field.annotation for name, field in Scene.model_fields.items()
 }
-
-
-def all_keys() -> list[str]:
-    return [f"{sec}.{k}" for sec, model in SECTIONS.items() for k in model.model_fields]
-
-
-def key_info(key: str) -> dict[str, Any]:
-    """Description, seed name, unit, default and allowed range of ``section.key``."""
-    sec, name = key.split(".", 1)
-    field = SECTIONS[sec].model_fields[name]
-    extra = field.json_schema_extra or {}
-    bounds = []
-    for meta in field.metadata:
-        for attr, sym in (("ge", "≥"), ("gt", ">"), ("le", "≤"), ("lt", "<")):
-            val = getattr(meta, attr, None)
-            if val is not None:
-                bounds.append(f"{sym} {val:g}" if isinstance(val, (int, float)) else f"{sym} {val}")
-    ann = field.annotation
-    kind = {bool: "true/false", int: "integer", float: "number", str: "text",
-            float | str: '"auto" or a number'}.get(ann, str(ann))
-    if get_origin(ann) is Literal:
-        kind = "one of " + ", ".join(f'"{choice}"' for choice in get_args(ann))
-    if any(getattr(meta, "min_length", None) for meta in field.metadata):
-        kind = "non-empty " + kind
-    allowed = kind + (" " + ", ".join(bounds) if bounds else "")
-    return {"key": key, "description": field.description, "seed": extra.get("seed"),
-            "unit": extra.get("unit", ""), "default": field.default, "allowed": allowed}
