@@ -153,42 +153,83 @@ class CheckpointWriter:
 
 def read(file: h5py.File, kernel=None) -> Checkpoint | None:
     """The current whole slot of ``file`` (or the other whole one), or None when there is none.
+    Only read, not checked: :mod:`granmd.run.checkpoint_check` checks a slot before a resume.
+
+    With ``kernel``, a checkpoint written for other state slots raises InputFileError."""
+    for _, found in slots(file, kernel):
+        if isinstance(found, Checkpoint):
+            return found
+    return None
+
+
+def slots(file: h5py.File, kernel=None) -> list[tuple[str, Checkpoint | str]]:
+    """Each slot in the order a resume tries them (the current one first): its
+    :class:`Checkpoint` as read, or why it cannot be read. Empty without a checkpoint group.
 
     With ``kernel``, a checkpoint written for other state slots raises InputFileError."""
     from granmd.errors import InputFileError
 
-    if layout.CHECKPOINT not in file:
-        return None
-    g = file[layout.CHECKPOINT]
+    g = file.get(layout.CHECKPOINT)
+    if not isinstance(g, h5py.Group):
+        return []
     if kernel is not None:
         for key, names in _slot_names(kernel).items():
-            if key not in g.attrs or _text_list(g.attrs[key]) != _text_list(names):
+            try:
+                same = key in g.attrs and _text_list(g.attrs[key]) == _text_list(names)
+            except Exception:  # a garbled attribute: not this kernel's table either
+                same = False
+            if not same:
                 raise InputFileError(
                     f"{file.filename}: its checkpoint was written by a granmd whose kernel keeps "
                     f"other {key} than this one; it cannot be resumed with this version")
-    cur = _current(g)
+    try:
+        cur = _current(g)
+    except Exception:
+        cur = None
     order = [cur, "b" if cur == "a" else "a"] if cur else list(SLOTS)
+    out = []
     for name in order:
-        if name not in g:
-            continue
         try:
-            return _read_slot(g[name], name)
-        except (KeyError, OSError, ValueError):
-            continue  # a slot torn by a crash: the other one is whole
-    return None
+            out.append((name, _read_slot(g[name], name) if name in g else "missing"))
+        except Exception as err:  # a slot torn by a crash, or damaged: the other one may be whole
+            out.append((name, " ".join(str(err).split())[:160] or type(err).__name__))
+    return out
 
 
-def _read_slot(g, name: str) -> Checkpoint | None:
+#: What every slot holds besides the Simulation's arrays.
+SLOT_SCALARS = ("step", "nbr_capacity", "initial_temperature")
+
+
+def _read_slot(g, name: str) -> Checkpoint:
     from granmd.simulation import Simulation
 
-    if int(g["valid"][()]) != 1:
-        raise ValueError("slot not whole")
-    keys = Simulation.state_names(sized=True, rotating=True) + ["step", "nbr_flat", "nbr_capacity",
-                                            "initial_temperature"]
-    state = {k: g[k][()] for k in keys if k in g}
-    rows = [int(s) for s in g["sizes"][()]]
+    if not isinstance(g, h5py.Group):
+        raise ValueError("not a group")
+    valid = g.get("valid")
+    if not isinstance(valid, h5py.Dataset) or valid.shape != () or valid.dtype.kind not in "iu":
+        raise ValueError("its valid flag is missing or not an integer")
+    if int(valid[()]) != 1:
+        raise ValueError("not completely written (valid = 0)")
+    keys = Simulation.state_names(sized=True, rotating=True) + ["nbr_flat", *SLOT_SCALARS]
+    state = {}
+    for k in keys + ["sizes"]:
+        if k not in g:
+            continue
+        if not isinstance(g[k], h5py.Dataset):
+            raise ValueError(f"{k} is not a dataset")
+        state[k] = g[k][()]
+    for k in ("sizes", "step"):
+        if k not in state:
+            raise ValueError(f"it lacks {k}")
+    rows = np.asarray(state.pop("sizes"))
+    step = np.asarray(state["step"])
+    if rows.ndim != 1 or len(rows) < 2 or rows.dtype.kind not in "iu" or (rows < 0).any():
+        raise ValueError(f"sizes is {rows.dtype}{list(rows.shape)}, not 2 or more row counts")
+    if step.shape != () or step.dtype.kind not in "iu" or int(step) < 0:
+        raise ValueError(f"step is {step.dtype}{list(step.shape)} = {step!r}, not a step")
+    rows = [int(r) for r in rows]
     sizes = {"frames": rows[0], "observables": rows[1], "events": rows[2:]}
-    return Checkpoint(slot=name, step=int(g["step"][()]), sizes=sizes, state=state)
+    return Checkpoint(slot=name, step=int(step), sizes=sizes, state=state)
 
 
 def differences(stored: dict, scene) -> list[str]:
@@ -230,5 +271,5 @@ def _same(stored, value) -> bool:
     return kinds[0] == kinds[1] and stored == value
 
 
-__all__ = ["Checkpoint", "CheckpointWriter", "read", "differences", "run_control_changed",
+__all__ = ["Checkpoint", "CheckpointWriter", "read", "slots", "differences", "run_control_changed",
            "RUN_CONTROL_KEYS"]

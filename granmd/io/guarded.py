@@ -21,11 +21,11 @@ import os
 class GuardedFile:
     """``path`` opened for HDF5 (``create``: a new, empty file; ``exclusive``: one that must
     not exist), written with ``pwrite`` and no buffering, so a kill loses no more than it
-    would with HDF5's own driver."""
+    would with HDF5's own driver. A symbolic link at ``path`` is never followed (ELOOP)."""
 
     def __init__(self, path: str, create: bool, exclusive: bool = False):
-        flags = os.O_RDWR | (os.O_CREAT | os.O_TRUNC if create else 0) | (
-            os.O_EXCL if exclusive else 0)
+        flags = os.O_RDWR | os.O_NOFOLLOW | os.O_CLOEXEC | (
+            os.O_CREAT | os.O_TRUNC if create else 0) | (os.O_EXCL if exclusive else 0)
         self.path = path
         self.fd = os.open(path, flags, 0o644)
         self.pos = 0

@@ -19,7 +19,7 @@ import os
 
 import numpy as np
 
-from granmd.errors import GranmdError
+from granmd.errors import GranmdError, OutputError
 from granmd.io import checkpoint
 from granmd.io import layout
 from granmd.io.writer import H5MDWriter, write_failure
@@ -65,9 +65,9 @@ class RunOutput:
     """The writer, the checkpoint writer and the appender of one run's output file. (About 150
     lines: every write of a run passes through its one guard against a refused write.)"""
 
-    def __init__(self, scene):
+    def __init__(self, scene, path: str | None = None):
         self.scene = scene
-        self.path = scene.output.path
+        self.path = scene.output.path if path is None else path  # resolved: lock.identity
         self.writer: H5MDWriter | None = None
         self.checkpoints: checkpoint.CheckpointWriter | None = None
         self.appender: Appender | None = None
@@ -80,10 +80,20 @@ class RunOutput:
 
     @_writes
     def create(self, sim) -> None:
-        """``PATH.new`` with the step-0 rows drained into it (:meth:`publish` renames it)."""
-        self.writer = H5MDWriter(self.path + ".new", self.scene, sim.series(),
-                                 self.scene.silo.enabled, sim.n, sim.hist_edges, sim.speed_edges,
-                                 sim.event_logs(), mode="w")
+        """``PATH.new`` with the step-0 rows drained into it (:meth:`publish` renames it),
+        made anew: whatever had that name (left by a run killed before its first checkpoint,
+        or a planted link) is removed first — a link, not what it points to — and the file
+        is created exclusively, never through a link."""
+        fresh = self.path + ".new"
+        try:
+            if os.path.isdir(fresh) and not os.path.islink(fresh):
+                raise GranmdError(f"{fresh} is a directory: granmd writes a new output file "
+                                  f"there first; remove it")
+            os.unlink(fresh)
+        except FileNotFoundError:
+            pass
+        self.writer = H5MDWriter(fresh, self.scene, sim.series(), self.scene.silo.enabled, sim.n,
+                                 sim.hist_edges, sim.speed_edges, sim.event_logs(), mode="x")
         self.checkpoints = checkpoint.CheckpointWriter(self.writer.file, sim.kernel)
         if sim.sized:
             self.writer.write_grains(sim.diameters(), sim.masses())
@@ -159,9 +169,29 @@ class RunOutput:
         self.writer.write_histograms(sim.hist)
         self.writer.write_state(summary, sim.neighbor_builds(), sim.counters())
 
+    def check_identity(self, step: int) -> None:
+        """Refuse to go on (exit 4) when PATH no longer names the file this run writes: it was
+        removed, or replaced by another file, under the run, whose writes would go on into a
+        file no name reaches."""
+        if self.writer is None or self.writer.disk.fd is None:
+            return
+        name = self.path if self.published else self.path + ".new"
+        mine = os.fstat(self.writer.disk.fd)
+        try:
+            here = os.stat(name)
+        except FileNotFoundError:
+            here = None
+        if here is None or (here.st_dev, here.st_ino) != (mine.st_dev, mine.st_ino):
+            what = "removed" if here is None else "replaced by another file"
+            raise OutputError(f"output.path {self.scene.output.path!r} was {what} while this run "
+                              f"wrote it (noticed at step {step}): its writes would reach no "
+                              f"file; the run stopped without touching what that name holds now")
+
     @_writes
     def checkpoint(self, sim, status: str = "running", final: bool = False) -> None:
-        """Write the state (summary with ``status``), flush, and save a checkpoint."""
+        """Write the state (summary with ``status``), flush, and save a checkpoint; first
+        :meth:`check_identity`."""
+        self.check_identity(sim.step)
         self.write_state(sim, status)  # after the pending appends: the checkpoint counts their rows
         self.writer.flush()
         self.checkpoints.write(sim.state(), self.writer.sizes(), final=final)

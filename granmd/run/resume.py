@@ -82,18 +82,81 @@ def inspect(path: str, scene) -> Standing:
     return standing
 
 
-def read_checkpoint(path: str, kernel, total: int) -> checkpoint.Checkpoint | None:
-    """The file's checkpoint for ``kernel``; None when it has none yet."""
+def _again(path: str) -> str:
+    return (f"the file is untouched; --force starts the run again (and loses what {path!r} "
+            f"holds)")
+
+
+def choose(path: str, sim, total: int) -> tuple[checkpoint.Checkpoint, str]:
+    """The checkpoint of ``path`` that ``sim`` resumes, each slot checked whole
+    (:mod:`granmd.run.checkpoint_check`) before use, the current one first; and a note when a
+    damaged slot was passed over. Refused in one line (the file untouched) when the file
+    lacks what a resumed run writes to, or when neither slot is good."""
+    from granmd.run.checkpoint_check import Damaged, check_slot, missing_paths
+
     try:
         with h5py.File(path, "r") as f:
-            ck = checkpoint.read(f, kernel)
+            missing = missing_paths(f, sim)
+            if missing:
+                more = f" and {len(missing) - 3} more" if len(missing) > 3 else ""
+                raise InputFileError(f"output.path {path!r} is damaged: it lacks "
+                                     f"{', '.join(missing[:3])}{more}; {_again(path)}")
+            found = checkpoint.slots(f, sim.kernel)
+            reasons = []
+            for name, ck in found:
+                if isinstance(ck, checkpoint.Checkpoint):
+                    try:
+                        check_slot(ck, sim, f)
+                    except Damaged as err:
+                        ck = str(err)
+                    except Exception as err:  # a dataset that cannot even be read
+                        ck = " ".join(str(err).split())[:160] or type(err).__name__
+                if isinstance(ck, checkpoint.Checkpoint):
+                    break
+                reasons.append(f"slot {name}: {ck}")
+            else:
+                what = ("it has no checkpoint (/granmd/checkpoint is missing)" if not found else
+                        "no checkpoint slot can be resumed (" + "; ".join(reasons) + ")")
+                raise InputFileError(f"output.path {path!r}: {what}; {_again(path)}")
     except OSError as err:
         raise InputFileError(f"output.path {path!r}: cannot read its checkpoint "
-                             f"({str(err).split('(')[0].strip()})") from None
-    if ck is not None and ck.step > total:
+                             f"({' '.join(str(err).split('(')[0].split())}); "
+                             f"{_again(path)}") from None
+    if ck.step > total:
         raise GranmdError(f"output.path {path!r} has a checkpoint at step {ck.step}, beyond "
                           f"run.steps = {total}")
-    return ck
+    note = (f"checkpoint {'; '.join(reasons)}: resuming from slot {ck.slot} (step {ck.step})"
+            if reasons else "")
+    return ck, note
+
+
+def start_from_checkpoint(path: str, scene):
+    """For ``--resume`` of a scene whose ``initial.file`` is gone: the start the simulation is
+    built from, taken from the file's checkpoint (which the resume then restores whole, so only
+    the grains' count, sizes and masses matter here) and its record of ``initial.relax``; None
+    when no slot can be read (:func:`choose` then says why)."""
+    from granmd.relax import Relaxation
+    from granmd.scene import InitialState
+
+    with h5py.File(path, "r") as f:
+        found = [ck for _, ck in checkpoint.slots(f) if isinstance(ck, checkpoint.Checkpoint)]
+        relax = f.get(layout.RELAX)
+        relaxation = None
+        if scene.initial.relax and relax is not None:
+            a = relax.attrs
+            relaxation = Relaxation(int(a["iterations"]), float(a["max_force"]),
+                                    float(a["energy"]), float(a["initial_max_force"]),
+                                    float(a["initial_energy"]))
+    for ck in found:
+        st = ck.state
+        try:
+            x, v = np.asarray(st["x"], np.float64), np.asarray(st["v"], np.float64)
+            size = np.asarray(st["size"], np.float64) if scene.sized else None
+            mass = np.asarray(st["mass"], np.float64) if scene.sized else None
+        except (KeyError, TypeError, ValueError):
+            continue
+        return InitialState(x, v, "file", relaxation=relaxation, size=size, mass=mass)
+    return None
 
 
 def already_complete(path: str, summary: dict) -> RunResult:
@@ -107,7 +170,8 @@ def already_complete(path: str, summary: dict) -> RunResult:
 class Resumption:
     """What ``--resume`` (``asked``) makes of the output file: whether the run continues it
     (:attr:`active`), from which checkpoint, and a note to say before the run starts. A file
-    that does not exist, or has no checkpoint yet, starts the run instead."""
+    that does not exist starts the run instead; one without a checkpoint that can be resumed
+    is refused (every output file holds one from its step 0 on)."""
 
     def __init__(self, path: str, scene, asked: bool):
         self.path = path
@@ -127,11 +191,6 @@ class Resumption:
         """Put the file's checkpoint into ``sim`` (nothing to do unless active)."""
         if not self.active:
             return
-        ck = read_checkpoint(self.path, sim.kernel, self.total)
-        if ck is None:
-            self.note = (f"{self.path} has no checkpoint yet (stopped before its first one): "
-                         f"starting the run again")
-            self.active = False
-            return
+        ck, self.note = choose(self.path, sim, self.total)
         sim.restore(ck.state)
         self.checkpoint = ck

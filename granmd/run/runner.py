@@ -29,17 +29,18 @@ same file as one that was never interrupted (``granmd.io.checkpoint``).
 
 from __future__ import annotations
 
+import os
 import time
 
 from granmd.engine import Status
 from granmd.errors import RunFault
 from granmd.io.writer import WriteFailed
 from granmd.run.failure import room_to_resume, write_failed
-from granmd.run.lock import OutputLock
+from granmd.run.lock import OutputLock, identity
 from granmd.run.output import RunOutput, check_output_path
 from granmd.run.progress import Reporter, compile_notice, opening_lines
 from granmd.run.result import RunResult, ending, pause
-from granmd.run.resume import Resumption, already_complete
+from granmd.run.resume import Resumption, already_complete, start_from_checkpoint
 from granmd.run.schedule import Schedule
 from granmd.run.signals import StopSignals
 from granmd.simulation import Simulation, steps_per_second_guess
@@ -67,12 +68,13 @@ class Run:
         self.resuming: Resumption | None = None
         self.sim: Simulation | None = None  # stays None when the file is already complete
         self.schedule: Schedule | None = None
-        self.output = RunOutput(scene)
         self.signals = StopSignals()
         self.first_step = 0
         self.loop_seconds = 0.0
         check_output_path(self.path, force, resume)
-        self.lock = OutputLock(self.path)
+        real = identity(self.path)  # one file, one lock, whatever name led to it
+        self.output = RunOutput(scene, real)
+        self.lock = OutputLock(self.path, real)
         self.lock.acquire()
         try:
             if self.lock.previous and not quiet:
@@ -82,13 +84,22 @@ class Run:
             self.resuming = Resumption(self.path, scene, resume)  # may refuse the file
             if self.resuming.done is None:
                 # may refuse the initial state: no file touched
-                self.sim = Simulation(scene, notice=compile_notice(quiet, tty, echo, log))
+                self.sim = Simulation(scene, initial=self._start_of_resume(),
+                                      notice=compile_notice(quiet, tty, echo, log))
                 self.schedule = Schedule(scene.run, self.max_wall, self.started,
                                          steps_per_second_guess(self.sim.n))
                 self.resuming.restore(self.sim)
         except BaseException:
             self.lock.release()
             raise
+
+    def _start_of_resume(self):
+        """A resumed run whose ``initial.file`` is gone starts from its checkpoint, which holds
+        the whole state (None: the scene's start, replaced by the checkpoint's anyway)."""
+        file = self.scene.initial.file
+        if not (self.resuming.active and file and not os.path.isfile(file)):
+            return None
+        return start_from_checkpoint(self.path, self.scene)
 
     def _say(self, line: str) -> None:
         if not self.quiet:
