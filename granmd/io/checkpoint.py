@@ -97,6 +97,24 @@ class CheckpointWriter:
         for name in SLOTS:
             self.group.require_group(name)
 
+    def replace_damaged(self, damaged, whole: str) -> None:
+        """After a resume that passed over ``damaged`` slots: make each anew and name
+        ``whole`` current, so the next checkpoint writes into a new slot and the whole one
+        stays until it has. A slot whose objects cannot even be removed (a garbled header)
+        is kept aside as ``damaged_<slot>``, never read again."""
+        for name in damaged:
+            if name in self.group:
+                aside = f"damaged_{name}"
+                while aside in self.group:
+                    aside += "_"
+                self.group.move(name, aside)  # a link renamed: no object of it is read
+                try:
+                    del self.group[aside]
+                except (KeyError, OSError, RuntimeError):
+                    pass
+            self.group.create_group(name)
+        self._set_current(whole)
+
     def write(self, state: dict, sizes: dict, final: bool = False) -> None:
         """Save ``state`` (from :meth:`Simulation.state`) and ``sizes`` (rows per series)."""
         self.file.flush()

@@ -113,15 +113,19 @@ class RunOutput:
         self.published = True
 
     @_writes
-    def reopen(self, sim, ck: checkpoint.Checkpoint, stored_parameters: dict) -> None:
+    def reopen(self, sim, ck: checkpoint.Checkpoint, stored_parameters: dict,
+               damaged=()) -> None:
         """Continue PATH from ``ck``: every time series cut back to the rows it counts, the
-        parameters rewritten when a run-control key changed, the state of ``sim`` written."""
+        parameters rewritten when a run-control key changed, the ``damaged`` slots made anew,
+        the state of ``sim`` written."""
         self.published = True
         self.writer = H5MDWriter.reopen(self.path, sim.observable_names(), sim.event_logs())
         self.writer.truncate(ck.sizes)
         if checkpoint.run_control_changed(stored_parameters, self.scene):
             self.writer.write_parameters(self.scene)
         self.checkpoints = checkpoint.CheckpointWriter(self.writer.file, sim.kernel)
+        if damaged:
+            self.checkpoints.replace_damaged(damaged, ck.slot)
         self.write_state(sim, "running")
         self.writer.flush()
 

@@ -87,11 +87,12 @@ def _again(path: str) -> str:
             f"holds)")
 
 
-def choose(path: str, sim, total: int) -> tuple[checkpoint.Checkpoint, str]:
+def choose(path: str, sim, total: int) -> tuple[checkpoint.Checkpoint, list[str], str]:
     """The checkpoint of ``path`` that ``sim`` resumes, each slot checked whole
     (:mod:`granmd.run.checkpoint_check`) before use, the current one first; and a note when a
     damaged slot was passed over. Refused in one line (the file untouched) when the file
-    lacks what a resumed run writes to, or when neither slot is good."""
+    lacks what a resumed run writes to, or when neither slot is good. Returns the checkpoint,
+    the slots passed over and the note."""
     from granmd.run.checkpoint_check import Damaged, check_slot, missing_paths
 
     try:
@@ -102,7 +103,7 @@ def choose(path: str, sim, total: int) -> tuple[checkpoint.Checkpoint, str]:
                 raise InputFileError(f"output.path {path!r} is damaged: it lacks "
                                      f"{', '.join(missing[:3])}{more}; {_again(path)}")
             found = checkpoint.slots(f, sim.kernel)
-            reasons = []
+            reasons, passed = [], []
             for name, ck in found:
                 if isinstance(ck, checkpoint.Checkpoint):
                     try:
@@ -114,6 +115,7 @@ def choose(path: str, sim, total: int) -> tuple[checkpoint.Checkpoint, str]:
                 if isinstance(ck, checkpoint.Checkpoint):
                     break
                 reasons.append(f"slot {name}: {ck}")
+                passed.append(name)
             else:
                 what = ("it has no checkpoint (/granmd/checkpoint is missing)" if not found else
                         "no checkpoint slot can be resumed (" + "; ".join(reasons) + ")")
@@ -127,7 +129,7 @@ def choose(path: str, sim, total: int) -> tuple[checkpoint.Checkpoint, str]:
                           f"run.steps = {total}")
     note = (f"checkpoint {'; '.join(reasons)}: resuming from slot {ck.slot} (step {ck.step})"
             if reasons else "")
-    return ck, note
+    return ck, passed, note
 
 
 def start_from_checkpoint(path: str, scene):
@@ -181,6 +183,7 @@ class Resumption:
             else ""
         self.standing = inspect(path, scene) if self.active else None
         self.checkpoint: checkpoint.Checkpoint | None = None
+        self.damaged: list[str] = []  # slots passed over: made anew when the file is reopened
 
     @property
     def done(self) -> dict | None:
@@ -191,6 +194,6 @@ class Resumption:
         """Put the file's checkpoint into ``sim`` (nothing to do unless active)."""
         if not self.active:
             return
-        ck, self.note = choose(self.path, sim, self.total)
+        ck, self.damaged, self.note = choose(self.path, sim, self.total)
         sim.restore(ck.state)
         self.checkpoint = ck

@@ -156,7 +156,8 @@ class Run:
         self.first_step = sim.step
         self.schedule.restart(sim.step)
         if resuming.active:
-            self.output.reopen(sim, resuming.checkpoint, resuming.standing.parameters)
+            self.output.reopen(sim, resuming.checkpoint, resuming.standing.parameters,
+                               resuming.damaged)
         else:
             self.output.create(sim)
             self._checkpoint()  # step 0: from here on the file can be resumed
