@@ -10,6 +10,14 @@ from granmd import config as _config
 from granmd.errors import GranmdError
 
 
+def _output_names(path) -> dict[str, str]:
+    """The output file's names a log must not take: the file, its lock, its temporary file."""
+    if not path:
+        return {}
+    return {"the output file": path, "the output's lock": path + ".lock",
+            "the output's temporary file": path + ".new"}
+
+
 @click.command()
 @click.argument("scene_file", type=click.Path(dir_okay=False), required=True)
 @click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE",
@@ -34,32 +42,46 @@ def run(scene_file, overrides, output, force, resume, max_wall, log_file, quiet,
 
     Exit codes: 0 complete, stopped or paused (--max-wall); 2 bad input (scene, file, lock);
     3 a runtime fault; 4 a write the system refused (no space, quota, I/O error: the file
-    keeps its last checkpoint, --resume continues once it can be written); 130 SIGINT and
-    143 SIGTERM (checkpointed: --resume continues).
+    keeps its last checkpoint, --resume continues once it can be written; also when the output
+    file is removed or replaced under the run); 5 paused by --max-wall without making a step
+    (start-up took the whole limit); 130 SIGINT and 143 SIGTERM (checkpointed: --resume
+    continues).
     """
     from granmd.run.progress import LogFile, closing_lines
     from granmd.run.resume import resume_command
     from granmd.run.runner import Run
     from granmd.run.schedule import parse_duration, process_start
+    from granmd.run.signals import CommandSignals, Terminated
 
     started = process_start()
-    log = LogFile(log_file)
-    result = None
+    signals = CommandSignals().__enter__()  # SIGTERM from here on ends the command cleanly
+    log = None
+    result = runner = None
 
     def say(line=""):
         click.echo(line)
         log(line)
 
     try:
+        log = LogFile(log_file)
+        log.refuse_same({"the scene file": scene_file} | _output_names(output))
         limit = parse_duration(max_wall) if max_wall is not None else None
-        items = list(overrides) + ([f"output.path={output!r}"] if output else [])
-        scene = _config.load_scene(scene_file, items)
+        try:
+            scene = _config.load_scene(scene_file, list(overrides),
+                                       {"output.path": output} if output else None)
+        except GranmdError:
+            log.open()  # the log has what checks it can have: it gets the error too
+            raise
+        log.refuse_same(_output_names(scene.output.path))
+        log.open()
         runner = Run(scene, force=force, quiet=quiet, tty=sys.stdout.isatty(), echo=say,
                      status_every=status_every, resume=resume, max_wall=limit, started=started,
-                     resume_hint=resume_command(scene_file, overrides, output), log=log)
+                     resume_hint=resume_command(scene_file, overrides, output), log=log,
+                     warn=lambda line: click.echo(line, err=True))
         if verbose and runner.sim is not None:
             say("effects: " + ", ".join(e.name for e in runner.sim.kernel.effects))
         result = runner.execute()
+        signals.ended()
         if verbose and runner.sim is not None:  # after the run: the pair array has its size
             say(f"memory: {runner.sim.memory_bytes() / runner.sim.n:.0f} bytes per particle")
         show = say if not quiet else log
@@ -72,13 +94,23 @@ def run(scene_file, overrides, output, force, resume, max_wall, log_file, quiet,
         if result.exit_code:
             sys.exit(result.exit_code)
     except GranmdError as err:
-        log(f"granmd: error: {err}")
+        if log is not None:
+            log(f"granmd: error: {err}")
         raise
-    except KeyboardInterrupt:  # Ctrl-C outside Run.execute, which handles its own
-        line = ("granmd: interrupted after the run had ended; its file is closed" if result
-                else "granmd: interrupted before the run started; the output file was not touched")
+    except (KeyboardInterrupt, Terminated) as err:  # outside the stepping, which has its own
+        signals.ended()
+        code, what = (130, "interrupted") if isinstance(err, KeyboardInterrupt) else \
+            (143, "terminated (SIGTERM)")
+        touched = runner is not None and runner.output.writer is not None
+        line = (f"granmd: {what} after the run had ended; its file is closed" if result else
+                f"granmd: {what} while closing the output file; --resume continues it from "
+                f"its last checkpoint" if touched else
+                f"granmd: {what} before the run started; the output file was not touched")
         click.echo(line, err=True)
-        log(line)
-        sys.exit(130)
+        if log is not None:
+            log(line)
+        sys.exit(code)
     finally:
-        log.close()
+        signals.__exit__()
+        if log is not None:
+            log.close()

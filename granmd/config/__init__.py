@@ -210,12 +210,28 @@ def toml_document(text: str, where: str, error: type[Exception] = ConfigError) -
         raise error(f"{where}: not valid TOML: {TOO_DEEP}") from None
 
 
-def load_scene(path: str | Path | None, overrides: list[str] = ()) -> Scene:
-    """Read a TOML scene file (or the defaults when ``path`` is None) and apply overrides."""
+def load_scene(path: str | Path | None, overrides: list[str] = (),
+               values: dict | None = None) -> Scene:
+    """Read a TOML scene file (or the defaults when ``path`` is None) and apply overrides:
+    ``section.key=value`` texts (TOML values), then ``values`` (``{"section.key": value}``,
+    taken as they are: a file name given on the command line is data, not TOML text)."""
     where = "defaults" if path is None else str(path)
     data = {} if path is None else read_toml(path, "scene file", ConfigError)
     apply_overrides(data, list(overrides))
     keys = {item.split("=", 1)[0].strip() for item in overrides if "=" in item}
+    for key, value in (values or {}).items():
+        sec, name = key.split(".")
+        if not isinstance(data.setdefault(sec, {}), dict):
+            raise ConfigError(f"{key}: [{sec}] is not a section")
+        if isinstance(value, str):
+            try:
+                value.encode("utf-8")
+            except UnicodeEncodeError:  # bytes of another encoding, from the command line
+                raise ConfigError(f"{key} = {_quoted(value)} holds bytes that are not UTF-8: "
+                                  f"the output file records its scene as text; choose a UTF-8 "
+                                  f"name") from None
+        data[sec][name] = value
+        keys.add(key)
     return validate(data, where, keys)
 
 

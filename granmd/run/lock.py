@@ -56,7 +56,9 @@ class OutputLock:
 
     def __init__(self, output: str, real: str | None = None):
         self.output = output
-        self.path = (identity(output) if real is None else real) + ".lock"
+        real = identity(output) if real is None else real
+        # the name as given where no link leads elsewhere (the same file, a shorter message)
+        self.path = (output if real == os.path.abspath(output) else real) + ".lock"
         self.fd: int | None = None
         self.previous: tuple[int, str] | None = None
 

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import datetime
+import os
 import shlex
+import stat
 import time
 from typing import TYPE_CHECKING
 
@@ -53,15 +55,55 @@ class Reporter:
 
 
 class LogFile:
-    """``--log FILE``: every line the run prints, appended with an ISO timestamp."""
+    """``--log FILE``: every line the run prints, appended with an ISO timestamp.
+
+    Refused in one line (exit 2) unless FILE is, or will be, a regular file of its own: not a
+    directory, FIFO or device (opened without blocking, so a FIFO cannot hang the run), not the
+    scene file nor the output file (or its lock or temporary file) under any name
+    (:meth:`refuse_same`). Nothing is created before those checks: :meth:`open`."""
 
     def __init__(self, path: str | None):
+        self.path = path
         self.fh = None
         if path:
             try:
-                self.fh = open(path, "a", encoding="utf-8", buffering=1)
+                st = os.stat(path)
+            except FileNotFoundError:
+                return
             except OSError as err:
                 raise GranmdError(f"--log {path!r}: {err.strerror}") from None
+            if not stat.S_ISREG(st.st_mode):
+                raise GranmdError(f"--log {path!r} is not a regular file (a directory, FIFO or "
+                                  f"device): the log is a file the run appends to")
+
+    def refuse_same(self, others: dict[str, str]) -> None:
+        """Refuse when FILE is one of ``others`` (what → path): the same name once links are
+        resolved, or the same file (device and inode: a hard link)."""
+        if not self.path:
+            return
+        mine = os.path.realpath(self.path)
+        for what, other in others.items():
+            same = os.path.realpath(other) == mine
+            if not same and os.path.exists(self.path) and os.path.exists(other):
+                same = os.path.samefile(self.path, other)
+            if same:
+                raise GranmdError(f"--log {self.path!r} is {what} ({other!r}): the log must be a "
+                                  f"file of its own")
+
+    def open(self) -> None:
+        """Open FILE to append (created if need be), once the checks have passed."""
+        if not self.path or self.fh is not None:
+            return
+        flags = os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_NONBLOCK | os.O_CLOEXEC
+        try:
+            fd = os.open(self.path, flags, 0o644)
+        except OSError as err:
+            raise GranmdError(f"--log {self.path!r}: {err.strerror}") from None
+        if not stat.S_ISREG(os.fstat(fd).st_mode):  # replaced since the check
+            os.close(fd)
+            raise GranmdError(f"--log {self.path!r} is not a regular file")
+        os.set_blocking(fd, True)
+        self.fh = open(fd, "a", encoding="utf-8", buffering=1)
 
     def __call__(self, line: str) -> None:
         if self.fh is not None:

@@ -79,12 +79,24 @@ def fault_message(sim, status: Status, summary: dict) -> str:
             f"(last observation at step {summary['final_step']}); {status.advice}")
 
 
-def pause(sim, total: int, stop, max_wall: float | None, resume_hint: str) -> tuple[int, str]:
+#: Exit code of a run that the wall-time limit paused before it made a single step.
+NO_PROGRESS_EXIT = 5
+
+
+def pause(sim, total: int, stop, max_wall: float | None, resume_hint: str,
+          startup: float | None = None) -> tuple[int, str]:
     """The exit code and message of a run of ``total`` steps paused by ``stop`` (a signal
-    number or ``"max_wall"``)."""
+    number or ``"max_wall"``). ``startup``: the seconds the run took to start, given when the
+    wall-time limit paused it before it made a single step — exit :data:`NO_PROGRESS_EXIT`,
+    so that a loop calling it again and again does not go on unnoticed."""
     code = 0
     if stop == "max_wall":
         why = f"before the wall-time limit of {format_duration(max_wall)}"
+        if startup is not None:
+            return NO_PROGRESS_EXIT, (
+                f"paused at step {sim.step} of {total} {why} without making a step: start-up "
+                f"took {startup:.3g} s of it; give --max-wall (run.max_wall) more than the "
+                f"start-up, or the run never advances; continue with: {resume_hint}")
     else:
         why = f"by {signal.Signals(stop).name}"
         code = SIGNAL_EXIT[stop]

@@ -30,6 +30,7 @@ same file as one that was never interrupted (``granmd.io.checkpoint``).
 from __future__ import annotations
 
 import os
+import sys
 import time
 
 from granmd.engine import Status
@@ -41,7 +42,7 @@ from granmd.run.output import RunOutput, check_output_path
 from granmd.run.progress import Reporter, compile_notice, opening_lines
 from granmd.run.result import RunResult, ending, pause
 from granmd.run.resume import Resumption, already_complete, start_from_checkpoint
-from granmd.run.schedule import Schedule
+from granmd.run.schedule import Schedule, format_duration
 from granmd.run.signals import StopSignals
 from granmd.simulation import Simulation, steps_per_second_guess
 
@@ -51,14 +52,15 @@ class Run:
     ``resume``: continue the output file from its last checkpoint (a missing file starts the
     run, a complete one is left alone). ``max_wall`` (seconds; None: ``run.max_wall``) counts
     from ``started`` (a ``time.monotonic()`` reading; None: now). ``resume_hint`` is the command
-    that continues the run, for the message after a pause. ``log`` receives every line too.
-    Constructing it does step 1 above (refusals); :meth:`execute` does steps 2 to 4."""
+    that continues the run, for the message after a pause. ``log`` receives every line too,
+    ``warn`` (default: stderr) a warning. Constructing it does step 1 above (refusals); :meth:`execute` does steps 2 to 4."""
 
     def __init__(self, scene, force: bool = False, quiet: bool = False, tty: bool = False,
                  echo=print, status_every: float = 10.0, resume: bool = False,
                  max_wall: float | None = None, started: float | None = None,
-                 resume_hint: str = "", log=None):
+                 resume_hint: str = "", log=None, warn=None):
         self.scene = scene
+        self.warn = warn if warn is not None else (lambda line: print(line, file=sys.stderr))
         self.path = scene.output.path
         self.quiet, self.tty, self.echo, self.log = quiet, tty, echo, log
         self.status_every = status_every
@@ -71,6 +73,7 @@ class Run:
         self.signals = StopSignals()
         self.first_step = 0
         self.loop_seconds = 0.0
+        self.startup = 0.0  # seconds from ``started`` to the first chunk
         check_output_path(self.path, force, resume)
         real = identity(self.path)  # one file, one lock, whatever name led to it
         self.output = RunOutput(scene, real)
@@ -100,6 +103,12 @@ class Run:
         if not (self.resuming.active and file and not os.path.isfile(file)):
             return None
         return start_from_checkpoint(self.path, self.scene)
+
+    def _warn(self, line: str) -> None:
+        """A warning: on stderr even under --quiet, and in the log."""
+        self.warn(line)
+        if self.log:
+            self.log(line)
 
     def _say(self, line: str) -> None:
         if not self.quiet:
@@ -132,6 +141,12 @@ class Run:
         self._start_or_restore()
         reporter = Reporter(self.scene.run.steps, self.quiet, self.tty, self.status_every,
                             self.echo, self.log)
+        self.startup = time.monotonic() - self.started
+        if self.schedule.wall_left() <= 0.0:
+            self._warn(f"granmd: warning: the wall-time limit of "
+                       f"{format_duration(self.max_wall)} leaves no time to step: start-up took "
+                       f"{self.startup:.3g} s (and a pause keeps a margin for its checkpoint); "
+                       f"no step will be made")
         try:
             t_loop = time.perf_counter()
             status, stop = self._loop(reporter)
@@ -199,8 +214,9 @@ class Run:
         summary, message = self.output.finish(sim, name, status)
         code = RunFault.exit_code if name == "fault" else 0
         if name == "paused":
+            stuck = stop == "max_wall" and sim.step == self.first_step
             code, message = pause(sim, self.scene.run.steps, stop, self.max_wall,
-                                  self.resume_hint)
+                                  self.resume_hint, self.startup if stuck else None)
         return RunResult(name, summary, code, message, wall, self.schedule.stepping,
                          {"counters": sim.counters(), "builds": sim.neighbor_builds(),
                           "memory_bytes": sim.memory_bytes(),

@@ -74,7 +74,7 @@ def _tasks(spec, out_dir: Path, echo) -> tuple[list[PointTask | None], dict[int,
     for i, point in enumerate(spec.points):
         path = str((out_dir / point.file_name).resolve())
         try:
-            scene = load_scene(spec.base, list(point.overrides) + [f"output.path={path!r}"])
+            scene = load_scene(spec.base, list(point.overrides), {"output.path": path})
         except ConfigError as err:
             invalid[i] = PointOutcome(point.name, path, "invalid", error=str(err),
                                       exit_code=err.exit_code)
