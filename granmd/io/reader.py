@@ -11,163 +11,24 @@ summary at all).
 from __future__ import annotations
 
 import math
-import time as _time
 from pathlib import Path
 from typing import Iterator
 
-import h5py
 import numpy as np
 
 from granmd.io import layout
+from granmd.io import validate
+from granmd.io.live import (HDF5_SIGNATURE, READ_ATTEMPTS, RETRY_SECONDS, LiveFile, Series,
+                            _attrs, _plain, superblock_version)
 from granmd.errors import InputFileError
 
+__all__ = ["RunFile", "LiveFile", "Series", "superblock_version", "HDF5_SIGNATURE",
+           "READ_ATTEMPTS", "RETRY_SECONDS", "TWO_SIXTH", "GARBAGE_BOX_LENGTHS", "_plain",
+           "_attrs"]
+
 TWO_SIXTH = 2.0 ** (1.0 / 6.0)
-#: Reads of a file being written are retried this often, RETRY_SECONDS apart, after reopening it.
-READ_ATTEMPTS = 8
-RETRY_SECONDS = 0.05
 #: A frame value beyond this many box lengths is garbage read from a file being written.
 GARBAGE_BOX_LENGTHS = 1e6
-
-
-def _plain(value):
-    """An HDF5 attribute as a plain Python value (bytes → str, numpy scalars → Python)."""
-    if isinstance(value, bytes):
-        return value.decode("utf-8", "replace")
-    if isinstance(value, np.ndarray):
-        return [_plain(v) for v in value.tolist()] if value.dtype.kind in "SO" else value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
-HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
-
-
-def superblock_version(path: Path) -> int:
-    """Version of the HDF5 superblock (at byte 0, 512, 1024, ...); -1 when none is found."""
-    with open(path, "rb") as fh:
-        offset = 0
-        while True:
-            fh.seek(offset)
-            head = fh.read(9)
-            if len(head) < 9:
-                return -1
-            if head[:8] == HDF5_SIGNATURE:
-                return head[8]
-            offset = 512 if offset == 0 else 2 * offset
-
-
-def _attrs(node) -> dict:
-    return {key: _plain(node.attrs[key]) for key in node.attrs}
-
-
-class Series:
-    """One time series ``(step, time, value)`` cut to the length all three datasets have."""
-
-    def __init__(self, step: np.ndarray, time: np.ndarray, value: np.ndarray):
-        self.step, self.time, self.value = step, time, value
-
-    def window(self, t_from: float | None, t_to: float | None) -> "Series":
-        """The samples with ``t_from <= time <= t_to`` (open bounds when None)."""
-        keep = np.ones(self.time.shape, bool)
-        if t_from is not None:
-            keep &= self.time >= t_from
-        if t_to is not None:
-            keep &= self.time <= t_to
-        return Series(self.step[keep], self.time[keep], self.value[keep])
-
-    def __len__(self) -> int:
-        return len(self.time)
-
-
-class LiveFile:
-    """An H5MD file opened read-only without locking, as another process may still write it.
-
-    Reads go through :meth:`_read`, which retries a read that fails, or returns what ``valid``
-    rejects, after reopening the file (a writer's flush in progress); a time series is read up
-    to the length all of its datasets have reached. Use as a context manager.
-    Raises :class:`~granmd.errors.InputFileError` (one line) when ``path`` is missing or is not
-    HDF5.
-    """
-
-    def __init__(self, path: str | Path):
-        self.path = Path(path)
-        if not self.path.is_file():
-            raise InputFileError(f"{self.path}: no such file")
-        try:
-            if not h5py.is_hdf5(self.path):
-                raise InputFileError(f"{self.path}: not an HDF5 file")
-            self._h5 = self._open()
-        except OSError as err:
-            raise InputFileError(f"{self.path}: cannot be opened as HDF5 ({err})") from None
-
-    def _open(self) -> h5py.File:
-        # SWMR reading needs a version-3 superblock (a file written with libver="latest").
-        swmr = superblock_version(self.path) >= 3
-        return h5py.File(self.path, "r", locking=False, swmr=swmr)
-
-    def _read(self, what: str, read, valid=lambda value: True):
-        """``read()``, retried after reopening the file while it fails or ``valid`` says no."""
-        reason = "unreadable"
-        for attempt in range(READ_ATTEMPTS):
-            try:
-                value = read()
-                if valid(value):
-                    return value
-                reason = "garbage values"
-            except (OSError, RuntimeError, KeyError, ValueError, TypeError) as err:
-                reason = str(err).split("(")[0].strip() or type(err).__name__
-            _time.sleep(RETRY_SECONDS)
-            try:
-                self._h5.close()
-                self._h5 = self._open()
-            except OSError:
-                pass
-        raise InputFileError(f"{self.path}: cannot read {what} ({reason}); "
-                             f"if a run is still writing the file, try again")
-
-    def _contains(self, path: str) -> bool:
-        return self._read(path, lambda: path in self._h5)
-
-    def group_attrs(self, path: str) -> dict:
-        """Attributes of ``path`` (e.g. :data:`layout.NEIGHBORS`), empty when absent."""
-        return self._read(path, lambda: _attrs(self._h5[path]) if path in self._h5 else {})
-
-    def _series(self, path: str) -> Series:
-        def read():
-            group = self._h5[path]
-            if self._h5.swmr_mode:
-                for dset in ("step", "time", "value"):
-                    group[dset].refresh()
-            n = min(group["step"].shape[0], group["time"].shape[0], group["value"].shape[0])
-            return Series(np.asarray(group["step"][:n]), np.asarray(group["time"][:n], float),
-                          np.asarray(group["value"][:n]))
-
-        return self._read(path, read)
-
-    def _rows(self, paths) -> int:
-        """Rows every ``step``, ``time`` and ``value`` of the groups ``paths`` has reached (0
-        when a group is missing)."""
-        if any(path not in self._h5 for path in paths):
-            return 0
-        lengths = []
-        for path in paths:
-            group = self._h5[path]
-            for dset in ("step", "time", "value"):
-                if self._h5.swmr_mode:
-                    group[dset].refresh()
-                lengths.append(group[dset].shape[0])
-        return min(lengths)
-
-    # -- context manager -------------------------------------------------------------------
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def close(self) -> None:
-        self._h5.close()
 
 
 class RunFile(LiveFile):
@@ -208,12 +69,20 @@ class RunFile(LiveFile):
         n = self.parameter("system.n_particles")
         if n is None and self.n_frames:
             n = self._read("the particle count", lambda: self._h5[layout.POSITION]["value"].shape[1])
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise InputFileError(f"{self.path}: /parameters system.n_particles = {n!r} is not a "
+                                 f"number of grains")
         return int(n)
 
     @property
     def diameter(self) -> float:
         """Grain diameter r_c = cutoff_factor·2^(1/6)σ (docs/physics.md)."""
-        return float(self.parameter("system.cutoff_factor", 1.0)) * TWO_SIXTH
+        factor = self.parameter("system.cutoff_factor", 1.0)
+        if isinstance(factor, bool) or not isinstance(factor, (int, float)) or \
+                not 0.0 < factor < math.inf:
+            raise InputFileError(f"{self.path}: /parameters system.cutoff_factor = {factor!r} is "
+                                 f"not a positive number")
+        return float(factor) * TWO_SIXTH
 
     def diameters(self) -> np.ndarray:
         """Each grain's diameter d_i (σ), in the order of ``id``: ``/particles/all/diameter``, or
@@ -315,11 +184,18 @@ class RunFile(LiveFile):
         return float(self.parameter("silo.aperture", math.nan))
 
     def _read_box(self) -> tuple[tuple[float, float], bool]:
-        """Box edges (Lx, Ly) and whether both axes are periodic."""
+        """Box edges (Lx, Ly) and whether both axes are periodic; refused in one line unless
+        two finite edges of at least a grain diameter (:func:`granmd.io.validate.box_edges`)."""
+        where = layout.BOX + "/edges"
         if layout.BOX in self._h5 and "edges" in self._h5[layout.BOX]:
-            lx, ly = np.asarray(self._h5[layout.BOX]["edges"], float)[:2]
+            edges = validate.dataset(self._h5, where, self.path)[()]
         else:
-            lx, ly = self.parameter("system.lx"), self.parameter("system.ly")
+            where = "/parameters system.lx, system.ly"
+            edges = np.array([self.parameter("system.lx", np.nan),
+                              self.parameter("system.ly", np.nan)])
+            if edges.dtype.kind not in "iuf":
+                edges = np.array([np.nan, np.nan])
+        lx, ly = validate.box_edges(self.path, where, edges, self.diameter)
         periodic = not self.is_silo
         if layout.BOX in self._h5:
             boundary = _plain(self._h5[layout.BOX].attrs.get("boundary", ["periodic"]))
@@ -349,11 +225,38 @@ class RunFile(LiveFile):
         return out
 
     def observable(self, name: str) -> Series:
-        """Observable ``name`` as a :class:`Series` (InputFileError when absent)."""
+        """Observable ``name`` as a :class:`Series` (InputFileError when absent, or when its
+        datasets are not finite real numbers in one row each)."""
         path = layout.observable(name)
         if not self._contains(path):
             raise InputFileError(f"{self.path}: no observable '{name}' in the file")
-        return self._series(path)
+        self._check_series(path, ())
+        series = self._series(path)
+        validate.finite(self.path, path + "/value", series.value)
+        validate.finite(self.path, path + "/time", series.time, "times")
+        return series
+
+    def _check_series(self, path: str, row: tuple) -> None:
+        """The datasets of time series ``path``: ``step`` integers [F], ``time`` real [F],
+        ``value`` real [F, *row]."""
+        for name, want, integer in (("step", (None,), True), ("time", (None,), False),
+                                    ("value", (None,) + row, False)):
+            ds = validate.dataset(self._h5, f"{path}/{name}", self.path)
+            validate.real_kind(self.path, f"{path}/{name}", ds.dtype, integer)
+            validate.shaped(self.path, f"{path}/{name}", ds.shape, want)
+
+    def _check_frames(self) -> None:
+        """Once: the frame series hold N grains' (x, y) (and angles) per frame."""
+        if getattr(self, "_frames_checked", False):
+            return
+        n = self.n_particles
+        for path, row in ((layout.POSITION, (n, 2)), (layout.VELOCITY, (n, 2)),
+                          (layout.ANGLE, (n,)), (layout.ANGULAR_VELOCITY, (n,))):
+            if path in self._h5 or path in (layout.POSITION, layout.VELOCITY):
+                if path not in self._h5:
+                    raise InputFileError(f"{self.path}: no {path}")
+                self._check_series(path, row)
+        self._frames_checked = True
 
     def has_events(self, name: str) -> bool:
         """Whether the file holds the event log ``name`` (``/granmd/events/<name>``)."""
@@ -380,6 +283,8 @@ class RunFile(LiveFile):
     @property
     def n_frames(self) -> int:
         """Number of complete position+velocity frames."""
+        if layout.POSITION in self._h5 or layout.VELOCITY in self._h5:
+            self._check_frames()
         return self._read("the frame count", lambda: self._rows((layout.POSITION, layout.VELOCITY)))
 
     @property
@@ -400,6 +305,7 @@ class RunFile(LiveFile):
 
     def frame(self, index: int) -> tuple[float, int, np.ndarray, np.ndarray]:
         """Frame ``index`` as ``(time, step, position[N, 2], velocity[N, 2])``."""
+        self._check_frames()
         limit = GARBAGE_BOX_LENGTHS * max(self.box)
 
         def read():
@@ -439,6 +345,14 @@ class RunFile(LiveFile):
 
     def histogram(self, name: str) -> tuple[np.ndarray, np.ndarray, dict]:
         """Stored histogram ``name`` (vx, vy or speed) as ``(counts, edges, attrs)``."""
+        where = f"{layout.HISTOGRAMS}/{name}"
+        counts = validate.dataset(self._h5, where + "/counts", self.path)
+        edges = validate.dataset(self._h5, where + "/edges", self.path)
+        validate.real_kind(self.path, where + "/counts", counts.dtype)
+        validate.real_kind(self.path, where + "/edges", edges.dtype)
+        validate.shaped(self.path, where + "/counts", counts.shape, (None,))
+        validate.shaped(self.path, where + "/edges", edges.shape, (counts.shape[0] + 1,))
+
         def read():
             group = self._h5[f"{layout.HISTOGRAMS}/{name}"]
             return (np.asarray(group["counts"][:], float), np.asarray(group["edges"][:], float),

@@ -25,15 +25,31 @@ def outcome(compiled: bool | None) -> str:
     return {True: "compiled", False: "already cached", None: "compiled or loaded"}[compiled]
 
 
-def compile_kinds(scenes, echo=print, notice=None) -> int:
+def compile_kinds(scenes, echo=print, notice=None, refused: dict | None = None) -> int:
     """Compile each distinct kind of scene among ``scenes`` once (one line each to ``echo``);
-    returns how many kinds there were."""
+    returns how many kinds there were. With ``refused`` (a dict), a scene whose start is
+    refused (a GranmdError: a missing initial file, a restitution no γ gives) is recorded
+    there under its index, and the next scene of its kind compiles it instead."""
+    from granmd.errors import GranmdError
     from granmd.simulation import kernel_key
 
-    kinds = {}
-    for scene in scenes:
-        kinds.setdefault(kernel_key(scene), scene)
-    for scene in kinds.values():
-        what, compiled, seconds = compile_scene(scene, notice)
-        echo(f"{what} {outcome(compiled)} ({seconds:.1f} s)")
+    kinds: dict = {}
+    for i, scene in enumerate(scenes):
+        try:
+            kinds.setdefault(kernel_key(scene), []).append(i)
+        except GranmdError as err:
+            if refused is None:
+                raise
+            refused[i] = err
+    for members in kinds.values():
+        for i in members:
+            try:
+                what, compiled, seconds = compile_scene(scenes[i], notice)
+            except GranmdError as err:
+                if refused is None:
+                    raise
+                refused[i] = err
+                continue
+            echo(f"{what} {outcome(compiled)} ({seconds:.1f} s)")
+            break
     return len(kinds)

@@ -114,16 +114,27 @@ class _Cluster:
             self.cluster.close()
 
 
-def _compile_first(tasks: list[PointTask], echo, remote: bool) -> None:
+def _compile_first(tasks: list[PointTask], echo, remote: bool) -> dict[str, PointOutcome]:
     """Compile each kind of scene among the points once, here, before they fan out: the workers
     of this machine then load the kernels from numba's disk cache instead of compiling the same
-    one side by side."""
+    one side by side. A point whose start is refused there (a missing initial file, a
+    restitution no γ gives) fails alone: its outcome (by name) is returned, it is not
+    submitted, and the next point of its kind compiles the kernel."""
     from granmd.run.compile import compile_kinds
 
     where = ("(workers elsewhere use their own cache unless it is shared)" if remote else
              "(the workers load them from the cache)")
     echo(f"compiling the kernels of the sweep's kinds of scene first {where}:")
-    compile_kinds([t.scene for t in tasks], echo=lambda line: echo("  " + line))
+    refused: dict = {}
+    compile_kinds([t.scene for t in tasks], echo=lambda line: echo("  " + line),
+                  refused=refused)
+    failed = {}
+    for i, err in sorted(refused.items()):
+        t = tasks[i]
+        failed[t.name] = PointOutcome(t.name, t.path, "failed", error=str(err),
+                                      exit_code=err.exit_code)
+        echo(f"{t.name}: failed: {err}")
+    return failed
 
 
 def _progress_line(done: int, total: int, outcome: PointOutcome, elapsed: float) -> str:
@@ -213,10 +224,12 @@ def run_sweep(spec, out_dir: Path, scheduler: str | None = None, workers: int | 
         n = min(workers or cores(), len(valid))
         cluster = _Cluster(scheduler, n)  # first: a scheduler that does not answer fails at once
         try:
-            _compile_first(valid, echo, remote=scheduler is not None)
+            outcomes_by_name = _compile_first(valid, echo, remote=scheduler is not None)
+            valid = [t for t in valid if t.name not in outcomes_by_name]
             echo(f"sweep {spec.path}: {total} point(s), {len(valid)} to run or check, into "
                  f"{out_dir}/ on {cluster.where}")
-            outcomes_by_name = _submit_all(cluster, valid, echo, len(invalid), total, t0)
+            outcomes_by_name.update(_submit_all(cluster, valid, echo,
+                                                len(invalid) + len(outcomes_by_name), total, t0))
         finally:
             cluster.close()
     outcomes = [invalid[i] if i in invalid else outcomes_by_name[t.name]
