@@ -11,7 +11,6 @@ is exactly ``initial_ke``. Or the last frame of an H5MD file (``initial.file``).
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +19,7 @@ from numba import njit
 from granmd import rng as _rng
 from granmd.engine.neighbors import grid_shape
 from granmd.errors import InputFileError
+from granmd.initial_file import read_initial_file, sizes_from_file
 
 #: Above this area fraction random insertion is not tried (its 2D jamming limit is ≈ 0.547).
 RSA_MAX_AREA_FRACTION = 0.45
@@ -291,107 +291,6 @@ def initial_positions(scene, state, size=None) -> tuple[np.ndarray, str, str]:
             f"cannot place {n} grains of diameter up to {d_max:.4g} in a {s.lx:g} × {s.ly:g} box "
             f"(the best lattice spacing is {dmin:.4g}); enlarge the box or lower system.n_particles")
     return x, "lattice", note + "using a jittered lattice"
-
-
-def read_initial_file(scene) -> tuple[np.ndarray, np.ndarray]:
-    """Positions and velocities of the last frame of an H5MD file; N and box must match."""
-    import h5py
-
-    from granmd.io import layout
-
-    path = scene.initial.file
-    s = scene.system
-    if os.path.isdir(path):
-        raise InputFileError(f"initial.file {path!r} is a directory, not an H5MD file")
-    if not os.path.isfile(path):
-        what = "not a regular file" if os.path.exists(path) else "no such file"
-        raise InputFileError(f"initial.file {path!r}: {what}")
-    try:
-        f = h5py.File(path, "r")
-    except (OSError, ValueError) as err:
-        reason = " ".join(str(err).split())  # HDF5's messages may hold a newline
-        raise InputFileError(f"initial.file {path!r}: cannot open as HDF5 ({reason})") from None
-    with f:
-        try:
-            x = np.array(f[layout.POSITION + "/value"][-1], dtype=float)
-            v = np.array(f[layout.VELOCITY + "/value"][-1], dtype=float)
-        except (KeyError, IndexError, ValueError):
-            raise InputFileError(f"initial.file {path!r}: no {layout.POSITION}/value and "
-                                 f"{layout.VELOCITY}/value frames") from None
-        edges = f.get(layout.BOX + "/edges")
-        edges = None if edges is None else np.array(edges, dtype=float).ravel()
-        per_grain = {}
-        for name, path in (("diameter", layout.DIAMETER), ("mass", layout.MASS)):
-            if path in f:
-                try:
-                    per_grain[name] = np.array(f[path], dtype=float)
-                except (TypeError, ValueError, OSError):
-                    raise InputFileError(f"initial.file {path!r}: {path} is not numeric") from None
-        if scene.friction.enabled:  # the rotation of the last frame, where the file has it
-            for name, where in (("angular_velocity", layout.ANGULAR_VELOCITY),
-                                ("angle", layout.ANGLE)):
-                if where in f:
-                    try:
-                        per_grain[name] = np.array(f[where + "/value"][-1], dtype=float)
-                    except (KeyError, IndexError, TypeError, ValueError, OSError):
-                        raise InputFileError(f"initial.file {path!r}: {where}/value holds no "
-                                             f"numeric frame") from None
-    n = s.n_particles
-    for name, a in per_grain.items():
-        if a.shape != (n,):
-            raise InputFileError(f"initial.file {path!r}: {name} has shape {a.shape}, the scene "
-                                 f"needs ({n},) (system.n_particles = {n})")
-        if name in ("angle", "angular_velocity"):
-            if not np.isfinite(a).all():
-                raise InputFileError(f"initial.file {path!r}: {name} holds non-finite values")
-        elif not (np.isfinite(a).all() and (a > 0).all()):
-            raise InputFileError(f"initial.file {path!r}: {name} holds values that are not "
-                                 f"finite and positive")
-    if x.shape != (n, 2) or v.shape != (n, 2):
-        raise InputFileError(f"initial.file {path!r}: last frame has shape {x.shape}, the scene "
-                             f"needs ({n}, 2) (system.n_particles = {n})")
-    if edges is not None and (edges.shape != (2,) or not np.allclose(edges, [s.lx, s.ly])):
-        raise InputFileError(f"initial.file {path!r}: box {edges.tolist()} differs from the scene's "
-                             f"[{s.lx:g}, {s.ly:g}]")
-    if not (np.isfinite(x).all() and np.isfinite(v).all()):
-        raise InputFileError(f"initial.file {path!r}: last frame holds non-finite values")
-    if (x < 0).any() or (x[:, 0] > s.lx).any() or (x[:, 1] > s.ly).any():
-        raise InputFileError(f"initial.file {path!r}: positions lie outside the box")
-    return x, v, per_grain
-
-
-def sizes_from_file(scene, per_grain: dict) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """(d_i/r_c, m_i) of a start read from a file: its diameters and masses where it has them
-    (masses otherwise by ``grains.mass``); (None, None) for one size. A file of several sizes
-    needs a scene of several sizes (``grains.dispersity``), and a scene of several sizes a file
-    that has them."""
-    path = scene.initial.file
-    rc = scene.cutoff
-    d = per_grain.get("diameter")
-    if not scene.sized:
-        if d is not None and np.any(np.abs(d / rc - 1.0) > 1e-12):
-            raise InputFileError(
-                f"initial.file {path!r} holds grains of several diameters "
-                f"({d.min():.4g}–{d.max():.4g}σ) but grains.dispersity = 'mono': set "
-                f"grains.dispersity to the file's kind of mixture to run them")
-        m = per_grain.get("mass")
-        if m is not None and np.any(m != 1.0):
-            raise InputFileError(f"initial.file {path!r} holds masses other than 1 but "
-                                 f"grains.dispersity = 'mono' (one size, m = 1)")
-        return None, None
-    if d is None:
-        raise InputFileError(
-            f"initial.file {path!r} has no {_layout().DIAMETER}: grains.dispersity = "
-            f"{scene.grains.dispersity!r} needs the diameters of the file's grains")
-    size = d / rc
-    m = per_grain.get("mass")
-    return size, (masses_for(scene, size) if m is None else m)
-
-
-def _layout():
-    from granmd.io import layout
-
-    return layout
 
 
 def closest_pair(x: np.ndarray, lx: float, ly: float, periodic: bool) -> tuple[float, int, int]:

@@ -120,7 +120,7 @@ class OutputLock:
         flags = os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC
         try:
             st = os.lstat(self.path)
-        except FileNotFoundError:
+        except OSError:  # absent (or a name the open below refuses, with its reason)
             pass
         else:  # not even opened when it is another kind of file (a device)
             if not (stat.S_ISREG(st.st_mode) or stat.S_ISLNK(st.st_mode)):
