@@ -143,6 +143,12 @@ def _velocity(run: RunFile, analysis: FileAnalysis, t_from, t_to, notes: list[st
     return out
 
 
+#: Hard-disk area fraction up to which the kinetic theory is computed: the contact value
+#: diverges at φ = 1 and disks jam near 0.84 (random close packing in 2D), so the theory of a
+#: cooling gas says nothing beyond it (and its T(t) would not integrate).
+GAS_AREA_FRACTION = 0.84
+
+
 def haff_theory(run, cooling, temperature, notes: list[str]) -> dict:
     """The kinetic theory of inelastic hard disks for the run (granmd.analysis.kinetic_theory):
     Haff's τ at its start, and the theory's T(t) fitted by the same Haff fit over the same window
@@ -163,8 +169,18 @@ def haff_theory(run, cooling, temperature, notes: list[str]) -> dict:
         return restitution_at(rc, gamma, energy, dt, sab, mu)
 
     t0 = float(temperature.value[0])
-    pred = HaffPrediction(e_of).compute(run.diameters(), run.masses(), run.box[0] * run.box[1],
-                                        t0, rc)
+    if not t0 > 0.0:
+        notes.append(f"kinetic theory: none for a start at T = {t0:.6g}")
+        return {}
+    with np.errstate(all="ignore"):
+        pred = HaffPrediction(e_of).compute(run.diameters(), run.masses(),
+                                            run.box[0] * run.box[1], t0, rc)
+        phi = pred.area_fraction(t0)
+    if not (math.isfinite(pred.tau) and pred.tau > 0.0 and phi < GAS_AREA_FRACTION):
+        notes.append(f"kinetic theory: none for this box (hard-disk area fraction {phi:.3g}, "
+                     f"Haff's τ {pred.tau:.3g}): the theory is of a gas, φ < "
+                     f"{GAS_AREA_FRACTION}")
+        return {}
     times = temperature.time - temperature.time[0]
     theory = Cooling(cooling.t_from, cooling.t_to).compute(temperature.time,
                                                           pred.temperature(times))
