@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import atexit
 import signal
 import threading
 
@@ -44,6 +45,11 @@ def _ignore(signum, frame) -> None:
     """A signal that no longer changes how the command ends."""
 
 
+def _ignore_sigterm_while_exiting() -> None:
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
 class Terminated(BaseException):
     """SIGTERM outside a run's stepping, raised like SIGINT's KeyboardInterrupt."""
 
@@ -75,7 +81,11 @@ class CommandSignals:
         raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
 
     def ended(self) -> None:
-        """The run has ended: a SIGTERM from here on is ignored."""
+        """The run has ended: a SIGTERM from here on is ignored — also while the interpreter
+        exits, which puts back the default action of every signal it handles (so there, at
+        exit only, SIGTERM is set to SIG_IGN, which no process started before inherits)."""
+        if not self.done:
+            atexit.register(_ignore_sigterm_while_exiting)
         self.done = True
 
     def __exit__(self, *exc) -> None:
