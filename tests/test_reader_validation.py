@@ -172,3 +172,18 @@ def test_analyze_of_a_nan_box_does_not_hang(damaged_copy):
     r = subprocess.run([sys.executable, "-m", "granmd", "analyze", str(path)],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "non-finite box edges" in r.stderr, r.stderr
+
+
+def test_analyze_gives_no_kinetic_theory_for_a_box_no_gas_fills(damaged_copy):
+    """A box of valid edges too small for its grains (hard-disk area fraction far above close
+    packing): the theory of a cooling gas is left out with a note, instead of integrating a
+    T(t) whose contact value is negative."""
+    def shrink(f):
+        f[layout.BOX + "/edges"][...] = [3.0, 3.0]
+
+    path = damaged_copy(shrink)
+    r = subprocess.run([sys.executable, "-m", "granmd", "analyze", str(path), "--json"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "kinetic theory: none for this box" in r.stdout, r.stdout[-2000:]
+    assert "haff_tau_theory" not in r.stdout

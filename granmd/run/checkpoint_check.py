@@ -142,15 +142,15 @@ def _check_series(ck, sim, f: h5py.File) -> None:
         if short:
             raise Damaged(f"sizes counts {rows} rows of {path}, which holds "
                           f"{', '.join(f'{c} {k}' for c, k in short.items())}")
-        steps = np.asarray(f[path]["step"][:rows + 1])
-        if every is not None and (rows == 0 or not steps[rows - 1] <= ck.step
-                                  < steps[rows - 1] + every):
-            last = int(steps[rows - 1]) if rows else None
+        # the last counted row and the first uncounted one (when there are such rows)
+        ends = [int(s) for s in f[path]["step"][max(rows - 1, 0):rows + 1]]
+        last = ends[0] if rows else None
+        after = ends[-1] if len(ends) > (1 if rows else 0) else None
+        if every is not None and (last is None or not last <= ck.step < last + every):
             raise Damaged(f"sizes counts {rows} rows of {path}, whose last (step {last}) is not "
                           f"the last one recorded by step {ck.step}")
-        if rows and steps[rows - 1] > ck.step:
-            raise Damaged(f"{path} counts a row of step {int(steps[rows - 1])}, after step "
-                          f"{ck.step}")
-        if len(steps) > rows and steps[rows] <= ck.step:
-            raise Damaged(f"{path} holds an uncounted row of step {int(steps[rows])}, not after "
+        if last is not None and last > ck.step:
+            raise Damaged(f"{path} counts a row of step {last}, after step {ck.step}")
+        if after is not None and after <= ck.step:
+            raise Damaged(f"{path} holds an uncounted row of step {after}, not after "
                           f"step {ck.step}")
