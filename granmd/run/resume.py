@@ -3,7 +3,9 @@
 Everything here only reads, so a refusal never touches the file: one written by another scene
 (other than :data:`granmd.io.checkpoint.RUN_CONTROL_KEYS`), not a granmd file, a fault (resuming
 would repeat it), a complete file with more steps than ``run.steps`` asks, a checkpoint beyond
-``run.steps``.
+``run.steps``, and a file whose checkpoint cannot be resumed: every slot is checked whole
+(:mod:`granmd.run.checkpoint_check`) before it is used, a damaged current slot passed over for
+the other one, and a file with no good slot refused (never started again from step 0).
 """
 
 from __future__ import annotations
