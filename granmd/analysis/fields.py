@@ -115,6 +115,9 @@ def pair_setup(scene, size_max: float):
     from granmd.engine.structure import slot_tables
     from granmd.scene import engine_numbers
 
+    from granmd.derived import resolve
+
+    scene = resolve(scene)
     effects = tuple(enabled_effects(scene))
     slots = slot_tables(effects)
     hooks = assemble(effects, slots, scene)
@@ -207,7 +210,7 @@ class CoarseGrainedFields:
             order = cg.cell_order(pos, cut, 0.0, 0.0, lx, ly)
             cg.grains_pass(pos, vel, mass, area, order, grains, 0.0, 0.0, hx, hy, periodic,
                            periodic, w, cut, norm)
-            found = contact_pass(pos, vel, size, prm, rc, lx, ly, order, sums)
+            found = contact_pass(pos, vel, size, mass, prm, rc, lx, ly, order, sums)
             cg.line_pass(found, s_nodes, s_weights, contacts, 0.0, 0.0, hx, hy, periodic, periodic,
                          w, cut, norm)
             kinetic += float(np.sum(mass * np.sum(vel * vel, axis=1)))

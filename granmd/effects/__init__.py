@@ -8,15 +8,20 @@ kernel, in registry order (the order in which pair terms are summed and end-of-s
 from __future__ import annotations
 
 from granmd.effects.adaptive_step import AdaptiveStep
+from granmd.effects.adhesion import LinearAdhesion
 from granmd.effects.base import Effect, EventLog, Observable, Slots, log_event
 from granmd.effects.close_cutoff import CloseCutoff
 from granmd.effects.damping import PairDamping
 from granmd.effects.friction import TangentialFriction
 from granmd.effects.gravity import Gravity
+from granmd.effects.hertz import HertzContact
+from granmd.effects.hooke import HookeContact
 from granmd.effects.kicks import RandomKicks
 from granmd.effects.lj import ShiftedForceLJ
 from granmd.effects.refeed import Refeed
+from granmd.effects.rolling import RollingResistance
 from granmd.effects.slow_time_down import SlowTimeDown
+from granmd.effects.stokes_drag import StokesDrag
 from granmd.effects.temperature_reduction import TemperatureReduction
 from granmd.effects.unclog import Unclog
 from granmd.effects.wall_friction import FrictionalWalls
@@ -26,7 +31,10 @@ from granmd.effects.walls import SiloWalls
 REGISTRY: list[type[Effect]] = [
     ShiftedForceLJ,
     PairDamping,
+    HookeContact,
+    HertzContact,
     TangentialFriction,
+    RollingResistance,
     Gravity,
     SiloWalls,
     FrictionalWalls,
@@ -37,6 +45,8 @@ REGISTRY: list[type[Effect]] = [
     TemperatureReduction,
     SlowTimeDown,
     AdaptiveStep,
+    StokesDrag,
+    LinearAdhesion,
 ]
 
 
@@ -45,5 +55,12 @@ def enabled_effects(scene) -> list[Effect]:
     return [cls() for cls in REGISTRY if cls.enabled(scene)]
 
 
+def pair_reach(scene) -> float:
+    """How far beyond contact the scene's pair terms act (σ): the largest ``pair_range`` of its
+    enabled effects, 0 when every pair term acts within contact only."""
+    return max((e.pair_range(scene) for e in enabled_effects(scene)
+                if hasattr(e, "pair_range")), default=0.0)
+
+
 __all__ = ["REGISTRY", "Effect", "EventLog", "Observable", "Slots", "enabled_effects",
-           "log_event"]
+           "log_event", "pair_reach"]

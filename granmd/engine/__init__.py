@@ -20,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from granmd.effects import Slots, enabled_effects
-from granmd.engine import forces, hooks as _hooks, integrate, loop, observe
+from granmd.errors import GranmdError
+from granmd.engine import contact_terms, forces, hooks as _hooks, integrate, loop, observe
 from granmd.engine.neighbors import make_builder
 from granmd.engine.space import make_space
 from granmd.engine.status import Status
@@ -37,6 +38,7 @@ class Kernel:
     slots: Slots
     columns: tuple
     terms_width: int
+    history_width: int
     init: object
     run_chunk: object
     compute_forces: object
@@ -58,6 +60,11 @@ class Kernel:
 def pack_params(effects, slots, scene, extra: dict) -> np.ndarray:
     """``prm`` of ``effects`` laid out by ``slots`` for ``scene``: the engine's numbers
     ``extra`` and each effect's own (no kernel needed: the fields' pair pass uses it too)."""
+    from granmd.derived import is_resolved
+
+    if not is_resolved(scene):
+        raise GranmdError("internal: the kernel's numbers asked of a scene whose derived "
+                          "numbers are not resolved (granmd.derived.resolve)")
     values = dict(extra)
     for e in effects:
         values.update(e.parameter_values(scene))
@@ -90,7 +97,8 @@ def build(structure: Structure, scene) -> Kernel:
     width = forces.terms_width(h)
     relist, lay_out = loop.make_relist(build_list, sort_and_build, slots, width, par,
                                        structure.sort, h.rotating,
-                                       forces.contact_rows(sized))
+                                       contact_terms.contact_rows(h, sized),
+                                       contact_terms.history_signs(h))
     compute_forces, reduce_forces, forces_on = forces.make_forces(h, displacement, slots, par,
                                                                   sized)
     first_half, second_half = integrate.make_passes(h, displacement, wrap, slots, par, sized)
@@ -102,7 +110,8 @@ def build(structure: Structure, scene) -> Kernel:
         forces_on=forces_on, first_half=first_half, second_half=second_half,
         observe=observe_row, store_frame=store_frame), par, structure.sort, sized)
     return Kernel(structure=structure, effects=effects, slots=slots, columns=columns,
-                  terms_width=width, init=init, run_chunk=run_chunk,
+                  terms_width=width, history_width=contact_terms.history_width(h), init=init,
+                  run_chunk=run_chunk,
                   compute_forces=compute_forces, forces_on=forces_on, build_list=build_list,
                   lay_out=lay_out, one_body_potentials=one_body)
 

@@ -21,9 +21,9 @@ agree bit for bit.
 from __future__ import annotations
 
 import numpy as np
-from numba import prange
 
-from granmd.jit import as_tuple, jit
+from granmd.engine import force_loops
+from granmd.jit import jit
 
 
 def terms_width(hooks) -> int:
@@ -31,19 +31,6 @@ def terms_width(hooks) -> int:
     grain, then the pair's dt limit and whether the filter dropped it, where those exist, and
     for rotating grains the tangential force on the lower grain and the two torques."""
     return 5 + hooks.has_pair_dt + hooks.has_filter + 4 * hooks.rotating
-
-
-#: Rows of ``cterm``, a serial kernel's contacts of one step (rotating grains): r_ij,
-#: r_ij × (v_i − v_j), a_i ω_i + a_j ω_j, (F + F_d)·r_ij, the history; the radii a_i, a_j
-#: (several sizes). The tangential terms — force on i, torques on i and j — overwrite the
-#: first four rows (C_FTX … C_TQJ), the new history the old.
-C_DX, C_DY, C_CROSS, C_ROLL, C_FDOT, C_XI, C_AI, C_AJ = range(8)
-C_FTX, C_FTY, C_TQI, C_TQJ = C_DX, C_DY, C_CROSS, C_ROLL
-
-
-def contact_rows(sized: bool) -> int:
-    """Rows of ``cterm`` (its columns are the contacts)."""
-    return 8 if sized else 6
 
 
 def make_forces(hooks, displacement, slots, parallel: bool, sized: bool = False):
@@ -55,7 +42,7 @@ def make_forces(hooks, displacement, slots, parallel: bool, sized: bool = False)
     ``compute_forces(x, v, size, mass, omega, f, fd, ft, tq, wxi, pairs, links, terms, xi, cpair,
     cterm, pe, dtl, ncl, prm, icnt, dt)`` adds each contact's tangential force (``ft`` its part
     of f) and torques (``tq``), updating its history ``xi`` (``cpair``, ``cterm``: the serial
-    kernel's contacts of the step, :func:`contact_rows`), and the contacts with fixed bodies
+    kernel's contacts of the step, ``contact_terms.contact_rows``), and the contacts with fixed bodies
     (``wxi`` their histories); ``reduce_forces(dtl, ncl, prm, icnt) -> dt limit``
     reduces them in a fixed order (the filtered pairs go to the counter the filtering effect
     names); ``forces_on(grains, lists, scratch, prm, icnt, dt)`` calls compute_forces on the
@@ -67,7 +54,7 @@ def make_forces(hooks, displacement, slots, parallel: bool, sized: bool = False)
     kernel of one size does not take the size and mass arrays at all."""
     rotating = hooks.rotating
     pieces = _make_grain_and_pair(hooks, displacement, sized, slots)
-    loop = _make_parallel if parallel else _make_serial
+    loop = force_loops.make_parallel if parallel else force_loops.make_serial
     body = loop(hooks, slots, sized, *pieces)
 
     if rotating:
@@ -86,7 +73,7 @@ def make_forces(hooks, displacement, slots, parallel: bool, sized: bool = False)
         @jit
         def compute_forces(x, v, size, mass, f, fd, pairs, links, terms, pe, dtl, ncl, prm,
                            icnt):
-            body(x, v, size, mass, pe, f, fd, fd, pe, fd, pairs, links, terms, pe, ncl, terms,
+            body(x, v, size, mass, pe, f, fd, fd, pe, fd, pairs, links, terms, f, ncl, terms,
                  pe, dtl, ncl, prm, icnt, 0.0)
 
         @jit(inline="always")
@@ -96,7 +83,7 @@ def make_forces(hooks, displacement, slots, parallel: bool, sized: bool = False)
     else:
         @jit
         def compute_forces(x, v, f, fd, pairs, links, terms, pe, dtl, ncl, prm, icnt):
-            body(x, v, pe, pe, pe, f, fd, fd, pe, fd, pairs, links, terms, pe, ncl, terms, pe,
+            body(x, v, pe, pe, pe, f, fd, fd, pe, fd, pairs, links, terms, f, ncl, terms, pe,
                  dtl, ncl, prm, icnt, 0.0)  # (no size, mass or rotation is read: stand-ins)
 
         @jit(inline="always")
@@ -108,12 +95,14 @@ def make_forces(hooks, displacement, slots, parallel: bool, sized: bool = False)
 
 
 def _make_grain_and_pair(hooks, displacement, sized, slots):
-    """``store_grain`` (a grain's sums plus its one-body force, stored), ``pair_term_at`` (one
-    pair of the pair array evaluated), ``contact_force`` (a contact's tangential term) and
-    ``radii``, shared by the serial and the parallel loop."""
+    """``store_grain`` (a grain's sums plus its one-body force, stored) and ``pair_term_at`` (one
+    pair of the pair array evaluated), shared by the serial and the parallel loop."""
     pair, pair_filter, pair_dt_limit, external = (hooks.pair, hooks.pair_filter,
                                                   hooks.pair_dt_limit, hooks.external)
-    tangential, body_contact = hooks.tangential, hooks.body_contact
+    body_contact = hooks.body_contact
+    PAIR_PROPS = hooks.pair_props
+    HAS_REACH, contact_pair, reach_pair = hooks.has_reach, hooks.contact_pair, hooks.reach_pair
+    P_REACH = slots.prm.get("pair_reach", -1)
     HAS_BODY = hooks.has_body
     P_LX, P_LY = slots.prm["lx"], slots.prm["ly"]
     HAS_DISSIPATION, HAS_FILTER, HAS_PAIR_DT = hooks.dissipative, hooks.has_filter, hooks.has_pair_dt
@@ -132,8 +121,8 @@ def _make_grain_and_pair(hooks, displacement, sized, slots):
         if HAS_BODY:
             si = size[i] if sized else 1.0
             bx, by, bu, bdx, bdy, btx, bty, torque = body_contact(
-                i, xi, yi, v[i, 0], v[i, 1], omega[i], 0.5 * si * prm[P_RC], si, wxi, prm,
-                prm[P_LX], prm[P_LY], dt)
+                i, xi, yi, v[i, 0], v[i, 1], omega[i], 0.5 * si * prm[P_RC], si,
+                mass[i] if sized else 1.0, wxi, prm, prm[P_LX], prm[P_LY], dt)
             fx += bx
             fy += by
             u += bu
@@ -165,20 +154,28 @@ def _make_grain_and_pair(hooks, displacement, sized, slots):
         return torque
 
     @jit(inline="always")
-    def pair_term_at(p, pairs, x, v, size, lx, ly, rc2, prm):
+    def pair_term_at(p, pairs, x, v, size, mass, lx, ly, rc2, prm):
         """Pair p of the pair array: its grains i < j, the pair term on i masked beyond its
-        contact distance s_ij·r_c, s_ij = (size_i + size_j)/2 (1 for one size)
+        contact distance s_ij·r_c, s_ij = (size_i + size_j)/2 (1 for one size) — or, where a
+        pair term acts beyond contact (``hooks.has_reach``), its contact terms within contact and
+        the reaching ones out to the reach —, with the pair's R_eff and m_eff where a law reads
+        them (``hooks.pair_props``)
         (F_x, F_y, U, F_d,x, F_d,y; ×1 inside, ×0 outside), the pair's dt limit, and its state:
         0 evaluated, 1 beyond r_c in a branching kernel (nothing evaluated), 2 dropped by the
         pair filter (dt limit evaluated, no term); then what a contact's tangential term needs
-        (:func:`contact_force`): the mask m, r_ij, r², v_i − v_j and (F + F_d)·r_ij."""
+        (granmd/engine/contact_terms.py): the mask m, r_ij, r², v_i − v_j and (F + F_d)·r_ij."""
         i = pairs[p, 0]
         j = pairs[p, 1]
         dx, dy = displacement(x[i, 0], x[i, 1], x[j, 0], x[j, 1], lx, ly)
         r2 = dx * dx + dy * dy
         sij = 0.5 * (size[i] + size[j]) if sized else 1.0
-        inside = r2 < rc2 * sij * sij if sized else r2 < rc2
-        m = 1.0 if inside else 0.0
+        touching = r2 < rc2 * sij * sij if sized else r2 < rc2
+        m = 1.0 if touching else 0.0  # the contact's mask (tangential terms)
+        if HAS_REACH:  # the pair terms act out to the reach beyond contact
+            far = sij * prm[P_RC] + prm[P_REACH]
+            inside = r2 < far * far
+        else:
+            inside = touching
         ax = 0.0
         ay = 0.0
         au = 0.0
@@ -199,263 +196,52 @@ def _make_grain_and_pair(hooks, displacement, sized, slots):
             if HAS_FILTER and pair_filter(dx, dy, sij, prm):
                 state = 2
             else:
-                ax, ay, au, adx, ady = pair(dx, dy, r2, dvx, dvy, sij, prm)
-                ax *= m
-                ay *= m
-                au *= m
-                adx *= m
-                ady *= m
-                if ROT:
-                    fdot = (ax + adx) * dx + (ay + ady) * dy
+                reff = 0.0
+                meff = 0.0
+                if PAIR_PROPS:
+                    if sized:
+                        ai = 0.5 * size[i] * prm[P_RC]
+                        aj = 0.5 * size[j] * prm[P_RC]
+                        reff = ai * aj / (ai + aj)
+                        meff = mass[i] * mass[j] / (mass[i] + mass[j])
+                    else:
+                        reff = 0.25 * prm[P_RC]
+                        meff = 0.5
+                if HAS_REACH:  # contact terms within contact only (never evaluated beyond)
+                    ax, ay, au, adx, ady = (contact_pair(dx, dy, r2, dvx, dvy, sij, reff, meff,
+                                                         prm) if touching else
+                                            (0.0, 0.0, 0.0, 0.0, 0.0))
+                    if ROT:  # the Coulomb bound from the contact law's normal force
+                        fdot = (ax + adx) * dx + (ay + ady) * dy
+                    mo = 1.0 if inside else 0.0
+                    bx, by, bu, bdx, bdy = reach_pair(dx, dy, r2, dvx, dvy, sij, reff, meff,
+                                                      prm)
+                    ax += bx * mo
+                    ay += by * mo
+                    au += bu * mo
+                    adx += bdx * mo
+                    ady += bdy * mo
+                else:
+                    ax, ay, au, adx, ady = pair(dx, dy, r2, dvx, dvy, sij, reff, meff, prm)
+                    ax *= m
+                    ay *= m
+                    au *= m
+                    adx *= m
+                    ady *= m
+                    if ROT:
+                        fdot = (ax + adx) * dx + (ay + ady) * dy
         return i, j, ax, ay, au, adx, ady, lp, state, m, dx, dy, r2, dvx, dvy, fdot
 
     @jit(inline="always")
-    def contact_force(m, dx, dy, r2, cross, roll, ai, aj, fdot, xi, prm, dt):
-        """The tangential term of a contact (granmd/effects/friction.py): from r_ij, r²,
-        cross = r_ij × (v_i − v_j), roll = a_i ω_i + a_j ω_j, (F + F_d)·r_ij and the history ξ,
-        the tangential force on i (htx, hty), the torques on i and j and the new ξ; × the mask
-        m (0 out of contact makes v_t, F_n, ξ and so every output exactly 0)."""
-        r = np.sqrt(r2)
-        ir = 1.0 / r
-        nx = dx * ir
-        ny = dy * ir
-        vt = (cross * ir - roll) * m  # (v_i − v_j)·t̂ − roll, t̂ = ẑ × n̂
-        fn = max(fdot * ir, 0.0)
-        fts, xi = tangential(vt, fn, xi * m, dt, prm)
-        half_overlap = 0.5 * (ai + aj - r)
-        return -fts * ny, fts * nx, -(ai - half_overlap) * fts, -(aj - half_overlap) * fts, xi
-
-    @jit(inline="always")
-    def radii(i, j, size, prm):
-        """a_i, a_j (= d/2 = size·r_c/2)."""
+    def radii_and_mass(i, j, size, mass, prm):
+        """a_i, a_j (= d/2 = size·r_c/2) and m_eff of a pair (½ for one size)."""
         hrc = 0.5 * prm[P_RC]
-        return (size[i] * hrc, size[j] * hrc) if sized else (hrc, hrc)
+        if not sized:
+            return hrc, hrc, 0.5
+        meff = mass[i] * mass[j] / (mass[i] + mass[j]) if PAIR_PROPS else 0.5
+        return size[i] * hrc, size[j] * hrc, meff
 
-    return store_grain, pair_term_at, contact_force, radii
-
-
-def _make_parallel(hooks, slots, sized, store_grain, pair_term_at, contact_force, radii):
-    """Each pair's term once into ``terms`` (threads write only their own pairs and their own
-    contact's history), then each grain sums its terms in the serial loop's order."""
-    HAS_DISSIPATION, HAS_FILTER, HAS_PAIR_DT = hooks.dissipative, hooks.has_filter, hooks.has_pair_dt
-    ROT = hooks.rotating
-    P_LX, P_LY, P_RC2 = slots.prm["lx"], slots.prm["ly"], slots.prm["rc2"]
-    C_PAIRS = slots.counter["pairs"]
-    T_LIM = 5
-    T_FILT = 5 + HAS_PAIR_DT
-    T_ROT = 5 + HAS_PAIR_DT + HAS_FILTER  # tangential force on i (x, y), torques on i and j
-
-    @jit(parallel=True)
-    def forces_parallel(x, v, size, mass, omega, f, fd, ft, tq, wxi, pairs, links, terms, xi,
-                        cpair, cterm, pe, dtl, ncl, prm, icnt, dt):
-        n = x.shape[0]
-        npairs = icnt[C_PAIRS]
-        lx = prm[P_LX]
-        ly = prm[P_LY]
-        rc2 = prm[P_RC2]
-        for p in prange(npairs):
-            i, j, ax, ay, au, adx, ady, lp, state, m, dx, dy, r2, dvx, dvy, fdot = pair_term_at(
-                p, pairs, x, v, size, lx, ly, rc2, prm)
-            terms[p, 0] = ax
-            terms[p, 1] = ay
-            terms[p, 2] = au
-            terms[p, 3] = adx
-            terms[p, 4] = ady
-            if HAS_PAIR_DT:
-                terms[p, T_LIM] = lp
-            if HAS_FILTER:
-                terms[p, T_FILT] = 1.0 if state == 2 else 0.0
-            if ROT:
-                htx = 0.0
-                hty = 0.0
-                ti = 0.0
-                tj = 0.0
-                if state == 0:  # (masked: a pair out of contact gets exact zeros)
-                    ai, aj = radii(i, j, size, prm)
-                    htx, hty, ti, tj, xi[p] = contact_force(
-                        m, dx, dy, r2, dx * dvy - dy * dvx, ai * omega[i] + aj * omega[j], ai,
-                        aj, fdot, xi[p], prm, dt)
-                else:
-                    xi[p] = 0.0
-                terms[p, T_ROT] = htx
-                terms[p, T_ROT + 1] = hty
-                terms[p, T_ROT + 2] = ti
-                terms[p, T_ROT + 3] = tj
-        for g in prange(n):
-            fx = 0.0
-            fy = 0.0
-            gx = 0.0
-            gy = 0.0
-            hx = 0.0
-            hy = 0.0
-            torque = 0.0
-            u = 0.0
-            lim = np.inf
-            nc = 0
-            for q in range(links[1, g], links[1, g + 1]):
-                p = pairs[q, 2]
-                fx += -terms[p, 0]
-                fy += -terms[p, 1]
-                u += terms[p, 2]
-                if HAS_DISSIPATION:
-                    gx += -terms[p, 3]
-                    gy += -terms[p, 4]
-                if HAS_PAIR_DT:
-                    lim = min(lim, terms[p, T_LIM])
-                if HAS_FILTER:
-                    nc += int(terms[p, T_FILT])
-                if ROT:
-                    hx += -terms[p, T_ROT]
-                    hy += -terms[p, T_ROT + 1]
-                    torque += terms[p, T_ROT + 3]
-            for p in range(links[0, g], links[0, g + 1]):
-                fx += terms[p, 0]
-                fy += terms[p, 1]
-                u += terms[p, 2]
-                if HAS_DISSIPATION:
-                    gx += terms[p, 3]
-                    gy += terms[p, 4]
-                if HAS_PAIR_DT:
-                    lim = min(lim, terms[p, T_LIM])
-                if HAS_FILTER:
-                    nc += int(terms[p, T_FILT])
-                if ROT:
-                    hx += terms[p, T_ROT]
-                    hy += terms[p, T_ROT + 1]
-                    torque += terms[p, T_ROT + 2]
-            torque += store_grain(g, x[g, 0], x[g, 1], fx, fy, gx, gy, u, f, fd, pe, prm, mass,
-                                  hx, hy, ft, v, omega, size, wxi, dt)
-            if ROT:
-                tq[g] = torque
-            if HAS_PAIR_DT:
-                dtl[g] = lim
-            if HAS_FILTER:
-                ncl[g] = nc
-
-    return forces_parallel
-
-
-def _make_serial(hooks, slots, sized, store_grain, pair_term_at, contact_force, radii):
-    """Each pair once, Newton's third law. Rotating grains: the pair loop gathers this step's
-    contacts into ``cpair`` and the columns of ``cterm`` (branch-free: every pair is written at
-    the next slot, which advances only for a contact), then one loop over the contacts computes
-    their tangential terms from the columns alone (no gathers, so it vectorises) and a last one
-    adds them to the grains in ascending pair order — the order, and so the sums, of one loop
-    over all pairs (a pair out of contact adds exact zeros there)."""
-    HAS_DISSIPATION, HAS_FILTER, HAS_PAIR_DT = hooks.dissipative, hooks.has_filter, hooks.has_pair_dt
-    ROT = hooks.rotating
-    P_LX, P_LY, P_RC2, P_RC = slots.prm["lx"], slots.prm["ly"], slots.prm["rc2"], slots.prm["rc"]
-    C_PAIRS = slots.counter["pairs"]
-    NPRM = len(slots.prm)
-
-    @jit(inline="always")
-    def contact_terms(cterm, nc, prm_array, dt):
-        """The tangential terms of the nc contacts in ``cterm``, in place. The numbers are read
-        as a tuple: the loop writes an array, so reads from the ``prm`` array would be kept
-        inside it (they might alias), and it would not vectorise (2.2 against 9 ns a contact)."""
-        prm = as_tuple(prm_array, NPRM)
-        hrc = 0.5 * prm[P_RC]
-        for c in range(nc):
-            ai = cterm[C_AI, c] if sized else hrc
-            aj = cterm[C_AJ, c] if sized else hrc
-            dx = cterm[C_DX, c]
-            dy = cterm[C_DY, c]
-            htx, hty, ti, tj, xin = contact_force(
-                1.0, dx, dy, dx * dx + dy * dy, cterm[C_CROSS, c], cterm[C_ROLL, c], ai, aj,
-                cterm[C_FDOT, c], cterm[C_XI, c], prm, dt)
-            cterm[C_FTX, c] = htx
-            cterm[C_FTY, c] = hty
-            cterm[C_TQI, c] = ti
-            cterm[C_TQJ, c] = tj
-            cterm[C_XI, c] = xin
-
-    @jit(inline="always")
-    def forces_serial(x, v, size, mass, omega, f, fd, ft, tq, wxi, pairs, links, terms, xi,
-                      cpair, cterm, pe, dtl, ncl, prm, icnt, dt):
-        n = x.shape[0]
-        npairs = icnt[C_PAIRS]
-        lx = prm[P_LX]
-        ly = prm[P_LY]
-        rc2 = prm[P_RC2]
-        for i in range(n):
-            f[i, 0] = 0.0
-            f[i, 1] = 0.0
-            pe[i] = 0.0
-            if HAS_DISSIPATION:
-                fd[i, 0] = 0.0
-                fd[i, 1] = 0.0
-            if HAS_PAIR_DT:
-                dtl[i] = np.inf
-            if HAS_FILTER:
-                ncl[i] = 0
-            if ROT:
-                ft[i, 0] = 0.0
-                ft[i, 1] = 0.0
-                tq[i] = 0.0
-        nc = 0
-        for p in range(npairs):
-            i, j, ax, ay, au, adx, ady, lp, state, m, dx, dy, r2, dvx, dvy, fdot = pair_term_at(
-                p, pairs, x, v, size, lx, ly, rc2, prm)
-            if ROT:
-                if state == 0:
-                    ai, aj = radii(i, j, size, prm)
-                    cpair[nc] = p
-                    cterm[C_DX, nc] = dx
-                    cterm[C_DY, nc] = dy
-                    cterm[C_CROSS, nc] = dx * dvy - dy * dvx
-                    cterm[C_ROLL, nc] = ai * omega[i] + aj * omega[j]
-                    cterm[C_FDOT, nc] = fdot
-                    cterm[C_XI, nc] = xi[p]
-                    if sized:
-                        cterm[C_AI, nc] = ai
-                        cterm[C_AJ, nc] = aj
-                    nc += 1 if m == 1.0 else 0
-                xi[p] = 0.0  # (a contact's new history is written below)
-            if state == 1:
-                continue
-            if HAS_PAIR_DT:
-                dtl[i] = min(dtl[i], lp)
-                dtl[j] = min(dtl[j], lp)
-            if state == 2:
-                ncl[i] += 1
-                ncl[j] += 1
-                continue
-            f[i, 0] += ax
-            f[i, 1] += ay
-            pe[i] += au
-            f[j, 0] += -ax
-            f[j, 1] += -ay
-            pe[j] += au
-            if HAS_DISSIPATION:
-                fd[i, 0] += adx
-                fd[i, 1] += ady
-                fd[j, 0] += -adx
-                fd[j, 1] += -ady
-        if ROT:
-            contact_terms(cterm, nc, prm, dt)
-            for c in range(nc):  # added to the grains in ascending pair order
-                p = cpair[c]
-                i = pairs[p, 0]
-                j = pairs[p, 1]
-                htx = cterm[C_FTX, c]
-                hty = cterm[C_FTY, c]
-                ft[i, 0] += htx
-                ft[i, 1] += hty
-                ft[j, 0] += -htx
-                ft[j, 1] += -hty
-                tq[i] += cterm[C_TQI, c]
-                tq[j] += cterm[C_TQJ, c]
-                xi[p] = cterm[C_XI, c]
-        for i in range(n):
-            torque = store_grain(i, x[i, 0], x[i, 1], f[i, 0], f[i, 1],
-                                 fd[i, 0] if HAS_DISSIPATION else 0.0,
-                                 fd[i, 1] if HAS_DISSIPATION else 0.0, pe[i], f, fd, pe, prm,
-                                 mass, ft[i, 0] if ROT else 0.0, ft[i, 1] if ROT else 0.0, ft, v,
-                                 omega, size, wxi, dt)
-            if ROT:
-                tq[i] += torque
-
-    return forces_serial
+    return store_grain, pair_term_at, radii_and_mass
 
 
 def _make_reduce(hooks, slots):

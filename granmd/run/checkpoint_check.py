@@ -116,9 +116,12 @@ def _check_neighbours(state: dict, sim) -> None:
         raise Damaged(f"nbr_flat holds grain indices outside i < j < {n}")
     if sim.rotating:
         xi = np.asarray(state.get("xi", np.zeros(0)))
-        if xi.shape != flat.shape or xi.dtype.kind != "f" or not np.isfinite(xi).all():
-            raise Damaged(f"xi is {xi.dtype}{list(xi.shape)}, the list has {len(flat)} pairs "
-                          f"(finite histories)")
+        if xi.ndim == 1:  # (written before contacts kept several floats)
+            xi = xi[:, None]
+        need = (len(flat), sim.kernel.history_width)
+        if xi.shape != need or xi.dtype.kind != "f" or not np.isfinite(xi).all():
+            raise Damaged(f"xi is {xi.dtype}{list(xi.shape)}, the list needs finite histories "
+                          f"{list(need)} (pairs, floats each)")
 
 
 def _check_series(ck, sim, f: h5py.File) -> None:

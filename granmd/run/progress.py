@@ -6,6 +6,7 @@ import datetime
 import os
 import shlex
 import stat
+import sys
 import time
 from typing import TYPE_CHECKING
 
@@ -181,10 +182,39 @@ def compile_notice(quiet: bool, tty: bool, echo, log) -> Notice:
     return Notice(say=echo)
 
 
+def choose_restitution(scene, quiet: bool, tty: bool, log, stream=None) -> None:
+    """Choose the γ of ``dynamics.restitution`` before the kernel is built (it is a number the
+    kernel reads), saying on ``stream`` (stderr) what it does before it starts and how long it
+    took after — seconds on a cold cache, where the two-grain kernel compiles first — and in
+    the log; nothing under quiet but the log. Nothing when the scene sets damping, or γ is
+    already chosen in this process. A refused restitution raises (ConfigError)."""
+    from granmd.restitution import choose_gamma, impact_speed, is_chosen
+
+    if scene.dynamics.restitution <= 0.0 or scene.contact.model != "wca" or is_chosen(scene):
+        return  # (hooke and hertz take e as it is: nothing to choose)
+    out = stream if stream is not None else sys.stderr
+
+    def say(line: str) -> None:
+        if not quiet:
+            print(line, file=out, flush=True)
+        if log:
+            log(line)
+
+    say(f"restitution: choosing γ for e = {scene.dynamics.restitution:g} at impact speed "
+        f"{impact_speed(scene):.6g} (two-grain runs of the kernel, e averaged over the phase of "
+        f"the step at which contact begins) …")
+    c = choose_gamma(scene, notice=compile_notice(quiet, tty, say, log))
+    say(f"restitution: γ = {c.gamma:.8g} chosen in {c.seconds:.2f} s ({c.runs} runs of the "
+        f"kernel; e averaged over {c.phases} phases)")
+
+
 def opening_lines(scene, sim, resuming, path: str) -> tuple[list[str], list[str]]:
     """The lines a run starts with: those shown unless quiet (what γ means, how the initial
     state was made) and those also logged under quiet (what --resume found and does)."""
-    from granmd.restitution import describe
+    if scene.contact.model == "wca":
+        from granmd.restitution import describe
+    else:
+        from granmd.contact_numbers import describe
 
     shown = [describe(scene)]
     if sim.initial.note and not resuming.active:
