@@ -315,7 +315,7 @@ def test_a_start_file_with_malformed_spins_is_refused(tmp_path):
         np.testing.assert_array_equal(init.omega, f[layout.ANGULAR_VELOCITY + "/value"][-1])
     with h5py.File(out, "a") as f:
         f[layout.ANGULAR_VELOCITY + "/value"][-1, 3] = np.nan
-    with pytest.raises(InputFileError, match="angular_velocity holds non-finite values"):
+    with pytest.raises(InputFileError, match="angular_velocity/value holds non-finite values"):
         initial_state(sc, rng.new_state(1))
 
 

@@ -132,8 +132,8 @@ def _three_coordinates(f):
 
 
 READERS = {
-    "box edge NaN": (_box(np.nan), "/particles/all/box/edges holds 1 non-finite box edges"),
-    "box edge inf": (_box(np.inf), "/particles/all/box/edges holds 1 non-finite box edges"),
+    "box edge NaN": (_box(np.nan), "/particles/all/box/edges holds non-finite box edges (1 of 2"),
+    "box edge inf": (_box(np.inf), "/particles/all/box/edges holds non-finite box edges (1 of 2"),
     "box edge 0": (_box(0.0), "/particles/all/box/edges = [0, 20] is no box"),
     "box edge 1e-300": (_box(1e-300), "/particles/all/box/edges = [1e-300, 20] is no box"),
     "positions of 3 coordinates": (_three_coordinates,

@@ -59,9 +59,12 @@ def finite(file, path: str, values, what: str = "values") -> np.ndarray:
         out = np.asarray(values, dtype=np.float64)
     bad = ~np.isfinite(out)
     if bad.any():
-        where = np.unravel_index(int(np.flatnonzero(bad)[0]), out.shape) if out.ndim else ()
-        at = f" (at {list(map(int, where))}: {out[where]!r})" if out.ndim else f" ({out!r})"
-        raise InputFileError(f"{file}: {path} holds {int(bad.sum())} non-finite {what}{at}")
+        if not out.ndim:
+            raise InputFileError(f"{file}: {path} is not finite ({float(out)})")
+        where = np.unravel_index(int(np.flatnonzero(bad)[0]), out.shape)
+        raise InputFileError(f"{file}: {path} holds non-finite {what} ({int(bad.sum())} of "
+                             f"{out.size}, the first at {list(map(int, where))}: "
+                             f"{float(out[where])})")
     return out
 
 
