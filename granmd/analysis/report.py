@@ -145,6 +145,12 @@ def _velocity(run: RunFile, analysis: FileAnalysis, t_from, t_to, notes: list[st
     return out
 
 
+#: Hard-disk area fraction up to which the kinetic theory is computed: the contact value
+#: diverges at φ = 1 and disks jam near 0.84 (random close packing in 2D), so the theory of a
+#: cooling gas says nothing beyond it (and its T(t) would not integrate).
+GAS_AREA_FRACTION = 0.84
+
+
 def _theory_law(run, notes: list[str]):
     """(e of a pair (s_ab, μ_ab, E), contact for HaffPrediction, what the theory assumes) of the
     run's contact law, or None when the theory has nothing to compare (no dissipation, or a hertz
@@ -200,8 +206,18 @@ def haff_theory(run, cooling, temperature, notes: list[str]) -> dict:
         return {}
     e_of, contact, assumed = law
     t0 = float(temperature.value[0])
-    pred = HaffPrediction(e_of, contact=contact).compute(
-        run.diameters(), run.masses(), run.box[0] * run.box[1], t0, run.diameter)
+    if not t0 > 0.0:
+        notes.append(f"kinetic theory: none for a start at T = {t0:.6g}")
+        return {}
+    with np.errstate(all="ignore"):
+        pred = HaffPrediction(e_of, contact=contact).compute(
+            run.diameters(), run.masses(), run.box[0] * run.box[1], t0, run.diameter)
+        phi = pred.area_fraction(t0)
+    if not (math.isfinite(pred.tau) and pred.tau > 0.0 and phi < GAS_AREA_FRACTION):
+        notes.append(f"kinetic theory: none for this box (hard-disk area fraction {phi:.3g}, "
+                     f"Haff's τ {pred.tau:.3g}): the theory is of a gas, φ < "
+                     f"{GAS_AREA_FRACTION}")
+        return {}
     times = temperature.time - temperature.time[0]
     theory = Cooling(cooling.t_from, cooling.t_to).compute(temperature.time,
                                                           pred.temperature(times))
