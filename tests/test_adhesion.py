@@ -31,6 +31,7 @@ def _pair(sc, r, v_rel=0.0):
     return f[0, 0], u
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("gap", [-0.01, 0.0, 0.1, 0.45, 0.49, 0.51, 0.8])
 def test_the_pull_and_its_potential_at_every_distance(gap):
     """Grain 0 at the left; a positive F_x pulls it towards grain 1. Overlap 0.01: hooke's
@@ -51,6 +52,7 @@ def test_the_pull_and_its_potential_at_every_distance(gap):
     assert u == pytest.approx(want_u, rel=1e-12, abs=1e-13)
 
 
+@pytest.mark.slow
 def test_the_force_is_minus_the_gradient_of_the_potential():
     """Central differences of U over r, across the contact point and inside the range:
     F = −dU/dr to 1e-7 (the step 1e-5 gives O(h²) = 1e-10 errors away from the kinks at δ = 0
@@ -80,6 +82,7 @@ def _head_on(speed, *extra):
     return gap, worst, ke, ke0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("speed", [0.3, 3.0])
 def test_an_elastic_adhesive_pair_conserves_energy_and_leaves(speed):
     """e = 1 (no dashpot): the pull is conservative, so however deep its well (f²/2k = 0.5 ε at
@@ -91,6 +94,7 @@ def test_an_elastic_adhesive_pair_conserves_energy_and_leaves(speed):
     assert ke == pytest.approx(ke0, rel=2e-4)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("speed, captured", [(0.3, True), (3.0, False)])
 def test_a_dissipative_adhesive_pair_is_captured_when_slow(speed, captured):
     """e = 0.5: the dashpot takes 1 − e² = 3/4 of the impact's energy at the bottom of the
@@ -100,6 +104,7 @@ def test_a_dissipative_adhesive_pair_is_captured_when_slow(speed, captured):
     assert (gap < F / K) == captured
 
 
+@pytest.mark.slow
 def test_friction_is_bounded_by_the_contact_law_alone():
     """An adhesive contact near the overlap where hooke's spring balances the pull (k_n δ = f),
     sliding (μ = 0.5, relative tangential speed 1, the spring's ξ past the bound after a few

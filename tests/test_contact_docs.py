@@ -83,6 +83,7 @@ def run_commands(tmp_path: Path, with_slow: bool) -> None:
     assert ran >= 4
 
 
+@pytest.mark.slow
 def test_the_pages_python_blocks_run():
     code = blocks("python")
     assert len(code) >= 2
@@ -92,6 +93,7 @@ def test_the_pages_python_blocks_run():
         assert done.returncode == 0, (block, done.stderr[-2000:])
 
 
+@pytest.mark.slow
 def test_the_pages_commands_run(tmp_path):
     run_commands(tmp_path, with_slow=False)
 

@@ -39,6 +39,7 @@ def _pair_forces(sc, r, sizes, v_rel=0.0):
     return f[0, 0], u, fd[0, 0], sim
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["hooke", "hertz"])
 def test_a_static_pair_feels_the_law_and_its_energy(model):
     """A pair of a base and a 1.4 grain at rest, overlap δ = 0.02: F = k_n δ (hooke) or
@@ -55,6 +56,7 @@ def test_a_static_pair_feels_the_law_and_its_energy(model):
     assert fd == 0.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["hooke", "hertz"])
 def test_the_dashpot_follows_each_pairs_own_mass(model):
     """An approaching pair at the same overlap: the dashpot is γ_n·v_n with γ_n = β(e)√(m_eff k_n)
@@ -77,6 +79,7 @@ def test_the_dashpot_follows_each_pairs_own_mass(model):
         assert -fd == pytest.approx(gamma * vn, rel=1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["hooke", "hertz"])
 def test_limit_damping_never_pulls(model):
     """A receding pair at a tiny overlap, with a strong dashpot: without limit_damping the
@@ -90,6 +93,7 @@ def test_limit_damping_never_pulls(model):
     assert f_lim == 0.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["hooke", "hertz"])
 def test_every_pair_and_speed_rebounds_with_the_chosen_e(model):
     """Head-on pairs in the kernel at 0.25, 1 and 4 × the impact speed, small–small,
@@ -125,6 +129,7 @@ def _budget(model, dt, *extra):
     return np.abs(total - total[0]).max() / total[0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model, extra", [
     ("hooke", ()), ("hertz", ()),
     ("hooke", ("friction.enabled=true", "friction.rolling_mu=0.1", "friction.rolling_kr=200",
@@ -165,6 +170,7 @@ def _momenta(sim):
     return arm.sum() + spin.sum(), np.abs(arm).sum() + np.abs(spin).sum()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model, extra", [
     ("hooke", ("friction.rolling_mu=0.2", "friction.rolling_kr=200", "friction.rolling_gamma=1")),
     ("hertz", ('friction.model="mindlin"', "friction.kt=500")),
@@ -181,6 +187,7 @@ def test_an_isolated_cluster_keeps_its_angular_momentum(model, extra):
     assert abs(l1 - l0) < 1e-10 * scale
 
 
+@pytest.mark.slow
 def test_rolling_resistance_brakes_the_spins_of_a_pile():
     """60 grains settle into a pile on a silo floor, started spinning (ω from N(0, 2)), with no
     sliding friction (μ = 0) and centre-reflecting walls: without rolling resistance nothing
@@ -203,6 +210,7 @@ def test_rolling_resistance_brakes_the_spins_of_a_pile():
     assert np.sqrt(np.mean(w**2)) < np.sqrt(np.mean(w0**2)) / 3
 
 
+@pytest.mark.slow
 def test_rolling_histories_survive_rebuilds_and_sorting():
     """A sticky frictional gas with rolling resistance, the list rebuilt every step or every
     10, the grains sorted by cell or not: the runs agree to rounding (1e-8 after 1500 steps).
@@ -225,6 +233,7 @@ def test_rolling_histories_survive_rebuilds_and_sorting():
         np.testing.assert_allclose(w, out[0][1], atol=1e-6)
 
 
+@pytest.mark.slow
 def test_serial_and_parallel_kernels_are_bit_identical():
     common = ("system.n_particles=300", "system.lx=28", "system.ly=28", "system.initial_ke=2",
               'grains.dispersity="bidisperse"', "neighbors.sort_from=64", "friction.enabled=true",
@@ -242,6 +251,7 @@ def test_serial_and_parallel_kernels_are_bit_identical():
         np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.slow
 def test_a_checkpoint_restores_rolling_histories_bit_for_bit():
     """state() at step 700, restored into a new Simulation, then both to 1500: identical (the
     contacts' ξ and ψ rows are part of the state)."""
@@ -296,6 +306,7 @@ observables_every = 10
 """
 
 
+@pytest.mark.slow
 def test_kill9_and_resume_of_a_hooke_rolling_silo_is_bitwise_identical(tmp_path):
     """The contacts' ξ and ψ rows (and the walls' histories) go through the checkpoint in the
     file and back: a run killed at step ~6000 and resumed equals the uninterrupted one."""

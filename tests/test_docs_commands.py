@@ -52,8 +52,9 @@ EXCLUDED = {
     ("sweep.md", "dask scheduler --port 8786"): "needs a cluster's head and compute nodes",
     ("sweep.md", "from dask_jobqueue import SLURMCluster"): "needs a SLURM batch system",
     ("analysis.md", "from ovito.io import import_file"): "OVITO is not among granmd's extras",
-    ("write_an_effect.md", "REGISTRY: list[type[Effect]] = ["):
-        "an excerpt of granmd/effects/__init__.py to edit, not code to run",
+    ("write_an_effect.md", "# granmd/"):
+        "pieces of granmd's files to write, not code to run: tests/test_write_an_effect.py "
+        "builds granmd with them",
 }
 #: Modules a Python block may need that only the [clients] extra brings (skipped without them,
 #: a failure under GRANMD_CI=1).

@@ -129,6 +129,7 @@ def test_hooke_restitution_inverts_the_coeff_restitution_dashpot():
     assert K.hooke_restitution(2.0 * math.sqrt(0.5 * 2000.0), 0.5, 2000.0) == 0.0
 
 
+@pytest.mark.slow
 def test_hooke_cooling_gas_is_compared_with_the_theory_of_its_own_law(tmp_path):
     """configs/hooke-cooling.toml, 4000 steps (2τ): the analysis reads the law from
     /granmd/contact and uses e = 0.9 and the hooke spring's distances — its τ at T0 is the one a

@@ -104,6 +104,7 @@ def _check(name, tmp_path):
     assert not bad, (name, {k: case[k] for k in cc.TOLERANCE})
 
 
+@pytest.mark.slow
 @needs_lammps
 def test_hooke_restitution_friction_rolling_limit_damping_agree_with_lammps(tmp_path):
     """(a) hooke k_n = 2000 + coeff_restitution e = 0.9 (γ_n per pair from its m_eff) +
@@ -112,6 +113,7 @@ def test_hooke_restitution_friction_rolling_limit_damping_agree_with_lammps(tmp_
     _check("hooke_friction_rolling", tmp_path)
 
 
+@pytest.mark.slow
 @needs_lammps
 def test_hertz_tsuji_mindlin_agree_with_lammps(tmp_path):
     """(b) hertz k_n = 10 000 + tsuji e = 0.9 + mindlin (k_t = k_n/2, scaled by the contact
@@ -119,6 +121,7 @@ def test_hertz_tsuji_mindlin_agree_with_lammps(tmp_path):
     _check("hertz_mindlin", tmp_path)
 
 
+@pytest.mark.slow
 @needs_lammps
 @pytest.mark.parametrize("name", ["hooke_frictionless", "hertz_frictionless"])
 def test_frictionless_normal_laws_agree_with_lammps(name, tmp_path):

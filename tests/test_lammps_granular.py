@@ -190,6 +190,7 @@ def test_lammps_hertz_tsuji_restitution(sizes):
     assert 0.026 < es.mean() - 0.9 < 0.031
 
 
+@pytest.mark.slow
 @needs_lammps
 def test_lammps_negates_the_rolling_history_when_a_rebuild_swaps_the_pair():
     """Two touching disks translating together at (7, 5), spinning at 3 and −2, along n̂ at 150°:
@@ -215,6 +216,7 @@ def test_lammps_negates_the_rolling_history_when_a_rebuild_swaps_the_pair():
         assert (err > 0.5) if off else (err < 1e-12), (model, skin, err)
 
 
+@pytest.mark.slow
 @needs_lammps
 def test_contact_packing_scene():
     """N = 1024, 512 grains of d = 2^(1/6) and 512 of 1.4 d (m = size²), area fraction 0.8 exactly,
@@ -239,6 +241,7 @@ def test_contact_packing_scene():
     assert not np.array_equal(x, other[0])
 
 
+@pytest.mark.slow
 @needs_lammps
 @pytest.mark.parametrize("name", list(cc.CASES))
 def test_contact_crosscheck_tolerance_against_lammps_itself(name):

@@ -100,6 +100,7 @@ def test_a_pair_started_at_another_phase_is_within_the_scatter():
         assert lo - slack <= R.kernel_restitution(sc, c.gamma, c.speed, phase=phase) <= hi + slack
 
 
+@pytest.mark.slow
 def test_all_phases_in_one_run_are_each_a_lone_pair_bit_for_bit():
     """The K pairs of one Simulation never meet: each gives what a lone pair at its phase
     gives, bit for bit (one size and several, at the speed factors of the table)."""
@@ -187,6 +188,7 @@ def test_e_inside_a_jump_of_one_phase_is_met():
     assert abs(c.achieved - 0.898) <= 1e-4
 
 
+@pytest.mark.slow
 def test_phases_are_doubled_where_the_average_jumps():
     """dt = 0.01 at speed 8 (ω·dt coarse): one phase's e spans 0.74-1.05 and the 64 phases'
     average has jumps wider than 1e-4 near e = 0.05; the search doubles K until it meets it."""
@@ -287,6 +289,7 @@ def test_accuracy_plan_runs_the_chosen_gamma():
     assert plan.scene.dynamics.damping == R.choose_gamma(sc).gamma
 
 
+@pytest.mark.slow
 def test_an_adaptive_scenes_pairs_share_the_step_and_keep_the_average():
     """dynamics.adaptive: the K pairs of one run share the global step (as an adaptive run's
     grains do), so each differs from a lone pair by the steps the others shorten (measured

@@ -145,6 +145,7 @@ def test_a_copy_without_them_refuses_their_sections(trees, tmp_path):
     assert done.returncode == 2 and "unknown section [drag]" in done.stderr
 
 
+@pytest.mark.slow
 def test_the_drag_built_from_the_page_slows_grains_as_exp_minus_bt_over_m(trees, tmp_path):
     """Two free grains (no contact in 2 τ): |v| falls as exp(−b t/m), b = 2, m = 1, to
     rounding; total_energy + drag_work is constant to 1e-12 of the start (the drag is exact
@@ -187,6 +188,7 @@ observables_every = 1000
 """
 
 
+@pytest.mark.slow
 def test_the_adhesion_built_from_the_page_captures_a_slow_pair(trees, tmp_path):
     """Two base grains 0.45σ apart — beyond the skin, within the pull's reach f/k = 0.5σ —
     at rest: the pull draws them together and, with e = 0.5, holds them: after 10 τ they are
