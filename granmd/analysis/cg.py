@@ -28,7 +28,7 @@ still in cache whatever the order of the grains in the file. The order is a coun
 the positions alone, so a frame's fields do not depend on how the grains are numbered beyond
 the rounding of sums taken in another order.
 
-Contacts. The pair force is the engine's own: :func:`make_contact_pass` takes the scene's
+Contacts. The pair force is the engine's own: :func:`granmd.analysis.cg_contacts.make_contact_pass` takes the scene's
 assembled hooks (:func:`granmd.engine.hooks.assemble`) and calls ``hooks.pair`` (and
 ``hooks.pair_filter``) on the pairs of the engine's own neighbour builder, the terms the engine
 sums, with ``prm`` as the engine packs it; it lists each contact (:data:`CONTACT_COLUMNS`).
@@ -46,15 +46,13 @@ import numpy as np
 from llvmlite import ir
 from numba import types
 
-from granmd.engine.neighbors import make_builder
-from granmd.engine.space import make_space
 from granmd.jit import intrinsic, jit
 
 #: Charges of a grain: 1, m, m v_x, m v_y, m v_x v_x, m v_x v_y, m v_y v_y, grain area.
 GRAIN_CHARGES = 8
 #: Charges of a contact: f_x r_x, f_x r_y, f_y r_y, 1 (the contact count).
 CONTACT_CHARGES = 4
-#: A contact as :func:`make_contact_pass` lists it: x_i, y_i, r_ij (x, y), then its charges.
+#: A contact as :func:`granmd.analysis.cg_contacts.make_contact_pass` lists it: x_i, y_i, r_ij (x, y), then its charges.
 CONTACT_COLUMNS = 4 + CONTACT_CHARGES
 #: The deposit box's rows are computed in whole vectors of this many nodes.
 LANES = 4
@@ -283,7 +281,7 @@ def _deposit_pass(charges):
 
 _grain_deposits = _deposit_pass(_grain_charges)
 #: ``line_pass(contacts, s_nodes, s_weights, G, ox, oy, hx, hy, wrap_x, wrap_y, width, cut,
-#: norm)``: each contact (a row of :func:`make_contact_pass`'s list) spread along its branch
+#: norm)``: each contact (a row of :func:`granmd.analysis.cg_contacts.make_contact_pass`'s list) spread along its branch
 #: vector at the quadrature nodes s_nodes (weights s_weights) onto ``G``.
 line_pass = _deposit_pass(_contact_charges)
 
@@ -340,72 +338,6 @@ def grains_pass(x, v, mass, area, order, G, ox, oy, hx, hy, wrap_x, wrap_y, widt
     """Each grain's charges (GRAIN_CHARGES) added onto ``G`` (one frame), grains in ``order``."""
     _grain_deposits(_grain_items(x, v, mass, area, order), _ONE_POINT, _ONE_WEIGHT, G, ox, oy,
                     hx, hy, wrap_x, wrap_y, width, cut, norm)
-
-
-def make_contact_pass(hooks, periodic: bool, sized: bool):
-    """``contact_pass(x, v, size, mass, prm, rc, lx, ly, order, out) -> contacts``: every pair in
-    contact (r < s_ij·r_c, s_ij = (size_i + size_j)/2, 1 for one size; not dropped by the scene's
-    pair filter) found by the engine's own neighbour builder (engine/neighbors.py, skin 0), its
-    force f_ij = conservative + dissipative part of ``hooks.pair`` (the engine's assembled pair
-    term); ``contacts``: one row per contact (:data:`CONTACT_COLUMNS`), grains i in ``order``,
-    each one's neighbours in the builder's order; adds Σ f_ij·r_ij to out[0] and the number of
-    contacts to out[1]. ``size`` is d_i/r_c and ``mass`` m_i (unread for one size)."""
-    displacement, _ = make_space(periodic)
-    build, _ = make_builder(displacement, periodic, False, sized)
-    pair, pair_filter = hooks.pair, hooks.pair_filter
-    HAS_FILTER = hooks.has_filter
-    SIZED = sized
-
-    @jit
-    def contact_pass(x, v, size, mass, prm, rc, lx, ly, order, out):
-        n = x.shape[0]
-        smax = 1.0
-        if SIZED:
-            for i in range(n):
-                smax = max(smax, size[i])
-        rc2 = rc * rc
-        # the pairs within contact distance: the engine's own cell list (rows of j > i)
-        nnb = np.zeros(n, np.int32)
-        nbr = build(x, size, lx, ly, rc * smax, rc, 0.0, np.empty((n, 8), np.int32), nnb)
-        contacts = np.empty((np.sum(nnb), CONTACT_COLUMNS))
-        virial = 0.0
-        m = 0
-        for p in range(n):
-            i = order[p]
-            xi = x[i, 0]
-            yi = x[i, 1]
-            for k in range(nnb[i]):
-                j = nbr[i, k]
-                dx, dy = displacement(xi, yi, x[j, 0], x[j, 1], lx, ly)
-                r2 = dx * dx + dy * dy
-                sij = 0.5 * (size[i] + size[j]) if SIZED else 1.0
-                if r2 >= rc2 * sij * sij:
-                    continue
-                if HAS_FILTER and pair_filter(dx, dy, sij, prm):
-                    continue
-                ai = 0.5 * rc * (size[i] if SIZED else 1.0)
-                aj = 0.5 * rc * (size[j] if SIZED else 1.0)
-                meff = mass[i] * mass[j] / (mass[i] + mass[j]) if SIZED else 0.5
-                fx, fy, u, fdx, fdy = pair(dx, dy, r2, v[i, 0] - v[j, 0],
-                                           v[i, 1] - v[j, 1], sij, ai * aj / (ai + aj), meff,
-                                           prm)
-                fx += fdx
-                fy += fdy
-                contacts[m, 0] = xi
-                contacts[m, 1] = yi
-                contacts[m, 2] = dx
-                contacts[m, 3] = dy
-                contacts[m, 4] = fx * dx
-                contacts[m, 5] = fx * dy
-                contacts[m, 6] = fy * dy
-                contacts[m, 7] = 1.0
-                virial += fx * dx + fy * dy
-                m += 1
-        out[0] += virial
-        out[1] += m
-        return contacts[:m]
-
-    return contact_pass
 
 
 def exact_line_integral(px, py, bx, by, width):

@@ -24,7 +24,7 @@ m_i, velocity v_i, area a_i = πd_i²/4::
 f_ij is the force on i from j and r_ij = r_i − r_j; stresses are positive in compression (the
 sign of Goldhirsch's σ reversed), so P > 0 for repulsive grains. The contact force is the
 engine's own pair term, recomputed from each frame's positions and velocities
-(:func:`granmd.analysis.cg.make_contact_pass`); the line integral is Weinhart's, evaluated by
+(:func:`granmd.analysis.cg_contacts.make_contact_pass`); the line integral is Weinhart's, evaluated by
 Gauss–Legendre quadrature in s with the fewest nodes K that reach 10⁻³ of its peak
 (:func:`granmd.analysis.cg.line_nodes`; K = 2 for contacts up to 1.09 widths long, 3 up to 2.29).
 
@@ -64,6 +64,7 @@ from pathlib import Path
 import numpy as np
 
 from granmd.analysis import cg
+from granmd.analysis.cg_contacts import make_contact_pass
 from granmd.errors import InputFileError
 
 #: The CG function is cut at this many widths.
@@ -134,7 +135,7 @@ def contact_pass_for(scene, hooks, periodic: bool):
 
     key = (structure_of(scene, False), periodic)
     if key not in _CONTACT_PASSES:
-        _CONTACT_PASSES[key] = cg.make_contact_pass(hooks, periodic, scene.sized)
+        _CONTACT_PASSES[key] = make_contact_pass(hooks, periodic, scene.sized)
     return _CONTACT_PASSES[key]
 
 
