@@ -69,25 +69,6 @@ def packing(n):
     return x, v, w, box, size, mass
 
 
-def write_start(path, start):
-    """The packing as a one-frame H5MD file for ``initial.file`` (as tests/test_lammps_contacts.py
-    writes it: the config refuses a fresh start at φ = 0.8 with two sizes)."""
-    import h5py
-
-    from granmd.io import layout
-
-    x, v, w, box, size, mass = start
-    with h5py.File(path, "w") as f:
-        for where, value in ((layout.POSITION, x), (layout.VELOCITY, v),
-                             (layout.ANGULAR_VELOCITY, w), (layout.ANGLE, np.zeros(len(x)))):
-            f[where + "/value"] = np.asarray(value, dtype=float)[None]
-            f[where + "/step"] = np.zeros(1, dtype=np.int64)
-            f[where + "/time"] = np.zeros(1)
-        f[layout.BOX + "/edges"] = np.asarray(box, dtype=float)
-        f[layout.DIAMETER] = np.asarray(size, dtype=float) * lref.TWO_SIXTH
-        f[layout.MASS] = np.asarray(mass, dtype=float)
-
-
 def granmd_scene(start, path):
     from granmd import config
 
@@ -153,7 +134,7 @@ def time_size(n, args):
     start = packing(n)
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "start.h5"
-        write_start(path, start)
+        cc.write_start(path, start)
         scene = granmd_scene(start, path)
         run = runners(start, scene)
         run["g1"](0)  # compiles or loads the kernel

@@ -99,3 +99,25 @@ def crosscheck_contacts(granmd_runner, name, seed=1, steps=STEPS, dt=DT):
             "dv": float(np.abs(got["velocities"] - ref["velocities"]).max()),
             "dw": float(np.abs(got["omega"] - ref["omega"]).max()),
             "lammps": ref}
+
+
+def write_start(path, start):
+    """The packing ``start`` = (x, v, ω, box, d/r_c, m) as a one-frame H5MD file in granmd's
+    layout (granmd.io.layout) — positions, velocities, angular velocities and angles (0) as
+    frame 0, the box edges, each grain's diameter and mass — what ``initial.file`` reads (the
+    config's own fit check of a fresh start, a lattice of the largest diameter, refuses φ = 0.8
+    with two sizes: a file start is the way in)."""
+    import h5py
+
+    from granmd.io import layout
+
+    x, v, w, box, size, mass = start
+    with h5py.File(path, "w") as f:
+        for where, value in ((layout.POSITION, x), (layout.VELOCITY, v),
+                             (layout.ANGULAR_VELOCITY, w), (layout.ANGLE, np.zeros(len(x)))):
+            f[where + "/value"] = np.asarray(value, dtype=float)[None]
+            f[where + "/step"] = np.zeros(1, dtype=np.int64)
+            f[where + "/time"] = np.zeros(1)
+        f[layout.BOX + "/edges"] = np.asarray(box, dtype=float)
+        f[layout.DIAMETER] = np.asarray(size, dtype=float) * 2.0 ** (1.0 / 6.0)
+        f[layout.MASS] = np.asarray(mass, dtype=float)

@@ -36,30 +36,9 @@ needs_lammps = pytest.mark.skipif(not ref.lammps_available(),
 GRANMD_SKIN = 0.3
 
 
-def write_start(path, start):
-    """The packing as a one-frame H5MD file in granmd's layout (granmd.io.layout): positions,
-    velocities, angular velocities and angles (0) as frame 0, the box edges, each grain's
-    diameter and mass — what ``initial.file`` reads (the config's own fit check of a fresh
-    start, a lattice of the largest diameter, refuses φ = 0.8; a file start is the way in)."""
-    import h5py
-
-    from granmd.io import layout
-
-    x, v, w, box, size, mass = start
-    with h5py.File(path, "w") as f:
-        for where, value in ((layout.POSITION, x), (layout.VELOCITY, v),
-                             (layout.ANGULAR_VELOCITY, w), (layout.ANGLE, np.zeros(len(x)))):
-            f[where + "/value"] = np.asarray(value, dtype=float)[None]
-            f[where + "/step"] = np.zeros(1, dtype=np.int64)
-            f[where + "/time"] = np.zeros(1)
-        f[layout.BOX + "/edges"] = np.asarray(box, dtype=float)
-        f[layout.DIAMETER] = np.asarray(size, dtype=float) * ref.TWO_SIXTH
-        f[layout.MASS] = np.asarray(mass, dtype=float)
-
-
 def granmd_runner(tmp_path):
     """The granmd side: a bidisperse periodic scene (sizes 1 and 1.4, m ∝ d²) started from the
-    packing written by :func:`write_start` (``initial.file``), run ``steps`` steps; positions,
+    packing written by ``contact_crosscheck.write_start`` (``initial.file``), run ``steps`` steps; positions,
     velocities and ω in the input order (ω as given when the scene does not rotate)."""
 
     def run(start, overrides, steps, dt):
@@ -68,7 +47,7 @@ def granmd_runner(tmp_path):
 
         x, v, w, box, size, mass = start
         path = tmp_path / "start.h5"
-        write_start(path, start)
+        cc.write_start(path, start)
         rc = ref.TWO_SIXTH
         sc = config.load_scene(None, [
             f"system.n_particles={len(x)}", f"system.lx={box[0]!r}", f"system.ly={box[1]!r}",
