@@ -1,8 +1,8 @@
 """The effects' hooks, assembled: each hook kind chained over the effects that provide it.
 
 Pair terms are summed (those of effects that act beyond contact, ``pair_range``, apart from the
-contact ones, which never act beyond a pair's contact distance), pair filters or-ed, dt limits min-ed, one-body forces summed, end-of-step
-actions run in order; ``wall`` and ``relocate`` have one provider at most (two is an error, not
+contact ones, which never act beyond a pair's contact distance), pair filters or-ed, dt limits
+min-ed, one-body forces summed, end-of-step actions run in order; ``wall`` and ``relocate`` have one provider at most (two is an error, not
 a silent first-wins). A hook no effect provides gets a null function and a ``False`` flag, so
 the engine's guard on it is a compile-time constant and its branch is pruned: a disabled effect
 leaves no code in the kernel. The chains are closures inlined into one another (``literal_unroll``
