@@ -52,6 +52,8 @@ EXCLUDED = {
     ("sweep.md", "dask scheduler --port 8786"): "needs a cluster's head and compute nodes",
     ("sweep.md", "from dask_jobqueue import SLURMCluster"): "needs a SLURM batch system",
     ("analysis.md", "from ovito.io import import_file"): "OVITO is not among granmd's extras",
+    ("contact_models.md", "granmd run configs/hooke-silo.toml --set contact.collision_time=0.01"):
+        "shows a refusal (exit 2): tests/test_contact_docs.py runs it and checks its exit code",
     ("write_an_effect.md", "# granmd/"):
         "pieces of granmd's files to write, not code to run: tests/test_write_an_effect.py "
         "builds granmd with them",
