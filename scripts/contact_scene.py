@@ -40,27 +40,23 @@ def _rsa(diameters, lx, ly, rng):
     placed = []
     dmax = float(diameters.max())
     tree, stale = None, 0
+
+    def overlaps(p, di, candidates) -> bool:
+        """Whether a disk of diameter di at p overlaps any of the placed ``candidates``."""
+        for q in candidates:
+            dx = p - x[q]
+            dx -= box * np.round(dx / box)
+            if dx @ dx < (0.5 * (di + diameters[q])) ** 2:
+                return True
+        return False
+
     for i in order:
         di = diameters[i]
         for _ in range(100_000):
             p = rng.random(2) * box
-            ok = True
-            if tree is not None:
-                for j in tree.query_ball_point(p, 0.5 * (di + dmax)):
-                    q = placed[j]
-                    dx = p - x[q]
-                    dx -= box * np.round(dx / box)
-                    if dx @ dx < (0.5 * (di + diameters[q])) ** 2:
-                        ok = False
-                        break
-            if ok:
-                for q in placed[len(placed) - stale:]:
-                    dx = p - x[q]
-                    dx -= box * np.round(dx / box)
-                    if dx @ dx < (0.5 * (di + diameters[q])) ** 2:
-                        ok = False
-                        break
-            if ok:
+            near = ([placed[j] for j in tree.query_ball_point(p, 0.5 * (di + dmax))]
+                    if tree is not None else [])
+            if not overlaps(p, di, near) and not overlaps(p, di, placed[len(placed) - stale:]):
                 break
         else:
             raise RuntimeError("random sequential addition found no free place")

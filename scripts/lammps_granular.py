@@ -137,17 +137,9 @@ def _setup(lmp, xw, img, v0, w0, diam, mass, box, pair_coeff, skin, neigh_every,
     lmp.numpy.extract_atom("radius")[order] = 0.5 * diam
     lmp.numpy.extract_atom("rmass")[order] = mass
     lmp.numpy.extract_atom("omega")[order, 2] = w0
-    lmp.commands_list([
-        "pair_style granular", pair_coeff, "comm_modify vel yes",
-        f"neighbor {float(skin)!r} bin",
-        f"neigh_modify every {int(neigh_every)} delay 0 check {'yes' if neigh_check else 'no'}",
-        f"timestep {float(dt)!r}",
-        "fix integrate all nve/sphere disc",
-        "fix twod all enforce2d",
-        "compute erot all erotate/sphere",
-        "thermo_style custom step pe ke etotal c_erot",
-        "thermo_modify norm no format float %.17g",
-        f"thermo {int(thermo_every)}"])
+    lmp.commands_list(["pair_style granular", pair_coeff, "comm_modify vel yes"]
+                      + ref.granular_run_commands(skin, neigh_every, neigh_check, dt,
+                                                  thermo_every))
 
 
 def _read_state(lmp, n):

@@ -474,6 +474,21 @@ def contacts_per_grain(x, box, diameter=TWO_SIXTH):
     return 2.0 * len(pairs) / len(pts)
 
 
+def granular_run_commands(skin, neigh_every, neigh_check, dt, thermo_every) -> list[str]:
+    """The neighbour list, step, ``fix nve/sphere disc`` + ``enforce2d`` and thermo output of a
+    frictional-disk run (``pair granular``), shared by every granular runner."""
+    return [
+        f"neighbor {float(skin)!r} bin",
+        f"neigh_modify every {int(neigh_every)} delay 0 check {'yes' if neigh_check else 'no'}",
+        f"timestep {float(dt)!r}",
+        "fix integrate all nve/sphere disc",
+        "fix twod all enforce2d",
+        "compute erot all erotate/sphere",
+        "thermo_style custom step pe ke etotal c_erot",
+        "thermo_modify norm no format float %.17g",
+        f"thermo {int(thermo_every)}"]
+
+
 def granular_pair_commands(kn, gamma_n, kt, gamma_t, mu):
     """``pair_style granular``: Hooke normal force k_n·δ (δ = d − r) with the dashpot
     −γ_n·v_n (``damping velocity``: η_n = γ_n for every pair, granmd's pair damping law; the
@@ -576,18 +591,8 @@ def run_lammps_granular(positions, velocities, box, gamma_n=0.0, *, kn=FRICTION_
             _, order = _local_order(lmp, n)
             om = lmp.numpy.extract_atom("omega")
             om[order, 2] = w0  # the live per-atom array, read by the next run
-        cmds = granular_pair_commands(kn, gamma_n, kt, gamma_t, mu) + [
-            f"neighbor {float(skin)!r} bin",
-            f"neigh_modify every {int(neigh_every)} delay 0 check {'yes' if neigh_check else 'no'}",
-            f"timestep {float(dt)!r}",
-            "fix integrate all nve/sphere disc",
-            "fix twod all enforce2d",
-            "compute erot all erotate/sphere",
-            "thermo_style custom step pe ke etotal c_erot",
-            "thermo_modify norm no format float %.17g",
-            f"thermo {int(thermo_every)}",
-            "run 0",
-        ]
+        cmds = granular_pair_commands(kn, gamma_n, kt, gamma_t, mu) + granular_run_commands(
+            skin, neigh_every, neigh_check, dt, thermo_every) + ["run 0"]
         lmp.commands_list(cmds)
         setup_seconds = time.perf_counter() - t_setup
 
