@@ -12,16 +12,27 @@ one that a cached function reaches (through the globals of any function it calls
 derived one as well (:func:`intrinsic`). numba's own intrinsics pickle their definitions by
 value with other intrinsics' per-process UUIDs inside, so a cached kernel does not call them:
 :func:`as_tuple` stands in for ``numba.np.unsafe.ndarray.to_fixed_tuple``.
+
+The cache is read and written under a lock (:func:`locked_cache`), as two processes share it
+(a sweep's workers, the test suite's two processes).
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import os
 
 from numba import njit
+from numba.core.caching import IndexDataCacheFile
 from numba.core.dispatcher import Dispatcher
 from numba.core.extending import _Intrinsic
 from numba.extending import intrinsic as _numba_intrinsic
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: numba's own unlocked reading and writing
+    fcntl = None
 
 
 def _as_uuid(hexdigest: str) -> str:
@@ -67,11 +78,53 @@ def jit(fn=None, **options):
         # counter, so two kernels compiled in different processes could otherwise load from the
         # cache under one name and overwrite each other's environment.
         f.__qualname__ = f"{f.__qualname__}_{uid[:12]}"
-        dispatcher = njit(cache=True, **options)(f)
+        dispatcher = locked_cache(njit(cache=True, **options)(f))
         dispatcher._set_uuid(digest)
         return dispatcher
 
     return wrap(fn) if fn is not None else wrap
+
+
+@contextlib.contextmanager
+def _flock(index_path: str, how: int):
+    """Hold ``flock(how)`` on ``<index>.lock`` beside a cache index; nothing to hold while the
+    cache directory does not exist yet (a first load: no index to read either)."""
+    try:
+        fd = os.open(index_path + ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError:
+        fd = None
+    try:
+        if fd is not None:
+            fcntl.flock(fd, how)
+        yield
+    finally:
+        if fd is not None:
+            os.close(fd)
+
+
+class _LockedCacheFile(IndexDataCacheFile):
+    """numba's index and data files of one function, written under an exclusive lock and read
+    under a shared one. numba numbers a new signature's data file from the index it read, so two
+    processes saving two signatures of one function at once could take the same number and leave
+    one signature's index entry pointing at the other's code; and it writes the index before the
+    data, so a reader could meet an entry whose file is still the old one."""
+
+    def save(self, key, data):
+        with _flock(self._index_path, fcntl.LOCK_EX):
+            super().save(key, data)
+
+    def load(self, key):
+        with _flock(self._index_path, fcntl.LOCK_SH):
+            return super().load(key)
+
+
+def locked_cache(dispatcher):
+    """``dispatcher`` (of ``njit(cache=True)``) with its cache read and written under a lock
+    (:class:`_LockedCacheFile`); as it was where there is no ``flock`` or no such cache."""
+    cache_file = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
+    if fcntl is not None and type(cache_file) is IndexDataCacheFile:
+        cache_file.__class__ = _LockedCacheFile
+    return dispatcher
 
 
 def intrinsic(fn):

@@ -36,6 +36,7 @@ import numpy as np
 from numba import njit
 
 from granmd import rng as _rng
+from granmd.jit import locked_cache
 from granmd.errors import InputFileError
 from granmd.relax import JAM_ITERATIONS, Relaxation, relax
 
@@ -45,6 +46,9 @@ START_AREA_FRACTION = 0.4
 CHUNK = 100
 #: compress refuses a packing not at rest after this long at the scene's box (τ).
 HOLD_TIME = 2000.0
+
+
+@locked_cache
 
 
 @njit(cache=True)

@@ -11,6 +11,8 @@ ACM TOMS 47 (2021); Box–Muller: G. E. P. Box, M. E. Muller, Ann. Math. Stat. 2
 import numpy as np
 from numba import njit, uint64
 
+from granmd.jit import locked_cache
+
 _TWO53 = 1.0 / 9007199254740992.0  # 2**-53
 
 
@@ -22,6 +24,9 @@ def new_state(seed: int) -> np.ndarray:
 @njit(inline="always")
 def _rotl(x, k):
     return (x << uint64(k)) | (x >> uint64(64 - k))
+
+
+@locked_cache
 
 
 @njit(cache=True)
@@ -38,16 +43,25 @@ def next_u64(s):
     return result
 
 
+@locked_cache
+
+
 @njit(cache=True)
 def uniform(s):
     """A double uniform in [0, 1) from the top 53 bits."""
     return (next_u64(s) >> uint64(11)) * _TWO53
 
 
+@locked_cache
+
+
 @njit(cache=True)
 def below(s, n):
     """An integer uniform in [0, n): floor(u·n) with a 53-bit uniform u (bias < n/2^53)."""
     return int((next_u64(s) >> uint64(11)) * _TWO53 * n)
+
+
+@locked_cache
 
 
 @njit(cache=True)

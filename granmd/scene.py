@@ -19,6 +19,7 @@ import numpy as np
 from numba import njit
 
 from granmd import rng as _rng
+from granmd.jit import locked_cache
 from granmd.engine.neighbors import grid_shape
 from granmd.errors import InputFileError
 from granmd.closest import closest_pair, closest_scaled_pair  # noqa: F401 (re-exported)
@@ -139,6 +140,9 @@ def engine_numbers(scene, largest: float = 1.0) -> dict[str, float]:
         "ke_floor": s.n_particles * temperature_scale(scene),
         "hist_width": width, "hist_vmin": vmin,
     }
+
+
+@locked_cache
 
 
 @njit(cache=True)

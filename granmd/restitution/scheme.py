@@ -18,9 +18,13 @@ import math
 from numba import njit
 
 from granmd.effects.lj import lj_force
+from granmd.jit import locked_cache
 
 #: Most steps one collision is integrated with (≈ 20 ns each, measured): at most 0.2 s.
 MAX_STEPS = 10_000_000
+
+
+@locked_cache
 
 
 @njit(cache=True)

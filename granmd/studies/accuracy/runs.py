@@ -62,6 +62,9 @@ def _missed_counter():
     is imported only when a study runs)."""
     from numba import njit
 
+    from granmd.jit import locked_cache
+
+    @locked_cache
     @njit(cache=True)
     def count(fresh, nfresh, stale, nstale):
         missed = 0
