@@ -1,7 +1,8 @@
 """Shared helpers for the tests: build scenes from overrides and run them to a file; small real
 runs (one periodic, one silo) run once a session and copied, with or without grain sizes; the CI
 guard (`ci_guard`: under GRANMD_CI=1 a skip is a failure); the default selection (`selection`: the
-tests marked slow are deselected unless GRANMD_SLOW=1 or GRANMD_CI=1)."""
+tests marked slow are deselected unless GRANMD_SLOW=1 or GRANMD_CI=1); the two processes
+(`parallel`: pytest-xdist's -n 2)."""
 
 from __future__ import annotations
 
@@ -9,11 +10,19 @@ import shutil
 
 import pytest
 
+import parallel
+import selection
 from ci_guard import pytest_make_collect_report, pytest_runtest_makereport  # noqa: F401
-from selection import (pytest_addoption, pytest_collection_modifyitems,  # noqa: F401
-                       pytest_terminal_summary)
+from parallel import pytest_report_header, pytest_testnodedown  # noqa: F401
+from selection import pytest_collection_modifyitems, pytest_terminal_summary  # noqa: F401
 from granmd import config
 from rows import COLUMNS, wide  # noqa: F401  (re-exported for the tests)
+
+
+def pytest_addoption(parser, pluginmanager):
+    selection.pytest_addoption(parser)
+    parallel.add_options(parser, pluginmanager)
+
 
 def scene(*overrides, path=None):
     """A validated scene from the defaults and ``section.key=value`` overrides."""

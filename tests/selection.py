@@ -49,6 +49,8 @@ def pytest_collection_modifyitems(config, items):
         config.hook.pytest_deselected(items=drop)
         items[:] = keep
         config._granmd_slow_deselected = len(drop)
+        if hasattr(config, "workeroutput"):  # a pytest-xdist worker: tell the controller
+            config.workeroutput["granmd_slow_deselected"] = len(drop)
 
 
 def pytest_terminal_summary(terminalreporter, config):
