@@ -1,6 +1,6 @@
 """The 2D equations of LAMMPS ``pair_style granular`` (22 Jul 2025) for one pair of disks, by
-hand in numpy: the reference that the isolated-pair experiments of ``lammps_granular.py`` are
-checked against, and the law granmd's contact kernel must follow.
+hand in Python floats: the reference that the isolated-pair experiments of
+``lammps_granular.py`` are checked against, and the law granmd's contact kernel must follow.
 
 Geometry (i, j two disks of radii a_i, a_j, masses m_i, m_j): r = |x_i − x_j|,
 n̂ = (x_i − x_j)/r (full-step positions), t̂ = ẑ × n̂ = (−n_y, n_x), δ = a_i + a_j − r (contact
@@ -88,24 +88,27 @@ def _capped(f, hist, v, k, gamma, bound, zero_rule=True):
 
 
 def pair_force(xi, xj, vi, vj, wi, wj, ai, aj, mi, mj, hist, model, update=True):
-    """One evaluation of the contact: ``(F_i (2,), τ_i, τ_j, new history)``; ``hist`` = (ξ_t,
-    ξ_r), ``update`` False for a run's setup evaluation. ``model``: dict with ``normal``
+    """One evaluation of the contact: ``(F_i (f_x, f_y), τ_i, τ_j, new history)``; ``hist`` =
+    (ξ_t, ξ_r), ``update`` False for a run's setup evaluation. ``model``: dict with ``normal``
     ("hooke"/"hertz"), ``kn``, ``restitution`` or ``damping``, ``limit_damping``,
     ``tangential`` (None or (name, k_t, x_γt, μ)), ``rolling`` (None or ("sds", k_r, γ_r, μ_r)).
-    No contact (δ ≤ 0): zero force, history reset to 0."""
-    d = np.asarray(xi, float) - np.asarray(xj, float)
-    r = math.hypot(d[0], d[1])
+    No contact (δ ≤ 0): zero force, history reset to 0. In Python floats, component by component
+    (one call per contact and step: numpy's overhead on 2-vectors was most of the time)."""
+    dx, dy = float(xi[0]) - float(xj[0]), float(xi[1]) - float(xj[1])
+    ai, aj, mi, mj, wi, wj = float(ai), float(aj), float(mi), float(mj), float(wi), float(wj)
+    r = math.hypot(dx, dy)
     delta = ai + aj - r
     if delta <= 0.0:
-        return np.zeros(2), 0.0, 0.0, (0.0, 0.0)
-    vr = np.asarray(vi, float) - np.asarray(vj, float)
-    n = d / r
+        return (0.0, 0.0), 0.0, 0.0, (0.0, 0.0)
+    ux, uy = float(vi[0]) - float(vj[0]), float(vi[1]) - float(vj[1])
+    nx, ny = dx / r, dy / r
     if model.get("normal_at") == "half":  # the half-step normal of later LAMMPS versions
-        h = d - 0.5 * model["dt"] * vr
-        n = h / math.hypot(h[0], h[1])
-    t = np.array([-n[1], n[0]])
-    vn = float(vr @ n)
-    vt = float(vr @ t) - (ai * wi + aj * wj)
+        hx, hy = dx - 0.5 * model["dt"] * ux, dy - 0.5 * model["dt"] * uy
+        h = math.hypot(hx, hy)
+        nx, ny = hx / h, hy / h
+    tx, ty = -ny, nx
+    vn = ux * nx + uy * ny
+    vt = (ux * tx + uy * ty) - (ai * wi + aj * wj)
     reff, meff = ai * aj / (ai + aj), mi * mj / (mi + mj)
     fne, a, _ = normal_parts(model, delta, reff, meff)
     gn = damping_prefactor(model, meff, fne, delta)
@@ -130,7 +133,7 @@ def pair_force(xi, xj, vi, vj, wi, wj, ai, aj, mi, mj, hist, model, update=True)
         if update:
             xr = xr + vroll * model["dt"]
         fr, xr = _capped(-kr * xr - gr * vroll, xr, vroll, kr, gr, mur * fncrit, zero_rule)
-    force = fn * n + ft * t
+    force = (fn * nx + ft * tx, fn * ny + ft * ty)
     tau_i = -(ai - 0.5 * delta) * ft + reff * fr
     tau_j = -(aj - 0.5 * delta) * ft - reff * fr
     return force, tau_i, tau_j, (xt, xr)
@@ -159,6 +162,7 @@ def two_grains(x, v, w, radii, masses, model, steps, setup_update=False, runs=No
         nonlocal hist
         f, ti, tj, hist = pair_force(x[0], x[1], v[0], v[1], w[0], w[1], a[0], a[1], m[0],
                                      m[1], hist, model, update)
+        f = np.array(f)
         return np.array([f, -f]), np.array([ti, tj])
 
     f, tau = forces(setup_update)
@@ -177,28 +181,36 @@ def two_grains(x, v, w, radii, masses, model, steps, setup_update=False, runs=No
 
 def _forces(x, v, w, box, a, m, hist, model, update):
     """Forces, torques and the new histories of every contact of a periodic box (pairs i < j
-    by a k-d tree; histories keyed by (i, j), dropped when a pair is out of contact)."""
+    by a k-d tree; histories keyed by (i, j), dropped when a pair is out of contact); the loop
+    over the pairs in Python floats."""
     from scipy.spatial import cKDTree  # noqa: PLC0415
 
     pts = np.mod(x, box)
     pts[pts >= box] -= box[np.nonzero(pts >= box)[1]]
     pairs = cKDTree(pts, boxsize=box).query_pairs(2.0 * float(a.max()), output_type="ndarray")
-    f = np.zeros_like(x)
-    tau = np.zeros(len(x))
+    xs, vs, ws, al, ml = x.tolist(), v.tolist(), w.tolist(), a.tolist(), m.tolist()
+    lx, ly = float(box[0]), float(box[1])
+    fx, fy, tau = [0.0] * len(xs), [0.0] * len(xs), [0.0] * len(xs)
     new = {}
-    for i, j in pairs:
-        i, j = (int(i), int(j)) if i < j else (int(j), int(i))
-        d = x[i] - x[j]
-        d -= box * np.round(d / box)
-        fi, ti, tj, h = pair_force(x[i], x[i] - d, v[i], v[j], w[i], w[j], a[i], a[j], m[i],
-                                   m[j], hist.get((i, j), (0.0, 0.0)), model, update)
-        if a[i] + a[j] - math.hypot(d[0], d[1]) > 0.0:
+    for i, j in pairs.tolist():
+        i, j = (i, j) if i < j else (j, i)
+        xi, xj = xs[i], xs[j]
+        dx = xi[0] - xj[0]
+        dx -= lx * round(dx / lx)
+        dy = xi[1] - xj[1]
+        dy -= ly * round(dy / ly)
+        fi, ti, tj, h = pair_force(xi, (xi[0] - dx, xi[1] - dy), vs[i], vs[j], ws[i], ws[j],
+                                   al[i], al[j], ml[i], ml[j], hist.get((i, j), (0.0, 0.0)),
+                                   model, update)
+        if al[i] + al[j] - math.hypot(dx, dy) > 0.0:
             new[(i, j)] = h
-        f[i] += fi
-        f[j] -= fi
+        fx[i] += fi[0]
+        fy[i] += fi[1]
+        fx[j] -= fi[0]
+        fy[j] -= fi[1]
         tau[i] += ti
         tau[j] += tj
-    return f, tau, new
+    return np.column_stack((fx, fy)), np.array(tau), new
 
 
 def many_grains(x, v, w, box, radii, masses, model, steps):
