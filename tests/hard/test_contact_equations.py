@@ -25,8 +25,9 @@ def test_the_equations_meet_the_crosscheck_criterion(name):
     kept at every change of a contact's owner, the zero-history cap rule — run the frictional
     cross-check cases for their 1000 steps and meet tests/test_lammps_contacts.py's criterion
     against LAMMPS (measured: 2.8e-11 / 3.5e-10 in x, 1.7e-10 / 4.2e-9 in v, 4.0e-10 / 8.1e-9
-    in ω, the size of LAMMPS's own summation-order scatter; 20–25 s a case in Python floats, 70–125
-    s with numpy on each contact's 2-vectors, the same numbers bit for bit)."""
+    in ω, the size of LAMMPS's own summation-order scatter). In Python floats 7–8 s a case (in CI's
+    two processes on a busy 2-core machine), 3–4× faster than with numpy on each contact's
+    2-vectors (the same numbers bit for bit, measured back to back over 200 steps)."""
 
     def by_hand(start, _overrides, steps, dt):
         x, v, w, box, size, mass = start
