@@ -66,6 +66,15 @@ class Oscillation(_Table):
     direction: Point = Field(min_length=2, max_length=2)
 
 
+class RoughBase(_Table):
+    """Silbert's rough base on a segment: a row of frozen grains of diameter ``diameter``
+    (units of r_c, as the grains' sizes) with their centres on the segment, ``spacing`` apart
+    (σ, as the segment's ends), the first at ``from`` (granmd/effects/rough_base.py)."""
+
+    diameter: float = Field(gt=0.0, le=100.0)
+    spacing: float = Field(gt=0.0, le=1e6)
+
+
 class Wall(_Table):
     """One wall: a segment (``from``, ``to``) or a circle (``center``, ``radius``, the grains
     ``inside`` or outside), its friction μ_w and at most one motion."""
@@ -80,6 +89,7 @@ class Wall(_Table):
     angular_velocity: float | None = Field(None, ge=-1e6, le=1e6)
     pivot: Point | None = Field(None, min_length=2, max_length=2)
     oscillate: Oscillation | None = None
+    rough_base: RoughBase | None = None
 
     @model_validator(mode="after")
     def _shape_and_motion(self):
@@ -96,7 +106,13 @@ class Wall(_Table):
                 raise ValueError("a segment needs both from and to")
             if math.dist(self.start, self.to) <= 1e-9 * max(1.0, *map(abs, self.start)):
                 raise ValueError(f"a segment of zero length (from = to = {self.start})")
+            length = math.dist(self.start, self.to)
+            if self.rough_base is not None and self.rough_base.spacing > length:
+                raise ValueError(f"rough_base.spacing = {self.rough_base.spacing:g} is longer "
+                                 f"than the segment ({length:.6g} σ): a base of one bump")
         else:
+            if self.rough_base is not None:
+                raise ValueError("rough_base is a row of grains along a segment, not a circle")
             if self.center is None or self.radius is None:
                 raise ValueError("a circle needs both center and radius")
             if self.radius <= 0.0:
@@ -172,17 +188,20 @@ def validate_walls(body, where: str) -> tuple[Wall, ...]:
 
 
 def _wall_message(err: ValidationError, table: dict) -> str:
-    first = err.errors()[0]
+    errors = err.errors()
+    first = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
     loc = [str(p) for p in first["loc"]]
     if first["type"] == "extra_forbidden":
         known = [f.alias or n for n, f in Wall.model_fields.items()]
         if len(loc) > 1:
-            known = list(Oscillation.model_fields)
+            known = list((RoughBase if loc[0] == "rough_base" else Oscillation).model_fields)
         return (f": unknown key '{'.'.join(loc)}' (a wall's keys: {', '.join(known)})")
     if not loc:
         return f": {first['msg'].removeprefix('Value error, ')}"
-    key = ".".join(loc[:2] if loc[0] == "oscillate" else loc[:1])
+    key = ".".join(loc[:2] if loc[0] in ("oscillate", "rough_base") else loc[:1])
     value = table.get(loc[0])
+    if len(loc) > 1 and isinstance(value, dict):
+        value = value.get(loc[1])
     reason = first["msg"].removeprefix("Value error, ")
     return f": {key} = {value!r}: {reason}"
 
@@ -206,3 +225,15 @@ def wall_partners(walls) -> list[tuple[int, int]]:
         if same:
             out[k][e] = same[0][0]
     return [tuple(o) for o in out]
+
+
+def check_walls(scene, where: str) -> None:
+    """The walls against each other and the box: corners of at most two segments, rough bases
+    that can be built (granmd/effects/rough_base.py); one line naming what is wrong."""
+    from granmd.effects.rough_base import check_rough_bases
+
+    try:
+        wall_partners(scene.walls)
+    except ValueError as err:
+        raise ConfigError(f"{where}: [[walls]]: {err}") from None
+    check_rough_bases(scene, where)

@@ -40,8 +40,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from granmd.effects.base import Effect, Observable
 from granmd.effects.friction import friction_numbers, pair_gamma_t, stick_or_slide
+from granmd.effects import rough_base as rb
 from granmd.effects import wall_shapes as ws
 from granmd.jit import jit
 
@@ -68,9 +71,13 @@ class GeometryWalls(Effect):
     def key(self, scene):
         from granmd.config.geometry import wall_partners
 
-        return (self.name, ws.kinds(scene.walls), ws.motions(scene.walls),
-                tuple(w.inside for w in scene.walls), tuple(wall_partners(scene.walls)),
-                pair_gamma_t(scene), scene.sized)
+        key = (self.name, ws.kinds(scene.walls), ws.motions(scene.walls),
+               tuple(w.inside for w in scene.walls), tuple(wall_partners(scene.walls)),
+               pair_gamma_t(scene), scene.sized)
+        if rb.has_rough_base(scene):  # (granmd/effects/rough_base.py)
+            key += (tuple(w.rough_base is not None for w in scene.walls),
+                    tuple(rb.endless(w, scene.system.lx) for w in scene.walls))
+        return key
 
     def parameter_values(self, scene):
         fr = friction_numbers(scene)
@@ -81,7 +88,10 @@ class GeometryWalls(Effect):
 
     def prm_tail(self, scene):
         ncx, ncy = ws.grid_shape(scene)
-        return ws.wall_table(scene.walls, ncx * ncy)
+        table = ws.wall_table(scene.walls, ncx * ncy)
+        if rb.has_rough_base(scene):  # the rough bases' rows after the grid
+            table = np.concatenate([table, rb.rough_table(scene)])
+        return table
 
     @staticmethod
     def moving(scene) -> bool:
@@ -96,6 +106,7 @@ class GeometryWalls(Effect):
         P = s.prm
         P_NCX, P_NCY, P_BUILT = P["wall_cells_x"], P["wall_cells_y"], P["wall_built"]
         P_LX, P_LY, P_RL, P_SKIN = P["lx"], P["ly"], P["r_list"], P["skin"]
+        ROUGH, BUMP = rb.has_rough_base(scene), rb.largest_bump_radius(scene)
 
         @jit(inline="always")
         def place(prm, t):
@@ -104,7 +115,7 @@ class GeometryWalls(Effect):
                 most = max(most, ws.place_wall(MOTIONS[k], prm, T0 + k * ws.WCOL, t))
             if most > 0.5 * prm[P_SKIN] or prm[P_BUILT] == 0.0:
                 ws.build_grid(KINDS, NW, prm, T0, G, int(prm[P_NCX]), int(prm[P_NCY]),
-                              prm[P_LX], prm[P_LY], prm[P_RL])
+                              prm[P_LX], prm[P_LY], prm[P_RL] + BUMP if ROUGH else prm[P_RL])
                 prm[P_BUILT] = 1.0
 
         return place
@@ -156,6 +167,11 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving):
                                   P["wall_inv_cell_y"])
     P_KT, P_IKT, P_GT = P["wall_kt"], P["wall_inv_kt"], P["wall_gamma_t"]
     PAIR_GT, MOVING = pair_gamma_t(scene), moving
+    ROUGH = tuple(w.rough_base is not None for w in scene.walls)
+    ANY_ROUGH = any(ROUGH)
+    ncx, ncy = ws.grid_shape(scene)
+    bumps = (rb.make_bumps(scene, T0, G + ncx * ncy, pair, normal_damping, PAIR_GT, moving,
+                           SLOTS) if ANY_ROUGH else rb.no_bumps)
 
     @jit(inline="always")
     def closest(k, x, y, prm):
@@ -258,6 +274,20 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving):
                         pwd += dx * ux + dy * uy
                         pwt += ft * (tx * ux + ty * uy)
                         pw += cx * ux + cy * uy
+                if ANY_ROUGH and ROUGH[k]:  # the bumps of its rough base
+                    b = bumps(i, k, x, y, vx, vy, w, a, size, m, hist, prm, dt, prm[P_KT],
+                              prm[P_IKT], prm[P_GT])
+                    fx += b[0]
+                    fy += b[1]
+                    u += b[2]
+                    gx += b[3]
+                    gy += b[4]
+                    hx += b[5]
+                    hy += b[6]
+                    tq += b[7]
+                    pw += b[8]
+                    pwd += b[9]
+                    pwt += b[10]
             mask >>= 1
             k += 1
         for c in range(SLOTS):  # contacts not touched in this pass are over

@@ -20,6 +20,7 @@ import math
 
 from granmd.contact_numbers import hooke_damping_factor, normal_stiffness
 from granmd.effects.base import Effect
+from granmd.effects.rough_base import has_rough_base
 from granmd.jit import jit
 
 
@@ -44,12 +45,14 @@ class HookeContact(Effect):
         return {"rc": scene.cutoff, "kn": kn, "damp_factor": beta, "base_gamma_n": base}
 
     def key(self, scene):
-        return (self.name, scene.dynamics.restitution > 0.0, scene.contact.limit_damping,
-                scene.sized)
+        key = (self.name, scene.dynamics.restitution > 0.0, scene.contact.limit_damping,
+               scene.sized)
+        return key + (("rough_base",) if has_rough_base(scene) else ())
 
     def normal_damping(self, s, scene):
         I_KN, I_BETA, I_BASE = s.prm["kn"], s.prm["damp_factor"], s.prm["base_gamma_n"]
-        per_pair = scene.dynamics.restitution > 0.0 and scene.sized
+        # (a rough base's bumps are partners of m_eff = m_i: granmd/effects/rough_base.py)
+        per_pair = scene.dynamics.restitution > 0.0 and (scene.sized or has_rough_base(scene))
 
         @jit(inline="always")
         def gamma_n(delta, reff, meff, prm):

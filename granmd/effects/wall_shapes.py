@@ -79,7 +79,7 @@ def wall_table(walls, cells: int) -> np.ndarray:
         elif w.motion == "oscillation":
             o = w.oscillate
             norm = math.hypot(*o.direction)
-            row[M1:M5 + 1] = (o.amplitude, o.frequency, o.direction[0] / norm,
+            row[M1:M4 + 1] = (o.amplitude, o.frequency, o.direction[0] / norm,
                               o.direction[1] / norm)
         row[MU] = w.friction
     return out
