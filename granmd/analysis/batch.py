@@ -4,7 +4,7 @@ apertures, the Beverloo fits across them."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from granmd.errors import InputFileError
@@ -79,6 +79,8 @@ class Batch:
     dynamics: list | None = None  # granmd.analysis.dynamics.GrainDynamics, one per file
     rheology_fit: object = None  # granmd.analysis.mu_of_i.RheologyFit
     rheology: dict | None = None
+    blocks: list = field(default_factory=list)  # a scene's own lines of text (chute, bed)
+    plotters: list = field(default_factory=list)  # f(dir) -> the PNG files a scene's plots wrote
 
     def document(self) -> dict:
         """What ``--json`` prints (stable keys)."""
@@ -101,7 +103,7 @@ class Batch:
             from granmd.analysis.table import rheology_block
 
             blocks.append(rheology_block(self.rheology))
-        return "\n\n".join(blocks)
+        return "\n\n".join(blocks + self.blocks)
 
     def write(self, csv_dir: Path | None = None, plots_dir: Path | None = None,
               fields_dir: Path | None = None) -> list:
@@ -132,6 +134,9 @@ class Batch:
                 for cn, box, aperture in self.networks:
                     written += write_network_plots(cn, box, plots_dir, Path(cn.path).stem,
                                                    aperture)
+            plots_dir.mkdir(parents=True, exist_ok=True)
+            for plot in self.plotters:
+                written += plot(plots_dir)
             if self.dynamics:
                 from granmd.analysis.dynamics_plots import write_dynamics_plot
 

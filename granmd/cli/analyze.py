@@ -56,8 +56,12 @@ import click
 @click.option("--msd-fit", "msd_fit", metavar="T1:T2", default=None,
               help="--dynamics: fit the diffusion coefficient over the lag times T1 … T2 (τ; "
                    "default: a tenth to a half of the window).")
+@click.option("--chute", is_flag=True,
+              help="A chute (rough base, gravity.angle): the steady window, u_x(y) and φ(y) "
+                   "across the depth, Bagnold's fit and the budget with the crossings of x = "
+                   "L_x booked (docs/geometry_chute.md; --cg-width sets the profiles' width).")
 def analyze(files, as_json, csv_dir, plots_dir, t_from, t_to, clogging, clog_time, fields_dir,
-            cg_width, grid, fields_every, contacts, dynamics, dynamics_every, msd_fit):
+            cg_width, grid, fields_every, contacts, dynamics, dynamics_every, msd_fit, chute):
     """Fit velocity Gaussians, cooling (Haff's law) and silo flow rates of granmd output FILEs.
 
     Several silo FILEs with different apertures also get the Beverloo fits
@@ -83,7 +87,8 @@ def analyze(files, as_json, csv_dir, plots_dir, t_from, t_to, clogging, clog_tim
         GrainDynamics(t_from, t_to, dynamics_every, fit)  # bad settings: now
 
     if fields_dir is None:
-        given = [name for name, value in (("--cg-width", cg_width), ("--grid", grid),
+        given = [name for name, value in (("--cg-width", None if chute else cg_width),
+                                          ("--grid", grid),
                                           ("--fields-every", fields_every != 1 or None))
                  if value is not None]
         if given:
@@ -109,6 +114,10 @@ def analyze(files, as_json, csv_dir, plots_dir, t_from, t_to, clogging, clog_tim
         from granmd.analysis.batch import dynamics_of_files
 
         dynamics_of_files(batch, files, dynamics_every, fit)
+    if chute:
+        from granmd.analysis.chute import chute_files
+
+        chute_files(batch, files, cg_width)
     if as_json:
         click.echo(json.dumps(batch.document(), indent=2, ensure_ascii=False))
     else:
