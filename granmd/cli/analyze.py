@@ -60,8 +60,13 @@ import click
               help="A chute (rough base, gravity.angle): the steady window, u_x(y) and φ(y) "
                    "across the depth, Bagnold's fit and the budget with the crossings of x = "
                    "L_x booked (docs/geometry_chute.md; --cg-width sets the profiles' width).")
+@click.option("--vibrated-bed", "vibrated_bed", is_flag=True,
+              help="A vibrated bed (a floor wall with oscillate under gravity): the centre-of-"
+                   "mass height over whole periods, against Γ = Aω²/g across the FILEs "
+                   "(docs/geometry_vibrated.md).")
 def analyze(files, as_json, csv_dir, plots_dir, t_from, t_to, clogging, clog_time, fields_dir,
-            cg_width, grid, fields_every, contacts, dynamics, dynamics_every, msd_fit, chute):
+            cg_width, grid, fields_every, contacts, dynamics, dynamics_every, msd_fit, chute,
+            vibrated_bed):
     """Fit velocity Gaussians, cooling (Haff's law) and silo flow rates of granmd output FILEs.
 
     Several silo FILEs with different apertures also get the Beverloo fits
@@ -118,6 +123,10 @@ def analyze(files, as_json, csv_dir, plots_dir, t_from, t_to, clogging, clog_tim
         from granmd.analysis.chute import chute_files
 
         chute_files(batch, files, cg_width)
+    if vibrated_bed:
+        from granmd.analysis.vibrated_bed import vibrated_bed_files
+
+        vibrated_bed_files(batch, files)
     if as_json:
         click.echo(json.dumps(batch.document(), indent=2, ensure_ascii=False))
     else:
