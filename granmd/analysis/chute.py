@@ -123,7 +123,7 @@ class ChuteFlow:
         self.fit_range = (float(z[keep].min()), float(z[keep].max()))
 
         def model(zz, us, a, hh):
-            return us + a * (hh ** 1.5 - np.clip(hh - zz, 0.0, None) ** 1.5)
+            return us + a * (max(hh, 0.0) ** 1.5 - np.clip(hh - zz, 0.0, None) ** 1.5)
 
         sigma = np.where(self.u_err[keep] > 0, self.u_err[keep], np.nan)
         sigma = np.where(np.isfinite(sigma), sigma, np.nanmax(sigma) if np.isfinite(

@@ -13,8 +13,13 @@ centre of mass against the driving).
 Height: y_cm(t) = Σ m_i y_i/Σ m_i of each frame, less the floor's rest line y₀; averaged frame
 by frame within each whole period of the window (frames at the same phases in every period:
 the frame interval divides the period, else a note), then over the periods: mean and the
-blocking error of the period means (granmd.analysis.blocking). The window starts after
+blocking error of the period means (granmd.analysis.blocking), and the slope of the period
+means against time (a bed still compacting or dilating drifts). The window starts after
 ``transient`` periods (default 10) unless ``--from`` is given.
+
+Take-off: the gap between the floor, at y₀ + A sin(ωt) at each frame's time, and the lowest
+grain's bottom, min_i(y_i − a_i); the fraction of frames with a positive gap is the share of
+the time the whole bed is in the air (0 below Γ = 1; frames resolve it to their interval).
 """
 
 from __future__ import annotations
@@ -64,14 +69,22 @@ class VibratedBed:
         if abs(per - round(per)) > 1e-6:
             self.notes.append(f"vibrated bed: the frame interval {step:g}τ does not divide the "
                               f"period {period:g}τ: the period means sample other phases")
-        m = run.masses()
-        means = []
+        m, radius = run.masses(), 0.5 * run.diameters()
+        means, gaps = [], []
+        omega = 2.0 * math.pi * self.frequency
         for k in range(periods):
             lo, hi = t_start + k * period, t_start + (k + 1) * period
             idx = np.flatnonzero((times >= lo - 1e-9) & (times < hi - 1e-9))
-            ys = [float(m @ x[:, 1]) / float(m.sum()) for _, _, x, _ in run.frames(idx)]
+            ys = []
+            for t, _, x, _ in run.frames(idx):
+                ys.append(float(m @ x[:, 1]) / float(m.sum()))
+                floor_y = self.y0 + self.amplitude * math.sin(omega * t)
+                gaps.append(float(np.min(x[:, 1] - radius)) - floor_y)
             means.append(np.mean(ys) - self.y0)
         self.period_means = np.array(means)
+        self.gaps = np.array(gaps)
+        self.airborne = float(np.mean(self.gaps > 0.0))
+        self.drift = float(np.polyfit(np.arange(periods) * period, self.period_means, 1)[0])
         self.height = block_average(self.period_means)
         self.t_start, self.periods = t_start, periods
         return self
@@ -79,18 +92,21 @@ class VibratedBed:
     def as_dict(self) -> dict:
         return {"amplitude": self.amplitude, "frequency": self.frequency, "g": self.g,
                 "gamma": self.gamma, "floor_y": self.y0, "from": self.t_start,
-                "periods": self.periods, "height": self.height.as_dict()}
+                "periods": self.periods, "height": self.height.as_dict(),
+                "airborne_fraction": self.airborne, "largest_gap": float(self.gaps.max()),
+                "height_drift": self.drift}
 
 
 def bed_block(rows) -> str:
     """The table of ``granmd analyze --vibrated-bed``: one line per file, Γ ascending."""
     lines = ["vibrated bed: centre-of-mass height above the floor's rest line, averaged over "
              "whole periods", f"  {'Γ':>6} {'A (σ)':>8} {'f (1/τ)':>8} {'periods':>7} "
-             f"{'h_cm (σ)':>10} {'± err':>8}  file"]
+             f"{'h_cm (σ)':>10} {'± err':>8} {'drift (σ/τ)':>11} {'airborne':>8}  file"]
     for path, d in sorted(rows, key=lambda r: r[1]["gamma"]):
         h = d["height"]
         lines.append(f"  {d['gamma']:6.3g} {d['amplitude']:8.4g} {d['frequency']:8.4g} "
-                     f"{d['periods']:7d} {h['mean']:10.5g} {h['err']:8.2g}  {path}")
+                     f"{d['periods']:7d} {h['mean']:10.5g} {h['err']:8.2g} "
+                     f"{d['height_drift']:11.2g} {d['airborne_fraction']:8.3f}  {path}")
     return "\n".join(lines)
 
 
