@@ -15,7 +15,7 @@ with the Gaussian ψ(y) = exp(−y²/2w²)/(√(2π)w), w = ⟨d⟩, on nodes Δ
 averaged over the window's frames; each node's error is the blocking error of its frame series
 (u_x: the ratio's, by the delta method).
 
-Bagnold's fit (L. E. Silbert et al., Phys. Rev. E 64, 051302 (2001), eq. 8 and Fig. 5): with
+Bagnold's fit (L. E. Silbert et al., Phys. Rev. E 64, 051302 (2001)): with
 z = y − y_base (y_base the rough base's line) and the inertial number I constant in the bulk,
 du/dz = (I/d)√(φ g cos θ (h − z)) integrates to
 
