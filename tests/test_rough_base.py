@@ -146,8 +146,9 @@ def head_on_restitution(phase):
 def test_a_bump_returns_a_grain_with_the_pair_restitution():
     """Hooke with e = 0.5: a bump is a partner of infinite mass (m_eff = m), whose dashpot
     β(e)√(m_eff k_n) gives e itself. Averaged over 8 phases of where in a step the contact
-    begins, e = 0.5 to 1e-3 (measured 4e-4; each phase to 2e-2: the last step of contact is taken whole or
-    not, a jump ≈ 2γ_n dt/m = 0.019; gravity during the 0.08 τ shifts the normal by 3e-3 rad).
+    begins, e = 0.5 to 1e-3 (measured 4e-4; each phase to 2e-2: the last step of contact is
+    taken whole or not, a jump ≈ 2γ_n dt/m = 0.019; gravity during the 0.08 τ shifts the normal
+    by 3e-3 rad).
     The equal pair's γ_n = β√(k_n/2) instead would give e = 0.62."""
     es = [head_on_restitution(k / 8) for k in range(8)]
     assert abs(np.mean(es) - 0.5) < 1e-3, es

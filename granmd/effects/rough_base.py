@@ -18,11 +18,16 @@ wall's velocity field at the contact point c_b + (R_b − δ/2)n̂), so a grain 
 with the pair law's restitution for m_eff = m_i (Hooke and Hertz with ``dynamics.restitution``:
 e itself; a fixed dashpot γ_n: the e of that γ_n at m_eff = m_i). Its energy is the pair's
 U(r). Friction: the Cundall–Strack spring and dashpot of the walls (k_t, γ_t as the grains'),
-capped at μ_w·max(F_n, 0) with the wall's ``friction`` μ_w, from the slip
+capped at μ_w·F_n,crit with the wall's ``friction`` μ_w and the pairs' bound (|F_n| for Hooke and
+Hertz, as LAMMPS; max(F_n, 0) for WCA), from the slip
 v_t = (v − u)·t̂ − aω of the contact point (t̂ = ẑ × n̂); force F_t t̂ and torque −(a − δ/2)F_t
 (the lever arm to the middle of the overlap, as between grains). Each bump contact keeps its own
 history ξ in the grain's wall slots, keyed by wall and bump, (k + 1) + 64(b mod n + 1). The
-segment beneath stays a wall: a grain that slips between two bumps meets it.
+segment beneath stays a wall: a grain that slips between two bumps meets it. This is LAMMPS's
+frozen grain (``fix freeze``, whose partner's m_eff is the moving grain's mass in ``pair
+granular``) with ``tangential linear_history`` (x_γt = ½): tests/test_lammps_rough_base.py
+compares a grain's oblique, spinning collision with one (agreement to 1e-15). The grains'
+Mindlin spring (``friction.model``) is not used for bumps.
 """
 
 from __future__ import annotations
@@ -122,6 +127,9 @@ def make_bumps(scene, t0: int, table: int, pair, normal_damping, gamma_t, moving
     ENDLESS = tuple(endless(w, scene.system.lx) for w in scene.walls)
     RC = scene.cutoff
     PAIR_GT, MOVING, SLOTS = gamma_t, moving, slots
+    from granmd.effects import enabled_effects
+
+    ABS = any(getattr(e, "coulomb_abs", False) for e in enabled_effects(scene))
 
     @jit(inline="always")
     def slot_of(i, code, hist):
@@ -174,7 +182,8 @@ def make_bumps(scene, t0: int, table: int, pair, normal_damping, gamma_t, moving
             rvx = vx - ux
             rvy = vy - uy
             ex_, ey_, eu, dfx, dfy = pair(dx, dy, r2, rvx, rvy, sij, reff, m, prm)
-            fn = max((ex_ + dfx) * nx + (ey_ + dfy) * ny, 0.0)
+            fn = (ex_ + dfx) * nx + (ey_ + dfy) * ny
+            fn = abs(fn) if ABS else max(fn, 0.0)  # (the pairs' Coulomb bound)
             tx = -ny
             ty = nx
             vt = rvx * tx + rvy * ty - a * w
