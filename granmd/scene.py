@@ -16,18 +16,17 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from granmd import rng as _rng
 from granmd.engine.neighbors import grid_shape
 from granmd.errors import InputFileError
 from granmd.closest import closest_pair, closest_scaled_pair  # noqa: F401 (re-exported)
 from granmd.initial_file import read_initial_file, sizes_from_file
+from granmd.insertion import (_NO_WALLS, RSA_ATTEMPTS_PER_GRAIN, _between_walls,  # noqa: F401
+                              _insert_random)
 
 #: Above this area fraction random insertion is not tried (its 2D jamming limit is ≈ 0.547).
 RSA_MAX_AREA_FRACTION = 0.45
-#: Insertion attempts per grain before falling back to the lattice.
-RSA_ATTEMPTS_PER_GRAIN = 200
 #: Most histogram bins; beyond it the bin width is widened (large N makes 2·KE/N tiny).
 MAX_HISTOGRAM_BINS = 100_000
 
@@ -141,67 +140,6 @@ def engine_numbers(scene, largest: float = 1.0) -> dict[str, float]:
     }
 
 
-@njit(cache=True)
-def _insert_random(n, size, lx, ly, walls, rc, periodic, attempts, state, ncx, ncy):
-    """Random sequential insertion of grains of diameters size·r_c, in index order, on an
-    ncx × ncy cell grid of side ≥ the largest diameter (each cell's grains a linked list:
-    ``head`` per cell, ``after`` per grain); no pair closer than its contact distance
-    (d_i + d_j)/2, and with ``walls`` no centre within its radius of a wall. Returns
-    (x, placed)."""
-    x = np.empty((n, 2))
-    wx = lx / ncx
-    wy = ly / ncy
-    head = -np.ones(ncx * ncy, np.int64)
-    after = np.empty(n, np.int64)
-    placed = 0
-    tries = 0
-    while placed < n and tries < attempts:
-        tries += 1
-        si = size[placed]
-        margin = 0.5 * rc * si if walls else 0.0
-        px = margin + (lx - 2.0 * margin) * _rng.uniform(state)
-        py = margin + (ly - 2.0 * margin) * _rng.uniform(state)
-        cx = min(int(px / wx), ncx - 1)
-        cy = min(int(py / wy), ncy - 1)
-        ok = True
-        for oy in range(-1, 2):
-            ky = cy + oy
-            if periodic:
-                ky %= ncy
-            elif ky < 0 or ky >= ncy:
-                continue
-            for ox in range(-1, 2):
-                kx = cx + ox
-                if periodic:
-                    kx %= ncx
-                elif kx < 0 or kx >= ncx:
-                    continue
-                j = head[ky * ncx + kx]
-                while j >= 0:
-                    dx = px - x[j, 0]
-                    dy = py - x[j, 1]
-                    if periodic:
-                        dx -= lx * np.rint(dx / lx)
-                        dy -= ly * np.rint(dy / ly)
-                    contact = 0.5 * (si + size[j]) * rc
-                    if dx * dx + dy * dy < contact * contact:
-                        ok = False
-                        break
-                    j = after[j]
-                if not ok:
-                    break
-            if not ok:
-                break
-        if ok:
-            x[placed, 0] = px
-            x[placed, 1] = py
-            c = cy * ncx + cx
-            after[placed] = head[c]
-            head[c] = placed
-            placed += 1
-    return x, placed
-
-
 def lattice_spacing(n, lx, ly, margin, periodic):
     """(closest site distance, nx, ny, sx, sy) of the best row lattice holding n sites: rows
     alternately shifted by half a spacing (a stretched triangular lattice), the row count chosen
@@ -285,10 +223,13 @@ def initial_positions(scene, state, size=None) -> tuple[np.ndarray, str, str]:
     d_max = rc * float(size.max()) if scene.sized else rc
     margin = 0.0 if periodic else 0.5 * d_max
     note = ""
+    if scene.walls or scene.initial.region:
+        return _between_walls(scene, state, size, d_max)
     if scene.area_fraction <= RSA_MAX_AREA_FRACTION:
         ncx, ncy = grid_shape(s.lx, s.ly, d_max, n)
         x, placed = _insert_random(n, size, s.lx, s.ly, not periodic, rc, periodic,
-                                   RSA_ATTEMPTS_PER_GRAIN * n, state, ncx, ncy)
+                                   RSA_ATTEMPTS_PER_GRAIN * n, state, ncx, ncy,
+                                   np.array([0.0, 0.0, s.lx, s.ly]), *_NO_WALLS)
         if placed == n:
             return x, "random", ""
         note = f"random insertion placed {placed} of {n} grains; "

@@ -10,7 +10,7 @@ import pytest
 
 from granmd import rng
 from granmd.engine.neighbors import MAX_CELLS_PER_GRAIN, MIN_GRID_CELLS, grid_shape
-from granmd.scene import _insert_random
+from granmd.insertion import _NO_WALLS, _insert_random
 from granmd.simulation import Simulation
 from conftest import scene
 
@@ -75,9 +75,11 @@ def test_insertion_places_the_same_grains_on_a_coarser_grid():
     grid of 3 × 3 cells places the very grains the box grid places."""
     n, lx, ly, rc = 120, 30.0, 24.0, 2 ** (1 / 6)
     size = np.ones(n)
+    box = np.array([0.0, 0.0, lx, ly])
     fine = _insert_random(n, size, lx, ly, False, rc, True, 200 * n, rng.new_state(4),
-                          *grid_shape(lx, ly, rc, n))
-    coarse = _insert_random(n, size, lx, ly, False, rc, True, 200 * n, rng.new_state(4), 3, 3)
+                          *grid_shape(lx, ly, rc, n), box, *_NO_WALLS)
+    coarse = _insert_random(n, size, lx, ly, False, rc, True, 200 * n, rng.new_state(4), 3, 3,
+                            box, *_NO_WALLS)
     assert fine[1] == coarse[1] == n
     assert np.array_equal(fine[0], coarse[0])
     d = fine[0][:, None] - fine[0][None]

@@ -19,6 +19,7 @@ from granmd.config.messages import (_quoted, _round_down, _validation_message, a
 from granmd.config.sections import (MAX_GAMMA_DT, MAX_STEPS, SECTIONS, TWO_SIXTH, Contact,
                                     Dynamics, Grains, Guards, Initial, Kicks, Neighbors, Output, Run, Safeguards,
                                     Scene, Silo, System)
+from granmd.config.start_checks import MAX_PACKED_AREA_FRACTION, start_checks  # noqa: F401
 from granmd.errors import ConfigError
 
 #: What other modules use of the configuration.
@@ -108,38 +109,7 @@ def cross_check(scene: Scene, where: str) -> None:
     g = scene.grains
     if g.dispersity == "uniform" and g.min > g.max:
         raise ConfigError(f"{where}: grains.min = {g.min:g} exceeds grains.max = {g.max:g}")
-    phi = scene.area_fraction
-    largest = {"bidisperse": max(1.0, g.size_ratio) if 0.0 < g.small_fraction < 1.0 else
-               (1.0 if g.small_fraction == 1.0 else g.size_ratio),
-               "uniform": g.max}.get(g.dispersity, 1.0)
-    placed = scene.initial.protocol == "insert" and not scene.initial.file  # (lattice fallback)
-    _protocol_checks(scene, where)
-    if placed and scene.sized and g.dispersity != "lognormal":
-        from granmd.scene import lattice_spacing
-
-        d_max = largest * scene.cutoff
-        margin = 0.5 * d_max if scene.silo.enabled else 0.0
-        spacing = lattice_spacing(s.n_particles, s.lx, s.ly, margin, not scene.silo.enabled)[0]
-        if spacing < d_max:
-            raise ConfigError(
-                f"{where}: the grains do not fit: area fraction {phi:.3f}; the densest start "
-                f"lattice of {s.n_particles} grains in {s.lx:g} × {s.ly:g} has spacing "
-                f"{spacing:.4g}, less than the largest diameter {d_max:.4g} "
-                f"(grains.dispersity = {g.dispersity!r}); enlarge system.lx/system.ly or lower "
-                f"system.n_particles, or pack them with initial.protocol = 'jam' (up to area "
-                f"fraction {MAX_PACKED_AREA_FRACTION:g})")
-    if placed and not scene.sized:
-        from granmd.scene import lattice_spacing
-
-        margin = 0.5 * scene.cutoff if scene.silo.enabled else 0.0
-        spacing = lattice_spacing(s.n_particles, s.lx, s.ly, margin, not scene.silo.enabled)[0]
-        if spacing < scene.cutoff:
-            raise ConfigError(
-                f"{where}: the grains do not fit: area fraction N·π(r_c/2)²/(Lx·Ly) = {phi:.3f}; "
-                f"the densest start lattice of {s.n_particles} grains in {s.lx:g} × {s.ly:g} has "
-                f"spacing {spacing:.4g} < r_c = {scene.cutoff:.4g}; enlarge system.lx/system.ly "
-                f"or lower system.n_particles, or pack them with initial.protocol = 'jam' (up "
-                f"to area fraction {MAX_PACKED_AREA_FRACTION:g})")
+    largest = start_checks(scene, where)
     if scene.silo.wall_friction > 0.0 and not (scene.friction.enabled and scene.silo.enabled):
         raise ConfigError(
             f"{where}: silo.wall_friction = {scene.silo.wall_friction:g} needs "
@@ -255,34 +225,6 @@ def _geometry_checks(scene: Scene, where: str) -> None:
                 f"{speed * dt:.4g} σ a step at dynamics.dt = {dt:g}, more than half the "
                 f"neighbour skin {skin:.4g} σ; use dynamics.dt ≤ "
                 f"{_round_down(0.5 * skin / speed)}")
-
-
-#: The densest start ``initial.protocol`` = jam or compress makes (random overlapping disks
-#: minimised far beyond jamming, φ_J ≈ 0.84, hold overlaps of several per cent of a diameter).
-MAX_PACKED_AREA_FRACTION = 0.95
-
-
-def _protocol_checks(scene: Scene, where: str) -> None:
-    """``initial.protocol`` jam or compress: a fresh start in a periodic box, at most
-    MAX_PACKED_AREA_FRACTION, not also relaxed."""
-    ini = scene.initial
-    if ini.protocol == "insert":
-        return
-    what = f"initial.protocol = {ini.protocol!r}"
-    if ini.file:
-        raise ConfigError(f"{where}: {what} makes its own positions; it cannot start from "
-                          f"initial.file = {_quoted(ini.file)} (set one of them)")
-    if ini.relax:
-        raise ConfigError(f"{where}: {what} with initial.relax = true: the packing is already "
-                          f"{'minimised by FIRE' if ini.protocol == 'jam' else 'at rest'}; "
-                          f"drop initial.relax")
-    if scene.silo.enabled:
-        raise ConfigError(f"{where}: {what} packs the grains in a periodic box; a silo "
-                          f"(silo.enabled = true) is filled by its own feed")
-    if scene.area_fraction > MAX_PACKED_AREA_FRACTION:
-        raise ConfigError(f"{where}: {what}: the area fraction {scene.area_fraction:.4g} exceeds "
-                          f"{MAX_PACKED_AREA_FRACTION:g}; enlarge system.lx/system.ly or lower "
-                          f"system.n_particles")
 
 
 def _contact_checks(scene: Scene, where: str) -> None:

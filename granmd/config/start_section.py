@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Literal
 
+from pydantic import field_validator
+
 from granmd.config.base import _Section, _key
 
 
@@ -29,3 +31,15 @@ class Initial(_Section):
     compression_drag: float = _key(1.0, "compress: the Stokes drag coefficient b (F = −b·v) on "
                                         "every grain while it compresses and comes to rest",
                                    unit="(mε)^(1/2)/σ", gt=0.0, le=1e4)
+    region: list[float] = _key([], "a fresh start places the grains only in this rectangle "
+                                   "[x0, y0, x1, y1] (empty: the whole box), clear of every "
+                                   "[[walls]] wall and inside its inside circles (see "
+                                   "granmd/wall_room.py)", unit="σ")
+
+    @field_validator("region")
+    @classmethod
+    def _rectangle(cls, r):
+        if r and (len(r) != 4 or not (r[0] < r[2] and r[1] < r[3])):
+            raise ValueError("give [x0, y0, x1, y1] with x0 < x1 and "
+                             "y0 < y1 (or [] for the whole box)")
+        return r

@@ -113,6 +113,7 @@ TABLE: dict[str, tuple[str, str]] = {
     "initial.force_tolerance": (EXACT, "granmd's packing, before the data file is written"),
     "initial.compression_rate": (EXACT, "granmd's packing, before the data file is written"),
     "initial.compression_drag": (EXACT, "granmd's packing, before the data file is written"),
+    "initial.region": (EXACT, "granmd's insertion, before the data file is written"),
     "output.contacts_every": (REFUSED, "contact tables: LAMMPS's `compute pair/local` is not "
                                        "read back yet"),
     "adhesion.max_force": (REFUSED, "MercuryDPM's linear adhesion: no LAMMPS pair style"),

@@ -57,7 +57,7 @@ ADDED_KEYS = {"initial.relax": False, "dynamics.restitution": 0.0,
               "shear.start": "ramp", "gravity.g": 0.0, "gravity.angle": 0.0,
               "output.contacts_every": 0, "initial.protocol": "insert",
               "initial.force_tolerance": 1e-3, "initial.compression_rate": 1e-3,
-              "initial.compression_drag": 1.0}
+              "initial.compression_drag": 1.0, "initial.region": []}
 ATTR_GROUPS = ("/granmd/summary", "/granmd/counters", "/granmd/neighbors")
 
 
