@@ -263,6 +263,10 @@ def initial_state(scene, state, kernel=None) -> InitialState:
             init.omega = init.omega if init.omega is not None else np.zeros(len(x))
             init.theta = init.theta if init.theta is not None else np.zeros(len(x))
         where = f"initial.file {scene.initial.file!r}"
+        if scene.walls:
+            from granmd.wall_room import file_start_check
+
+            file_start_check(scene, x, where)
     else:
         size = draw_sizes(scene, state) if scene.sized else None
         packed = scene.initial.protocol != "insert"

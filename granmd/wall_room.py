@@ -109,6 +109,25 @@ def room_check(scene, d_max: float, where: str) -> None:
             f"system.n_particles or widen the room")
 
 
+def file_start_check(scene, x: np.ndarray, where: str) -> None:
+    """Refuse a start read from a file with a grain on the wrong side of a circle wall (its
+    centre outside a circle holding the grains inside, or inside one holding them outside):
+    the contact law would push it further out."""
+    from granmd.errors import InputFileError
+
+    kinds, sides, table = wall_geometry(scene)
+    for k in np.flatnonzero(kinds == ws.CIRCLE):
+        one = (kinds[k:k + 1], sides[k:k + 1], table[k * ws.WCOL:(k + 1) * ws.WCOL])
+        bad = np.flatnonzero(_clearances(x, *one) < 0.0)
+        if len(bad):
+            i = int(bad[0])
+            side = "outside" if sides[k] > 0 else "inside"
+            raise InputFileError(
+                f"{where}: grain {i} at ({x[i, 0]:.6g}, {x[i, 1]:.6g}) is {side} walls[{k}] "
+                f"(a circle holding its grains {'inside' if sides[k] > 0 else 'outside'}); "
+                f"{len(bad)} grain(s) are on the wrong side")
+
+
 def lattice_between_walls(scene, d_max: float, n: int, state) -> np.ndarray:
     """N of :func:`lattice_sites` drawn at random (Fisher–Yates on the run's generator)."""
     from granmd import rng as _rng
@@ -121,5 +140,5 @@ def lattice_between_walls(scene, d_max: float, n: int, state) -> np.ndarray:
     return sites[np.sort(idx[:n])].copy()
 
 
-__all__ = ["clearance", "lattice_between_walls", "lattice_sites", "region_of", "room_check",
+__all__ = ["clearance", "file_start_check", "lattice_between_walls", "lattice_sites", "region_of", "room_check",
            "wall_geometry"]

@@ -12,7 +12,7 @@ import pytest
 
 from granmd import rng
 from granmd.config import scene_from_toml_text
-from granmd.errors import ConfigError
+from granmd.errors import ConfigError, InputFileError
 from granmd.scene import initial_state
 from granmd.wall_room import lattice_sites
 
@@ -119,3 +119,18 @@ def test_bad_regions_are_refused_in_one_line(override, message):
     with pytest.raises(ConfigError, match=message) as err:
         scene_from_toml_text(text, "test")
     assert "\n" not in str(err.value)
+
+
+def test_a_start_file_with_a_grain_outside_the_drum_is_refused(monkeypatch):
+    """A file's grain beyond a circle that holds its grains inside: one line naming the grain
+    and the wall (the file's reading itself is granmd/initial_file.py's, tested apart)."""
+    import granmd.scene
+
+    x = np.array([[20.0, 20.0], [20.0, 39.5]])
+    monkeypatch.setattr(granmd.scene, "read_initial_file",
+                        lambda scene: (x, np.zeros_like(x), {}))
+    text = DRUM.format(n=2, region="").replace("region = []", "file = 'start.h5'")
+    sc = scene_from_toml_text(text, "test")
+    with pytest.raises(InputFileError, match=r"grain 1 at \(20, 39.5\) is outside walls\[0\] "
+                                             r"\(a circle holding its grains inside\)"):
+        initial_state(sc, rng.new_state(1))
