@@ -60,6 +60,11 @@ class GeometryWalls(Effect):
                               "accumulator", budget_sign=-1.0),)
     rotates = True
     body_history_width = HISTORY_WIDTH
+    #: The tangential force's lever arm: "contact", h (to the wall's contact point, the mirror
+    #: pair's a − δ/2), or "radius", a (LAMMPS ``fix wall/gran``: granular_model.cpp scales a
+    #: wall's torque by radi). Only scripts/lammps_walls.py sets "radius", to show that the rest
+    #: of the law is LAMMPS's (docs/geometry_lammps.md).
+    lever_arm = "contact"
 
     @staticmethod
     def enabled(scene):
@@ -70,7 +75,7 @@ class GeometryWalls(Effect):
 
         return (self.name, ws.kinds(scene.walls), ws.motions(scene.walls),
                 tuple(w.inside for w in scene.walls), tuple(wall_partners(scene.walls)),
-                pair_gamma_t(scene), scene.sized)
+                pair_gamma_t(scene), scene.sized, self.lever_arm)
 
     def parameter_values(self, scene):
         fr = friction_numbers(scene)
@@ -140,10 +145,10 @@ class GeometryWalls(Effect):
         from granmd.config.geometry import wall_partners
 
         return _make_contact(s, scene, pair, normal_damping, wall_partners(scene.walls),
-                             self.moving(scene))
+                             self.moving(scene), self.lever_arm == "radius")
 
 
-def _make_contact(s, scene, pair, normal_damping, partners, moving):
+def _make_contact(s, scene, pair, normal_damping, partners, moving, radius_lever=False):
     """The body_contact hook: grain i's contacts with the walls listed in its cell."""
     NW, T0 = len(scene.walls), len(s.prm)
     G = T0 + NW * ws.WCOL
@@ -155,7 +160,7 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving):
     P_NCX, P_NCY, P_ICX, P_ICY = (P["wall_cells_x"], P["wall_cells_y"], P["wall_inv_cell_x"],
                                   P["wall_inv_cell_y"])
     P_KT, P_IKT, P_GT = P["wall_kt"], P["wall_inv_kt"], P["wall_gamma_t"]
-    PAIR_GT, MOVING = pair_gamma_t(scene), moving
+    PAIR_GT, MOVING, RADIUS_LEVER = pair_gamma_t(scene), moving, radius_lever
 
     @jit(inline="always")
     def closest(k, x, y, prm):
@@ -253,7 +258,7 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving):
                     gy += dy
                     hx += ft * tx
                     hy += ft * ty
-                    tq += -h * ft
+                    tq += -(a if RADIUS_LEVER else h) * ft
                     if MOVING:
                         pwd += dx * ux + dy * uy
                         pwt += ft * (tx * ux + ty * uy)
