@@ -72,10 +72,18 @@ KT_HOOKE = KN_HOOKE / 3.0
 KT_HERTZ = KN_HERTZ / 3.0
 DT = 1e-3
 STEPS = 4000
-OMEGA = 0.2  # the drum's Ω: rim speed 2, Froude number Ω²R/g = 0.4
+#: The drum's Ω (rim speed 2.4, Froude number Ω²R/g = 0.6): Ω·dt = 2⁻¹², so the angle
+#: θ = step·2⁻¹² LAMMPS differences for the drum's velocity is exact (with Ω = 0.2 its
+#: round-off, 1e-13 in Ω, moved the grains by 3e-6 after 4000 steps, 1e4 times LAMMPS's own).
+OMEGA = 0.244140625
+OMEGA_DT = 2.0 ** -12
 LAMMPS_SKIN = 0.3
 #: granmd's lever arm while the cases run (GeometryWalls.lever_arm): LAMMPS's.
 LEVER = "radius"
+#: Translations of the whole LAMMPS scene: the same physics with other round-off (the drum's
+#: contact point is found in the region's frame, through a rotation and back, and its normal
+#: from del·(1 − R/r), so its round-off grows with the coordinates).
+SHIFTS = ((0.37, 0.61), (-10.0, -10.0))
 #: Largest differences after STEPS steps (tests/test_lammps_walls.py: why).
 TOLERANCE = {"dx": 1e-7, "dv": 1e-7, "dw": 1e-7}
 
@@ -213,32 +221,39 @@ def pair_line(model, limit_damping=True):
                                limit_damping=limit_damping)
 
 
-def wall_commands(scene, words, wall_velocity=True):
+def wall_commands(scene, words, wall_velocity=True, shift=(0.0, 0.0)):
     """The wall of ``scene`` in LAMMPS: ``fix wall/gran … yplane`` for the floor; the drum a
-    ``region cylinder z … side in`` turned by ``rotate v_theta`` (θ = Ω·step·dt, the run starting
+    ``region cylinder z … side in`` turned by ``rotate v_theta`` (θ = step·Ω·dt, Ω·dt a power of 2, the run starting
     at step 1: see the module docstring) and ``fix wall/gran/region``. ``wall_velocity`` False:
     the drum does not turn (a physics change the test must see)."""
     if scene == "floor":
-        return [f"fix wall all wall/gran granular {words} yplane {FLOOR['floor_y']!r} NULL"]
-    c, r = DRUM["center"], DRUM["radius"]
-    om = OMEGA if wall_velocity else 0.0
-    return [f"variable theta equal {om!r}*step*{DT!r}",
+        return [f"fix wall all wall/gran granular {words} yplane "
+                f"{FLOOR['floor_y'] + shift[1]!r} NULL"]
+    c, r = (DRUM["center"][0] + shift[0], DRUM["center"][1] + shift[1]), DRUM["radius"]
+    if abs(OMEGA * DT - OMEGA_DT) > 1e-15 * OMEGA_DT:
+        raise ValueError("OMEGA·DT must be OMEGA_DT, a power of 2")
+    om_dt = OMEGA_DT if wall_velocity else 0.0
+    return [f"variable theta equal {om_dt!r}*step",
             f"region drum cylinder z {c[0]!r} {c[1]!r} {r!r} INF INF side in units box "
             f"rotate v_theta {c[0]!r} {c[1]!r} 0.0 0.0 0.0 1.0",
             f"fix wall all wall/gran/region granular {words} region drum"]
 
 
 def run_lammps(name, start, steps=STEPS, *, skin=LAMMPS_SKIN, kn_scale=1.0, xgt=0.25,
-               wall_velocity=True, limit_damping=None):
+               wall_velocity=True, limit_damping=None, shift=(0.0, 0.0)):
     """LAMMPS's final state of case ``name`` from granmd's ``start`` (grain i = atom i + 1):
     units lj, 2D, ``atom_style sphere``, ``fix nve/sphere disc``, ``pair_style granular``,
     ``fix gravity 1.0 vector 0 -1 0`` and the case's wall; the floor's box is ``p f p``
-    (LAMMPS's planar walls need a non-periodic y)."""
+    (LAMMPS's planar walls need a non-periodic y). ``shift``: the whole scene (box, grains,
+    wall) translated by it in LAMMPS (the same physics, other round-off), the result translated
+    back."""
     scene, model, limit = CASES[name]
     limit = limit if limit_damping is None else limit_damping
     x0, v0, w0, d, m = (np.asarray(start[k], float) for k in ("x", "v", "w", "d", "m"))
     n = len(x0)
     edges = np.asarray(start["box"], float)
+    shift = tuple(float(c) for c in shift)
+    lo, hi = shift, (shift[0] + float(edges[0]), shift[1] + float(edges[1]))
     periodic_y = scene != "floor"
     xw, img = ref._wrap_into_box(x0, edges, True)
     if not periodic_y:
@@ -251,9 +266,10 @@ def run_lammps(name, start, steps=STEPS, *, skin=LAMMPS_SKIN, kn_scale=1.0, xgt=
         lmp.commands_list([
             "units lj", "dimension 2", "atom_style sphere", "atom_modify map array",
             f"boundary p {'p' if periodic_y else 'f'} p",
-            ref.box_region(edges[0], edges[1]), "create_box 1 box"])
+            f"region box block {lo[0]!r} {hi[0]!r} {lo[1]!r} {hi[1]!r} -0.5 0.5",
+            "create_box 1 box"])
         x3 = np.zeros((n, 3))
-        x3[:, :2] = xw
+        x3[:, :2] = xw + np.asarray(shift, float)
         v3 = np.zeros((n, 3))
         v3[:, :2] = v0
         made = lmp.create_atoms(n, list(range(1, n + 1)), [1] * n, x3.ravel().tolist(),
@@ -269,12 +285,12 @@ def run_lammps(name, start, steps=STEPS, *, skin=LAMMPS_SKIN, kn_scale=1.0, xgt=
             + granular_run_commands(skin, 1, True, DT, 0)
             + ["fix gravity all gravity 1.0 vector 0.0 -1.0 0.0", "reset_timestep 1"]
             + wall_commands(scene, wall_words(model, kn_scale=kn_scale, xgt=xgt,
-                                              limit_damping=limit), wall_velocity)
+                                              limit_damping=limit), wall_velocity, shift)
             + [f"run {int(steps)} post yes"])
         _, order = ref._local_order(lmp, n)
         ex = lmp.numpy.extract_atom
         image = ref._decode_images(lmp, ex("image")[order])
-        out = {"x": ex("x")[order, :2] + image * edges, "v": ex("v")[order, :2].copy(),
+        out = {"x": ex("x")[order, :2] - np.asarray(shift, float) + image * edges, "v": ex("v")[order, :2].copy(),
                "w": ex("omega")[order, 2].copy()}
     finally:
         lmp.close()
@@ -304,7 +320,7 @@ def crosscheck(name, steps=STEPS, seed=1):
 
 def measure(name, steps=STEPS, seed=1):
     """Every row of the table for case ``name``: granmd − LAMMPS; LAMMPS against itself with
-    skin 1.0 (round-off: the summation order); LAMMPS with k_L·(1 + 1e-6); x_γt ½ instead of
+    skin 1.0 (round-off: the summation order) and translated (:data:`SHIFTS`); LAMMPS with k_L·(1 + 1e-6); x_γt ½ instead of
     ¼; the drum not turning; granmd with its own lever arm h; the default Coulomb bound
     (no limit_damping)."""
     scene, model, _ = CASES[name]
@@ -316,6 +332,9 @@ def measure(name, steps=STEPS, seed=1):
     out["granmd − LAMMPS"] = differences(got, lam, box)
     out["LAMMPS skin 1.0 − skin 0.3"] = differences(run_lammps(name, start, steps, skin=1.0),
                                                    lam, box)
+    for sh in SHIFTS:
+        out[f"LAMMPS translated by {sh}"] = differences(run_lammps(name, start, steps, shift=sh),
+                                                       lam, box)
     out["LAMMPS k_L × (1 + 1e-6)"] = differences(
         run_lammps(name, start, steps, kn_scale=1.0 + 1e-6), lam, box)
     out["LAMMPS x_γt = ½"] = differences(run_lammps(name, start, steps, xgt=0.5), lam, box)
