@@ -24,10 +24,10 @@ fix_wall_gran.cpp, fix_wall_gran_region.cpp, src/region.cpp) and measured here:
 1. the torque's lever arm: LAMMPS scales a wall's torque by the radius a (``scale3(radi,
    torquesi)``), granmd by h = a − δ (the mirror pair's a − δ_m/2, the contact point on the
    wall). :data:`LEVER` "radius" gives granmd LAMMPS's (``GeometryWalls.lever_arm``) to show
-   that the rest is the same; the ``lever`` rows measure what h changes;
+   that the rest is the same; the "lever h" rows measure what h changes;
 2. the Coulomb bound: LAMMPS μ|F_n|, granmd μ·max(F_n, 0); they differ only while the dashpot
    pulls (the end of a fast rebound), so the cases run with ``limit_damping`` (F_n ≥ 0 in both);
-   the ``coulomb`` rows measure the default;
+   the "no limit_damping" rows measure the default;
 3. a region's velocity: ``Region::set_velocity`` differences the region's angle between steps
    and gives 0 at step 0 (``if (update->ntimestep > 0)``), so the setup's force would miss the
    drum's motion; LAMMPS starts at step 1 (``reset_timestep 1``) with θ = Ω·step·dt (a circle
@@ -35,19 +35,19 @@ fix_wall_gran.cpp, fix_wall_gran_region.cpp, src/region.cpp) and measured here:
    sees).
 
 hertz against a curved region wall is not the same law: LAMMPS takes R_eff = a·r_w/(a + r_w)
-with the region's contact radius r_w (the drum's curvature), granmd a/2 of a flat mirror. The
-``hertz_drum`` row measures it.
+with the region's contact radius r_w (−2R inside a cylinder of radius R, region_cylinder.cpp:
+R_eff = a/(1 − a/2R), 3 % above a at R = 10), granmd the flat mirror's. The ``hertz_drum`` row
+measures it.
 
-``python scripts/lammps_walls.py`` runs every case and writes docs/generated/lammps_walls.md.
+``python scripts/lammps_walls.py --docs docs/generated/lammps_walls.md`` runs every case
+(about 10 min on one core) and writes the table of docs/geometry_lammps.md.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import datetime
 import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -56,11 +56,11 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+import docs_output  # noqa: E402
 import lammps_reference as ref  # noqa: E402
 from granmd.lammps.commands import (granular_pair_coeff, granular_run_commands,  # noqa: E402
                                     lammps_tsuji_restitution)
 
-ROOT = Path(__file__).resolve().parents[1]
 RC = 2.0 ** (1.0 / 6.0)
 KN_HOOKE = 2000.0
 KN_HERTZ = 10000.0
@@ -223,9 +223,9 @@ def pair_line(model, limit_damping=True):
 
 def wall_commands(scene, words, wall_velocity=True, shift=(0.0, 0.0)):
     """The wall of ``scene`` in LAMMPS: ``fix wall/gran … yplane`` for the floor; the drum a
-    ``region cylinder z … side in`` turned by ``rotate v_theta`` (θ = step·Ω·dt, Ω·dt a power of 2, the run starting
-    at step 1: see the module docstring) and ``fix wall/gran/region``. ``wall_velocity`` False:
-    the drum does not turn (a physics change the test must see)."""
+    ``region cylinder z … side in`` turned by ``rotate v_theta`` (θ = step·Ω·dt, Ω·dt a power
+    of 2, the run starting at step 1: see the module docstring) and ``fix wall/gran/region``.
+    ``wall_velocity`` False: the drum does not turn (a physics change the test must see)."""
     if scene == "floor":
         return [f"fix wall all wall/gran granular {words} yplane "
                 f"{FLOOR['floor_y'] + shift[1]!r} NULL"]
@@ -290,7 +290,8 @@ def run_lammps(name, start, steps=STEPS, *, skin=LAMMPS_SKIN, kn_scale=1.0, xgt=
         _, order = ref._local_order(lmp, n)
         ex = lmp.numpy.extract_atom
         image = ref._decode_images(lmp, ex("image")[order])
-        out = {"x": ex("x")[order, :2] - np.asarray(shift, float) + image * edges, "v": ex("v")[order, :2].copy(),
+        out = {"x": ex("x")[order, :2] - np.asarray(shift, float) + image * edges,
+               "v": ex("v")[order, :2].copy(),
                "w": ex("omega")[order, 2].copy()}
     finally:
         lmp.close()
@@ -320,9 +321,9 @@ def crosscheck(name, steps=STEPS, seed=1):
 
 def measure(name, steps=STEPS, seed=1):
     """Every row of the table for case ``name``: granmd − LAMMPS; LAMMPS against itself with
-    skin 1.0 (round-off: the summation order) and translated (:data:`SHIFTS`); LAMMPS with k_L·(1 + 1e-6); x_γt ½ instead of
-    ¼; the drum not turning; granmd with its own lever arm h; the default Coulomb bound
-    (no limit_damping)."""
+    skin 1.0 (round-off: the summation order) and translated (:data:`SHIFTS`); LAMMPS with
+    k_L·(1 + 1e-6); x_γt ½ instead of ¼; the drum not turning; granmd with its own lever arm h;
+    the default Coulomb bound (no limit_damping)."""
     scene, model, _ = CASES[name]
     out = {}
     t0 = time.perf_counter()
@@ -378,18 +379,18 @@ def _table(results, extra):
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=STEPS)
-    p.add_argument("--out", type=Path, default=ROOT / "docs" / "generated" / "lammps_walls.md")
+    p.add_argument("--docs", type=Path, default=None,
+                   help="also write the table there (docs/generated/lammps_walls.md)")
     args = p.parse_args(argv)
-    results = {name: measure(name, args.steps) for name in CASES}
+    results = {}
+    for name in CASES:
+        print(f"{name} …", file=sys.stderr, flush=True)
+        results[name] = measure(name, args.steps)
     extra = hertz_drum(args.steps)
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
-                            capture_output=True, text=True).stdout.strip() or "unknown"
-    text = (f"<!-- generated by `python scripts/lammps_walls.py` on "
-            f"{datetime.date.today().isoformat()}, commit {commit}, LAMMPS "
-            f"{ref.lammps_version()}; {args.steps} steps of dt = {DT} -->\n\n"
-            + _table(results, extra) + "\n")
-    args.out.write_text(text)
-    print(text)
+    with docs_output.Recorder(args.docs):
+        print(f"LAMMPS {ref.lammps_version()}; {args.steps} steps of dt = {DT}; "
+              f"largest differences of the final x, v, ω over the grains.\n")
+        print(_table(results, extra))
     return 0
 
 

@@ -40,6 +40,8 @@ EXCLUDED = {
     ("benchmarks.md", "python scripts/bench_vs_lammps.py"):
         "the measuring scripts take minutes to hours; test_docs_output checks what they write",
     ("clogging.md", "python scripts/clogging.py silo"): "a measuring script (minutes)",
+    ("geometry_lammps.md", "python scripts/lammps_walls.py"):
+        "a measuring script (10 min); tests/test_lammps_walls.py runs its cases",
     ("clogging.md", "granmd sweep configs/clogging-sweep.toml"):
         "a sweep of hours; tests/test_sweep.py runs a small grid the same way",
     ("seed_calibration.md", "python scripts/calibrate_seed.py"): "a calibration of hours",

@@ -64,7 +64,8 @@ def test_recorder_writes_nothing_on_an_exception_or_without_a_path(tmp_path):
                                          ("bench_ab_images.md", "bench_ab.py"),
                                          ("bench_images.md", "bench.py"),
                                          ("rheology_scene.md", "rheology_table.py"),
-                                         ("rheology_sweep.md", "rheology_table.py")])
+                                         ("rheology_sweep.md", "rheology_table.py"),
+                                         ("lammps_walls.md", "lammps_walls.py")])
 def test_measured_tables_name_their_command_and_commit(name, script):
     with open(os.path.join(ROOT, "docs", "generated", name), encoding="utf-8") as fh:
         first = fh.readline()
