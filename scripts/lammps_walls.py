@@ -84,8 +84,6 @@ LEVER = "radius"
 #: contact point is found in the region's frame, through a rotation and back, and its normal
 #: from del·(1 − R/r), so its round-off grows with the coordinates).
 SHIFTS = ((0.37, 0.61), (-10.0, -10.0))
-#: Largest differences after STEPS steps (tests/test_lammps_walls.py: why).
-TOLERANCE = {"dx": 1e-7, "dv": 1e-7, "dw": 1e-7}
 
 #: The scenes: grains inserted at random (area fraction ≈ 0.35, far from the densest lattice,
 #: whose exact touches would make the contacts' onset a coin toss of round-off).

@@ -7,17 +7,17 @@ granmd runs with LAMMPS's torque lever arm a (``GeometryWalls.lever_arm = "radiu
 with ``limit_damping`` (the Coulomb bounds μ·max(F_n, 0) and μ|F_n| then agree): the two
 definitions that differ, measured apart in docs/geometry_lammps.md.
 
-Tolerances, from LAMMPS against itself (the same physics, other round-off), which the grains'
-collisions amplify:
-- floor (hooke and hertz): |Δx|, |Δv|, |Δω| ≤ 1e-7. LAMMPS with skin 1.0 against skin 0.3
-  differs by 2e-9 / 1e-8 / 2e-8 (x / v / ω, hooke), granmd against LAMMPS by 1e-9 / 6e-9 /
-  1e-8.
-- drum (hooke): ≤ 1e-4. LAMMPS finds a region's contact in the region's frame (a rotation there
-  and back) and its normal from del·(1 − R/r), round-off that grows with the coordinates:
-  LAMMPS translated by (0.37, 0.61) differs from itself by 5e-8 / 6e-7 / 2e-6, translated by
-  (−10, −10) by 2e-6 / 3e-5 / 8e-5; granmd against LAMMPS 9e-8 / 1.3e-6 / 3.3e-6.
-A physics change moves the grains far more: LAMMPS's k_L off by 1e-6 (relative) by 0.02 … 0.04
-in x and 0.4 … 0.5 in v; the drum not turning by 3 in x (checked below, so each test can fail).
+Tolerances, from LAMMPS against itself with the same physics and other round-off, which the
+grains' collisions amplify (about 10⁶ over the 4000 steps; docs/generated/lammps_walls.md):
+LAMMPS translated by (0.37, 0.61) or (−10, −10) differs from itself by up to 1.7e-7 / 3.0e-6 /
+7.5e-6 (x / v / ω) on the floors and 7.5e-6 / 9.5e-5 / 3.1e-4 in the drum (there LAMMPS finds
+the contact in the region's frame, a rotation there and back, and its normal from
+del·(1 − R/r): round-off that grows with the coordinates); another neighbour skin by ≤ 2e-8.
+So |Δx|, |Δv|, |Δω| ≤ 1e-5 on the floors and ≤ 1e-3 in the drum; granmd against LAMMPS
+measured 1.1e-9 / 6.4e-9 / 1.1e-8 (hooke floor), 5e-10 / 6e-9 / 1.8e-8 (hertz floor), 8.9e-8 /
+1.3e-6 / 3.3e-6 (drum). A physics change moves the grains far more — LAMMPS's k_L off by 1e-6
+(relative) by 0.67 (hooke) and 0.025 (hertz) in ω, the drum not turning by 4 in x — and each
+test checks its change exceeds 100× its tolerance, so it can fail.
 """
 
 import sys
@@ -34,10 +34,11 @@ needs_lammps = pytest.mark.skipif(not ref.lammps_available(),
                                   reason="lammps not importable: pip install '.[clients]' "
                                          "(lammps[mpi], with its MPI library)")
 
-FLOOR_TOLERANCE = 1e-7
-DRUM_TOLERANCE = 1e-4
-#: A physics change must move some grain by more than this (σ): 200× the drum's tolerance.
-MOVED = 0.02
+FLOOR_TOLERANCE = 1e-5
+DRUM_TOLERANCE = 1e-3
+#: A physics change must move the grains (largest of |Δx|, |Δv|, |Δω|) by more than this many
+#: tolerances.
+MOVED = 100.0
 
 
 def _touching(state, start, name):
@@ -55,12 +56,12 @@ def _agree(name, tol):
     case = lw.crosscheck(name)
     got = {k: case[k] for k in ("dx", "dv", "dw")}
     assert max(got.values()) <= tol, (name, got)
-    assert _touching(case["lammps"], case["start"], name) >= 10  # a bed on the wall
+    assert _touching(case["lammps"], case["start"], name) >= 5  # on the wall at the end (6 … 8)
     return case
 
 
 def _moved(a, b, box):
-    return lw.differences(a, b, box)["dx"]
+    return max(lw.differences(a, b, box).values())
 
 
 @pytest.mark.slow
@@ -71,7 +72,7 @@ def test_a_frictional_hooke_floor_agrees_with_lammps_fix_wall_gran():
     with k_L·(1 + 1e-6) is far off."""
     case = _agree("hooke_floor", FLOOR_TOLERANCE)
     off = lw.run_lammps("hooke_floor", case["start"], kn_scale=1.0 + 1e-6)
-    assert _moved(off, case["lammps"], case["start"]["box"]) > MOVED
+    assert _moved(off, case["lammps"], case["start"]["box"]) > MOVED * FLOOR_TOLERANCE
 
 
 @pytest.mark.slow
@@ -81,7 +82,7 @@ def test_a_frictional_hertz_floor_agrees_with_lammps_fix_wall_gran():
     wall k_L = 2k_n with the pairs' e′ (a flat wall's R_eff = a)."""
     case = _agree("hertz_floor", FLOOR_TOLERANCE)
     off = lw.run_lammps("hertz_floor", case["start"], kn_scale=1.0 + 1e-6)
-    assert _moved(off, case["lammps"], case["start"]["box"]) > MOVED
+    assert _moved(off, case["lammps"], case["start"]["box"]) > MOVED * FLOOR_TOLERANCE
 
 
 @pytest.mark.slow
@@ -92,4 +93,4 @@ def test_a_turning_drum_agrees_with_lammps_fix_wall_gran_region():
     turning (the wall's velocity left out of the slip and the dashpot) is far off."""
     case = _agree("hooke_drum", DRUM_TOLERANCE)
     still = lw.run_lammps("hooke_drum", case["start"], wall_velocity=False)
-    assert _moved(still, case["lammps"], case["start"]["box"]) > MOVED
+    assert _moved(still, case["lammps"], case["start"]["box"]) > MOVED * DRUM_TOLERANCE
