@@ -36,7 +36,7 @@ fix_wall_gran.cpp, fix_wall_gran_region.cpp, src/region.cpp) and measured here:
 
 hertz against a curved region wall is not the same law: LAMMPS takes R_eff = a·r_w/(a + r_w)
 with the region's contact radius r_w (−2R inside a cylinder of radius R, region_cylinder.cpp:
-R_eff = a/(1 − a/2R), 3 % above a at R = 10), granmd the flat mirror's. The ``hertz_drum`` row
+R_eff = a/(1 − a/2R), 3 … 4 % above a at R = 10), granmd the flat mirror's. The ``hertz_drum`` row
 measures it.
 
 ``python scripts/lammps_walls.py --docs docs/generated/lammps_walls.md`` runs every case

@@ -12,7 +12,8 @@ acts there (force F_t t̂, torque −h·F_t; LAMMPS ``pair granular`` ``linear_h
 those of granmd/effects/friction.py, also when the grains have no friction between them). LAMMPS
 ``fix wall/gran`` takes the wall as a body of infinite radius and mass (δ = a − h, R_eff = a,
 m_eff = m); the mirror's contact is twice as stiff for Hooke (F = k_n·2δ) — granmd keeps the
-mirror so that a grain meets a wall with the restitution of an equal pair (docs/geometry.md).
+mirror so that a grain meets a wall with the restitution of an equal pair (docs/geometry.md;
+the mapping k_L = 2k_n, γ_L = 2γ and a cross-check: docs/geometry_lammps.md).
 
 Closest points and corners: a segment's closest point to a grain is inside it (the grain in the
 segment's slab) or one of its ends, a point contact. Where two segments share an end (a corner of
