@@ -12,7 +12,8 @@ acts there (force F_t t̂, torque −h·F_t; LAMMPS ``pair granular`` ``linear_h
 those of granmd/effects/friction.py, also when the grains have no friction between them). LAMMPS
 ``fix wall/gran`` takes the wall as a body of infinite radius and mass (δ = a − h, R_eff = a,
 m_eff = m); the mirror's contact is twice as stiff for Hooke (F = k_n·2δ) — granmd keeps the
-mirror so that a grain meets a wall with the restitution of an equal pair (docs/geometry.md).
+mirror so that a grain meets a wall with the restitution of an equal pair (docs/geometry.md;
+the mapping k_L = 2k_n, γ_L = 2γ and a cross-check: docs/geometry_lammps.md).
 
 Closest points and corners: a segment's closest point to a grain is inside it (the grain in the
 segment's slab) or one of its ends, a point contact. Where two segments share an end (a corner of
@@ -63,6 +64,11 @@ class GeometryWalls(Effect):
                               "accumulator", budget_sign=-1.0),)
     rotates = True
     body_history_width = HISTORY_WIDTH
+    #: The tangential force's lever arm: "contact", h (to the wall's contact point, the mirror
+    #: pair's a − δ/2), or "radius", a (LAMMPS ``fix wall/gran``: granular_model.cpp scales a
+    #: wall's torque by radi). Only scripts/lammps_walls.py sets "radius", to show that the rest
+    #: of the law is LAMMPS's (docs/geometry_lammps.md).
+    lever_arm = "contact"
 
     @staticmethod
     def enabled(scene):
@@ -73,7 +79,7 @@ class GeometryWalls(Effect):
 
         key = (self.name, ws.kinds(scene.walls), ws.motions(scene.walls),
                tuple(w.inside for w in scene.walls), tuple(wall_partners(scene.walls)),
-               pair_gamma_t(scene), scene.sized)
+               pair_gamma_t(scene), scene.sized, self.lever_arm)
         if rb.has_rough_base(scene):  # (granmd/effects/rough_base.py)
             key += (tuple(w.rough_base is not None for w in scene.walls),
                     tuple(rb.endless(w, scene.system.lx) for w in scene.walls))
@@ -151,10 +157,10 @@ class GeometryWalls(Effect):
         from granmd.config.geometry import wall_partners
 
         return _make_contact(s, scene, pair, normal_damping, wall_partners(scene.walls),
-                             self.moving(scene))
+                             self.moving(scene), self.lever_arm == "radius")
 
 
-def _make_contact(s, scene, pair, normal_damping, partners, moving):
+def _make_contact(s, scene, pair, normal_damping, partners, moving, radius_lever=False):
     """The body_contact hook: grain i's contacts with the walls listed in its cell."""
     NW, T0 = len(scene.walls), len(s.prm)
     G = T0 + NW * ws.WCOL
@@ -166,7 +172,7 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving):
     P_NCX, P_NCY, P_ICX, P_ICY = (P["wall_cells_x"], P["wall_cells_y"], P["wall_inv_cell_x"],
                                   P["wall_inv_cell_y"])
     P_KT, P_IKT, P_GT = P["wall_kt"], P["wall_inv_kt"], P["wall_gamma_t"]
-    PAIR_GT, MOVING = pair_gamma_t(scene), moving
+    PAIR_GT, MOVING, RADIUS_LEVER = pair_gamma_t(scene), moving, radius_lever
     ROUGH = tuple(w.rough_base is not None for w in scene.walls)
     ANY_ROUGH = any(ROUGH)
     ncx, ncy = ws.grid_shape(scene)
@@ -269,7 +275,7 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving):
                     gy += dy
                     hx += ft * tx
                     hy += ft * ty
-                    tq += -h * ft
+                    tq += -(a if RADIUS_LEVER else h) * ft
                     if MOVING:
                         pwd += dx * ux + dy * uy
                         pwt += ft * (tx * ux + ty * uy)
