@@ -41,6 +41,8 @@ def chute_table(paths, images: Path) -> str:
                    f"{d['frames']} frames) |\n"
                    f"| kinetic energy | {d['kinetic_energy']['mean']:.5g} ± "
                    f"{d['kinetic_energy']['err']:.2g} ε |\n"
+                   f"| its growth over the window | "
+                   f"{100 * d['kinetic_energy_growth_per_100tau']:.2g} % per 100τ |\n"
                    f"| depth h_φ (φ at half its largest value) | {d['depth_phi']:.4g}σ = "
                    f"{d['depth_phi_diameters']:.3g} ⟨d⟩ |\n"
                    f"| φ in the bulk | {d['phi_bulk']:.4f} |\n"

@@ -3,7 +3,8 @@ its steady window, the coarse-grained profiles across the depth and Bagnold's fi
 
 Steady window: from the MSER-5 truncation of the kinetic energy series (granmd.analysis.blocking;
 ``--from`` instead when given); a truncation at its bound, half the series, says the flow may
-still be accelerating (a note).
+still be accelerating (a note), and the kinetic energy's least-squares slope over the window,
+relative to its mean per 100τ, says how fast.
 
 Profiles (1D coarse graining, the flow homogeneous along x: I. Goldhirsch, Granular Matter 12,
 239 (2010); T. Weinhart, A. R. Thornton, S. Luding, O. Bokhove, Granular Matter 14, 289 (2012)):
@@ -85,6 +86,8 @@ class ChuteFlow:
             self.t_start, self.detected = self.t_from, False
         tail = ke.window(self.t_start, self.t_to)
         self.kinetic = block_average(tail.value)
+        slope = np.polyfit(tail.time, tail.value, 1)[0] if len(tail.time) > 1 else math.nan
+        self.ke_growth = float(slope * 100.0 / self.kinetic.mean)  # (relative, per 100τ)
         self.frames = run.frame_indices(self.t_start, self.t_to)
         if len(self.frames) < 2:
             raise InputFileError(f"{run.path}: {len(self.frames)} frame(s) in the steady window "
@@ -175,6 +178,7 @@ class ChuteFlow:
                 "steady_from": self.t_start, "window": "detected (MSER-5)" if self.detected
                 else "given", "frames": len(self.frames),
                 "kinetic_energy": self.kinetic.as_dict(),
+                "kinetic_energy_growth_per_100tau": self.ke_growth,
                 "depth_phi": self.h_phi, "depth_phi_diameters": self.h_phi / self.d,
                 "phi_bulk": self.phi_bulk, "bagnold": self.bagnold,
                 "fit_range": list(self.fit_range), "inertial_number": self.inertial,
@@ -192,7 +196,8 @@ def chute_block(path, d: dict) -> str:
              f"({d['window']}, {d['frames']} frames)",
              f"  depth h_φ = {d['depth_phi']:.4g} σ = {d['depth_phi_diameters']:.3g} ⟨d⟩, "
              f"φ_bulk = {d['phi_bulk']:.4f}, kinetic energy {d['kinetic_energy']['mean']:.5g} ± "
-             f"{d['kinetic_energy']['err']:.2g}",
+             f"{d['kinetic_energy']['err']:.2g} (growing "
+             f"{100 * d['kinetic_energy_growth_per_100tau']:.2g} % per 100τ)",
              f"  Bagnold u = u_s + A(h^1.5 − (h − z)^1.5): h = {b['h']:.4g} ± {b['h_err']:.2g} σ, "
              f"A = {b['A']:.4g} ± {b['A_err']:.2g}, u_s = {b['u_s']:.4g} ± {b['u_s_err']:.2g}, "
              f"R² = {b['r2']:.5f}; I = {d['inertial_number']:.4g}, u(h) = "
