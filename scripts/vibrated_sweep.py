@@ -3,10 +3,10 @@ with the floor's amplitude A = Γg/ω² (f kept), every run started from one set
 
     python scripts/vibrated_sweep.py bed-sweep
 
-1. ``bed-start.h5``: the scene's grains on a loose lattice above the floor (scripts/wall_start.py);
-2. ``bed-settled.h5``: they fall and settle for ``--settle`` τ on a floor vibrating at Γ = 0.01
-   (the same kernel; its bed is at rest to a few 1e-4σ);
-3. ``bed-G<Γ>.h5`` for each ``--gammas``: ``--periods`` periods of the floor from the settled bed.
+1. ``bed-settled.h5``: the scene's fresh start (grains at random in ``initial.region``, clear of
+   the walls) falls and settles for ``--settle`` τ on a floor vibrating at Γ = 0.01 (the same
+   kernel; its bed is at rest to a few 1e-4σ);
+2. ``bed-G<Γ>.h5`` for each ``--gammas``: ``--periods`` periods of the floor from the settled bed.
 
 Then ``granmd analyze DIR/bed-G*.h5 --vibrated-bed`` tabulates the centre-of-mass height.
 """
@@ -21,12 +21,9 @@ import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "scripts"))
 
-import wall_start  # noqa: E402
-
-from granmd import run_to_file  # noqa: E402
-from granmd.config import validate  # noqa: E402
+from granmd import run_to_file
+from granmd.config import validate
 
 
 def scene_at(base: dict, gamma: float, start: Path, steps: int, out: Path):
@@ -34,7 +31,8 @@ def scene_at(base: dict, gamma: float, start: Path, steps: int, out: Path):
     floor = data["walls"][0]["oscillate"]
     omega = 2.0 * math.pi * floor["frequency"]
     floor["amplitude"] = gamma * data["gravity"]["g"] / omega ** 2
-    data["initial"]["file"] = str(start)
+    if start is not None:
+        data["initial"] = {"file": str(start)}
     data["run"]["steps"] = steps
     data["output"]["path"] = str(out)
     return validate(data, f"vibrated sweep Γ = {gamma:g}")
@@ -51,11 +49,9 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
     base = tomllib.loads(a.config.read_text())
-    start, settled = a.out / "bed-start.h5", a.out / "bed-settled.h5"
-    if wall_start.main([str(a.config), str(start), "--region", "1.3", "2.6", "18.7", "40"]):
-        return 2
+    settled = a.out / "bed-settled.h5"
     dt, f = base["dynamics"]["dt"], base["walls"][0]["oscillate"]["frequency"]
-    sc = scene_at(base, 0.01, start, int(round(a.settle / dt)), settled)
+    sc = scene_at(base, 0.01, None, int(round(a.settle / dt)), settled)
     if run_to_file(sc, force=True).exit_code:
         return 1
     for gamma in a.gammas:
