@@ -6,7 +6,8 @@ with its base along x (the frame of LAMMPS ``examples/granular/in.chute``, whose
 
 In a box periodic in x a tilted field's potential is not periodic: a grain crossing x = L_x
 changes U by m·g·L_x sin θ, so ``gravitational_energy`` jumps there and the energy budget of a
-periodic chute is not closed (it is with θ = 0 or walls closing the box in x)."""
+periodic chute is not closed (it is with θ = 0 or walls closing the box in x); the chute analysis
+books the jumps from the frames' image counts (granmd/analysis/chute.py)."""
 
 import math
 
