@@ -230,7 +230,7 @@ def _shear_checks(scene: Scene, where: str) -> None:
 
 def _geometry_checks(scene: Scene, where: str) -> None:
     """``[gravity]`` and ``[[walls]]`` (granmd/effects/geometry_walls.py) against the rest."""
-    from granmd.config.geometry import wall_partners
+    from granmd.config.geometry import check_walls
 
     if scene.gravity.g > 0.0 and scene.silo.enabled:
         raise ConfigError(f"{where}: gravity.g = {scene.gravity.g:g} with silo.enabled = true: "
@@ -241,10 +241,7 @@ def _geometry_checks(scene: Scene, where: str) -> None:
                     ("initial.relax", scene.initial.relax)):
         if on:
             raise ConfigError(f"{where}: [[walls]] cannot be combined with {key} = true")
-    try:
-        wall_partners(scene.walls)
-    except ValueError as err:
-        raise ConfigError(f"{where}: [[walls]]: {err}") from None
+    check_walls(scene, where)
     skin = (scene.neighbors.radius_factor - 1.0) * scene.cutoff
     dt = scene.dynamics.dt
     for k, w in enumerate(scene.walls):

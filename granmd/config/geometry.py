@@ -68,7 +68,9 @@ class Oscillation(_Table):
 
 class Wall(_Table):
     """One wall: a segment (``from``, ``to``) or a circle (``center``, ``radius``, the grains
-    ``inside`` or outside), its friction μ_w and at most one motion."""
+    ``inside`` or outside), its friction μ_w, its rolling resistance μ_r,w (``rolling_friction``,
+    default the grains' ``friction.rolling_mu``; granmd/effects/wall_rolling.py) and at most one
+    motion."""
 
     start: Point | None = Field(None, alias="from", min_length=2, max_length=2)
     to: Point | None = Field(None, min_length=2, max_length=2)
@@ -76,6 +78,7 @@ class Wall(_Table):
     radius: float | None = Field(None, le=1e6)
     inside: bool = True
     friction: float = Field(0.0, ge=0.0, le=1e3)
+    rolling_friction: float | None = Field(None, ge=0.0, le=1e3)
     velocity: Point | None = Field(None, min_length=2, max_length=2)
     angular_velocity: float | None = Field(None, ge=-1e6, le=1e6)
     pivot: Point | None = Field(None, min_length=2, max_length=2)
@@ -206,3 +209,18 @@ def wall_partners(walls) -> list[tuple[int, int]]:
         if same:
             out[k][e] = same[0][0]
     return [tuple(o) for o in out]
+
+
+def check_walls(scene, where: str) -> None:
+    """The walls' corners (at most two segments meet at a point) and their rolling resistance
+    (a wall's ``rolling_friction`` needs the grains' rolling resistance: its k_r and γ_r)."""
+    try:
+        wall_partners(scene.walls)
+    except ValueError as err:
+        raise ConfigError(f"{where}: [[walls]]: {err}") from None
+    rolling = scene.friction.enabled and scene.friction.rolling_mu > 0.0
+    for k, w in enumerate(scene.walls):
+        if w.rolling_friction is not None and not rolling:
+            raise ConfigError(f"{where}: walls[{k}]: rolling_friction = {w.rolling_friction:g} "
+                              f"needs the grains' rolling resistance (friction.enabled = true, "
+                              f"friction.rolling_mu > 0: its k_r and γ_r)")

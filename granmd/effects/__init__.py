@@ -28,6 +28,7 @@ from granmd.effects.stokes_drag import StokesDrag
 from granmd.effects.temperature_reduction import TemperatureReduction
 from granmd.effects.unclog import Unclog
 from granmd.effects.wall_friction import FrictionalWalls
+from granmd.effects.wall_rolling import WallRolling
 from granmd.effects.walls import SiloWalls
 
 #: Every effect granmd knows, in the order their hooks apply.
@@ -43,6 +44,7 @@ REGISTRY: list[type[Effect]] = [
     SiloWalls,
     FrictionalWalls,
     GeometryWalls,
+    WallRolling,
     Refeed,
     Unclog,
     RandomKicks,

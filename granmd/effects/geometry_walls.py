@@ -40,9 +40,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from granmd.effects.base import Effect, Observable
 from granmd.effects.friction import friction_numbers, pair_gamma_t, stick_or_slide
 from granmd.effects import wall_shapes as ws
+from granmd.effects.wall_rolling import PSI0, make_wall_rolling, wall_rolling, wall_rolling_mu
 from granmd.jit import jit
 
 #: Wall contacts a grain keeps a history of at once; columns of ``wxi``: their wall indices + 1,
@@ -70,7 +73,7 @@ class GeometryWalls(Effect):
 
         return (self.name, ws.kinds(scene.walls), ws.motions(scene.walls),
                 tuple(w.inside for w in scene.walls), tuple(wall_partners(scene.walls)),
-                pair_gamma_t(scene), scene.sized)
+                pair_gamma_t(scene), scene.sized) + (("rolling",) if wall_rolling(scene) else ())
 
     def parameter_values(self, scene):
         fr = friction_numbers(scene)
@@ -80,8 +83,13 @@ class GeometryWalls(Effect):
                 "wall_kt": fr["kt"], "wall_inv_kt": 1.0 / fr["kt"], "wall_gamma_t": fr["gamma_t"]}
 
     def prm_tail(self, scene):
+        """The walls' rows and grid (granmd/effects/wall_shapes.py), then, with rolling
+        resistance at the walls, each wall's μ_r,w (granmd/effects/wall_rolling.py)."""
         ncx, ncy = ws.grid_shape(scene)
-        return ws.wall_table(scene.walls, ncx * ncy)
+        table = ws.wall_table(scene.walls, ncx * ncy)
+        if wall_rolling(scene):
+            return np.concatenate([table, wall_rolling_mu(scene)])
+        return table
 
     @staticmethod
     def moving(scene) -> bool:
@@ -143,6 +151,11 @@ class GeometryWalls(Effect):
                              self.moving(scene))
 
 
+@jit(inline="always")
+def _no_rolling(a, w, om_w, fn, psi, dt, mu_r, prm):
+    return 0.0, 0.0
+
+
 def _make_contact(s, scene, pair, normal_damping, partners, moving):
     """The body_contact hook: grain i's contacts with the walls listed in its cell."""
     NW, T0 = len(scene.walls), len(s.prm)
@@ -156,6 +169,8 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving):
                                   P["wall_inv_cell_y"])
     P_KT, P_IKT, P_GT = P["wall_kt"], P["wall_inv_kt"], P["wall_gamma_t"]
     PAIR_GT, MOVING = pair_gamma_t(scene), moving
+    ROLL = wall_rolling(scene)
+    roll_term = make_wall_rolling(s) if ROLL else _no_rolling
 
     @jit(inline="always")
     def closest(k, x, y, prm):
@@ -211,8 +226,8 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving):
         F_d,x, F_d,y, F_t,x, F_t,y, torque); its wall power into ``hist``."""
         fx = fy = u = gx = gy = hx = hy = tq = 0.0
         pw = pwd = pwt = 0.0
-        mask = ws.cell_walls(x, y, prm, G, int(prm[P_NCX]), int(prm[P_NCY]), prm[P_ICX],
-                             prm[P_ICY])
+        ncx, ncy = int(prm[P_NCX]), int(prm[P_NCY])
+        mask = ws.cell_walls(x, y, prm, G, ncx, ncy, prm[P_ICX], prm[P_ICY])
         k = 0
         while mask != 0:
             if mask & 1:
@@ -238,6 +253,10 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving):
                     xi0 = hist[i, SLOTS + c] if c >= 0 else 0.0
                     ft, xi1 = stick_or_slide(vt, fn, xi0, dt, prm[P_KT], prm[P_IKT], gt,
                                              prm[r + ws.MU])
+                    tr = psi1 = 0.0
+                    if ROLL:  # μ_r,w of wall k: after the grid's cells
+                        tr, psi1 = roll_term(a, w, om, fn, hist[i, PSI0 + c] if c >= 0 else 0.0,
+                                             dt, prm[G + ncx * ncy + k], prm)
                     if c < 0:  # a new contact: the first free slot (none: no history kept)
                         for e in range(SLOTS):
                             if hist[i, e] == 0.0:
@@ -246,6 +265,8 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving):
                     if c >= 0:
                         hist[i, c] = -(k + 1.0)  # (negative: touched in this pass)
                         hist[i, SLOTS + c] = xi1
+                        if ROLL:
+                            hist[i, PSI0 + c] = psi1
                     fx += cx
                     fy += cy
                     u += cu
@@ -258,12 +279,18 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving):
                         pwd += dx * ux + dy * uy
                         pwt += ft * (tx * ux + ty * uy)
                         pw += cx * ux + cy * uy
+                    if ROLL:  # the rolling torque, and its power at the wall's spin Ω_w
+                        tq += tr
+                        if MOVING:
+                            pwt += tr * om
             mask >>= 1
             k += 1
         for c in range(SLOTS):  # contacts not touched in this pass are over
             if hist[i, c] > 0.0:
                 hist[i, c] = 0.0
                 hist[i, SLOTS + c] = 0.0
+                if ROLL:
+                    hist[i, PSI0 + c] = 0.0
             elif hist[i, c] < 0.0:
                 hist[i, c] = -hist[i, c]
         if MOVING:
