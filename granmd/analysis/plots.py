@@ -301,6 +301,13 @@ def write_plots(directory: Path, analyses: list[FileAnalysis], beverloo_result=N
                 draw_shear_stress(axes[0], analysis.shear)
                 draw_shear_profile(axes[1], analysis.shear)
                 written.append(_save(fig, directory / f"{stem}_shear.png"))
+            if analysis.drum is not None:
+                from granmd.analysis.drum_plots import draw_drum_angle, draw_drum_profile
+
+                fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+                draw_drum_angle(axes[0], analysis.drum)
+                draw_drum_profile(axes[1], analysis.drum)
+                written.append(_save(fig, directory / f"{stem}_drum.png"))
     if beverloo_result is not None and beverloo_result.aperture.size:
         fig, ax = plt.subplots(figsize=(6, 4))
         mixtures = [a.polydisperse for a in analyses]

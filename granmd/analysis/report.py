@@ -20,6 +20,9 @@
                  inertial_number, area_fraction, granular_temperature, coordination (each with
                  *_err), ..., blocking {...}, profile {slope, slope_over_rate, r2, ...}}
                 (sheared scenes: granmd.analysis.rheology)
+    drum        {omega, radius, g, froude, t_from, t_to, frames, angle, angle_err, thickness,
+                 thickness_err, surface_speed, ..., profile {eta, velocity}}
+                (a scene with a rotating circle and gravity: granmd.analysis.drum)
 
 A value that could not be computed is None (null in JSON), with the reason in ``notes``.
 
@@ -89,6 +92,7 @@ class FileAnalysis:
     budget: EnergyBudget | None = None
     clogging: object = None  # granmd.analysis.clogging.Clogging
     shear: object = None  # granmd.analysis.rheology.ShearRheology
+    drum: object = None  # granmd.analysis.drum.DrumFlow
     polydisperse: bool = False
     aperture_unit: float | None = None  # σ per unit of silo.aperture (RunFile.aperture_unit)
 
@@ -282,6 +286,17 @@ def _shear(run: RunFile, analysis: FileAnalysis, t_from, t_to, notes: list) -> d
     return analysis.shear.as_dict()
 
 
+def _drum(run: RunFile, analysis: FileAnalysis, t_from, t_to, notes: list) -> dict | None:
+    """The ``drum`` section of a rotating-drum run (granmd.analysis.drum); None otherwise."""
+    from granmd.analysis.drum import DrumFlow, is_drum
+
+    if not is_drum(run):
+        return None
+    analysis.drum = DrumFlow(t_from, t_to).compute(run)
+    notes.extend(analysis.drum.notes)
+    return analysis.drum.as_dict()
+
+
 def _overlaps(run: RunFile, t_from, t_to, notes: list) -> dict | None:
     """How squeezed the contacts of the window's last frame are (granmd.analysis.overlap), and
     the note when they are squeezed past a few per cent; None without a frame."""
@@ -352,6 +367,7 @@ def analyse_file(path, t_from: float | None = None, t_to: float | None = None,
             except InputFileError as err:
                 notes.append(str(err))
         result["shear"] = _shear(run, analysis, t_from, t_to, notes)
+        result["drum"] = _drum(run, analysis, t_from, t_to, notes)
         result["overlaps"] = _overlaps(run, t_from, t_to, notes)
         result["clogging"] = None
         if run.is_silo and run.has_events("exit"):

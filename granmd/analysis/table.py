@@ -80,6 +80,10 @@ def file_block(result: dict) -> str:
                         ("grains drained", _num(f["drained"]))])
     if result.get("shear") is not None:
         lines += shear_rows(result["shear"])
+    if result.get("drum") is not None:
+        from granmd.analysis.drum import drum_rows
+
+        lines += drum_rows(result["drum"])
     if result.get("clogging") is not None:
         lines += clogging_rows(result["clogging"])
     if result.get("fields") is not None:
