@@ -292,7 +292,11 @@ def _drum(run: RunFile, analysis: FileAnalysis, t_from, t_to, notes: list) -> di
 
     if not is_drum(run):
         return None
-    analysis.drum = DrumFlow(t_from, t_to).compute(run)
+    try:
+        analysis.drum = DrumFlow(t_from, t_to).compute(run)
+    except InputFileError as err:  # (a window too short for it: the rest is analysed)
+        notes.append(f"drum: no analysis ({err})")
+        return None
     notes.extend(analysis.drum.notes)
     return analysis.drum.as_dict()
 
