@@ -13,6 +13,7 @@ rounds, large on a shared machine, cancels in it).
     git worktree add --detach /tmp/granmd-base 7ec8bab
     python scripts/bench_ab.py --base /tmp/granmd-base --docs docs/generated/bench_ab.md
     python scripts/bench_ab.py --base /tmp/granmd-base --asm --docs docs/generated/bench_ab_asm.md
+    python scripts/bench_ab.py --base /tmp/granmd-base --asm --scene configs/drum.toml
 
 ``--asm`` compares the compiled code instead of timing it: each checkout compiles the WCA
 scenes of the first two sizes afresh (an empty numba cache of its own) and hands back the
@@ -65,11 +66,15 @@ ASM = r"""
 import json, math, re, sys
 from granmd import config
 from granmd.simulation import Simulation
-n, rho, gamma = json.loads(sys.argv[1])
-side = math.sqrt(n / rho)
-sc = config.load_scene(None, [f"system.n_particles={n}", f"system.lx={side}",
-    f"system.ly={side}", f"dynamics.damping={gamma}", "output.steps_per_display=1000000000",
-    "output.observables_every=1000000000", "run.steps=1000000000", "run.threads=1"])
+case = json.loads(sys.argv[1])
+if isinstance(case[0], str):  # a scene file and its overrides
+    sc = config.load_scene(case[0], case[1] + ["run.threads=1"])
+else:
+    n, rho, gamma = case
+    side = math.sqrt(n / rho)
+    sc = config.load_scene(None, [f"system.n_particles={n}", f"system.lx={side}",
+        f"system.ly={side}", f"dynamics.damping={gamma}", "output.steps_per_display=1000000000",
+        "output.observables_every=1000000000", "run.steps=1000000000", "run.threads=1"])
 sim = Simulation(sc, threads=1)
 sim.start()
 out = {}
@@ -101,20 +106,24 @@ def machine_code(tree: Path, case) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def compare_code(trees) -> None:
-    """Print the ``--asm`` table: each function of each of the first two cases, base against
-    this."""
+def compare_code(trees, scenes=()) -> None:
+    """Print the ``--asm`` table: each function of each of the first two cases (or of the
+    ``--scene`` files), base against this."""
     from collections import Counter
 
-    print(f"Compiled WCA kernel, {base_commit(trees['base'])} (base) against {commit()} (this), "
-          "serial, γ = 100; instructions with symbols, stack offsets, registers and labels "
-          "left out:\n")
-    print("| N | function | base instructions | this instructions | same code | "
-          "this − base by instruction |")
+    what = ("the kernels of " + ", ".join(scenes) if scenes
+            else "Compiled WCA kernel")
+    print(f"{what}, {base_commit(trees['base'])} (base) against {commit()} (this), "
+          "serial" + ("" if scenes else ", γ = 100") + "; instructions with symbols, stack "
+          "offsets, registers and labels left out:\n")
+    print(f"| {'scene' if scenes else 'N'} | function | base instructions | this instructions | "
+          "same code | this − base by instruction |")
     print("|---|---|---|---|---|---|")
-    for case in CASES[:2]:
+    cases = ([(str((ROOT / s).resolve()), ['initial.file=""']) for s in scenes] if scenes
+             else CASES[:2])
+    for label, case in zip(scenes or [c[0] for c in cases], cases):
         code = {name: machine_code(tree, case) for name, tree in trees.items()}
-        print(f"N={case[0]}: compiled in both checkouts", file=sys.stderr)
+        print(f"{label}: compiled in both checkouts", file=sys.stderr)
         for fn in ("run_chunk", "compute_forces"):
             a, b = code["base"][fn], code["this"][fn]
             ca = Counter(x.split()[0] for x in a)
@@ -122,7 +131,7 @@ def compare_code(trees) -> None:
             delta = {k: cb[k] - ca[k] for k in sorted(set(ca) | set(cb)) if cb[k] != ca[k]}
             shown = ", ".join(f"{k} {v:+d}" for k, v in sorted(delta.items(),
                                                               key=lambda t: -abs(t[1])))
-            print(f"| {case[0]} | {fn} | {len(a)} | {len(b)} | {'yes' if a == b else 'no'} | "
+            print(f"| {label} | {fn} | {len(a)} | {len(b)} | {'yes' if a == b else 'no'} | "
                   f"{shown or '–'} |")
 
 
@@ -144,12 +153,15 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--asm", action="store_true",
                     help="compare the compiled machine code instead of timing (see above)")
+    ap.add_argument("--scene", action="append", default=[], metavar="FILE",
+                    help="--asm: compare the kernels of these scene files (relative to the "
+                         "checkout, started without initial.file) instead of the WCA ones")
     ap.add_argument("--docs", metavar="FILE", help="also write the table as Markdown to FILE")
     args = ap.parse_args()
     trees = {"base": args.base.resolve(), "this": ROOT}
     if args.asm:
         with Recorder(args.docs):
-            compare_code(trees)
+            compare_code(trees, tuple(args.scene))
         return
     times = {(name, c[0]): [] for name in trees for c in CASES}
     for r in range(args.rounds):
