@@ -15,6 +15,7 @@ Timings exclude compilation (each kernel is compiled or loaded, then warmed up) 
     python scripts/bench.py --only shear    # a Lees–Edwards box against the periodic one
     python scripts/bench.py --only contacts # writing the contact tables; analyze --contacts
     python scripts/bench.py --only images   # what the image counts of a periodic box cost
+    python scripts/bench.py --only walls    # a rotating drum of [[walls]] against the silo
     python scripts/bench.py --docs docs/generated/bench.md   # also as the manual's page part
 """
 
@@ -355,6 +356,12 @@ def tables(args):
         print(IMAGES)
         table_images(args, scene_for, advance_drained)
         print()
+    if args.only in (None, "walls"):
+        from bench_walls import HEADER as WALLS, table_walls
+
+        print(WALLS)
+        table_walls(args, advance_drained)
+        print()
     if args.only in (None, "output"):
         print("| N | frames every | observables every | steps | file MB | step loop | without "
               "output | output cost | outside the kernel |\n|---|---|---|---|---|---|---|---|---|")
@@ -369,7 +376,7 @@ def main():
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--only", choices=["scaling", "default", "effects", "sizes", "friction",
                                        "contact", "shear", "fields", "images", "output",
-                                       "contacts"], default=None)
+                                       "contacts", "walls"], default=None)
     ap.add_argument("--contact-steps", type=int, default=0,
                     help="--only contact: steps per timed run (default: as the other tables)")
     ap.add_argument("--frame-every", type=int, default=100,
