@@ -56,6 +56,12 @@ EXCLUDED = {
         "a sweep of ~30 min on 2 cores; tests/test_rheology.py fits a sweep's table the same way",
     ("rheology.md", "python scripts/rheology_table.py out-rheology"):
         "tabulates the sweep above, whose directory the docs' runner does not make",
+    ("geometry_drum.md", "python scripts/drum_sweep.py run out-drum"):
+        "four runs of minutes; tests/test_drum_analysis.py checks the analysis they feed",
+    ("geometry_drum.md", "python scripts/bench.py --only walls"):
+        "a benchmark of minutes; test_docs_output checks what it writes",
+    ("geometry_drum.md", "python scripts/bench_ab.py --base /tmp/granmd-base-fc481cd"):
+        "needs a checkout of the base commit at that path",
     ("write_an_effect.md", "# granmd/"):
         "pieces of granmd's files to write, not code to run: tests/test_write_an_effect.py "
         "builds granmd with them",

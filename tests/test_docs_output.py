@@ -64,7 +64,11 @@ def test_recorder_writes_nothing_on_an_exception_or_without_a_path(tmp_path):
                                          ("bench_ab_images.md", "bench_ab.py"),
                                          ("bench_images.md", "bench.py"),
                                          ("rheology_scene.md", "rheology_table.py"),
-                                         ("rheology_sweep.md", "rheology_table.py")])
+                                         ("rheology_sweep.md", "rheology_table.py"),
+                                         ("drum_sweep.md", "drum_sweep.py"),
+                                         ("bench_walls.md", "bench.py"),
+                                         ("bench_walls_asm.md", "bench_ab.py"),
+                                         ("bench_walls_asm_drum.md", "bench_ab.py")])
 def test_measured_tables_name_their_command_and_commit(name, script):
     with open(os.path.join(ROOT, "docs", "generated", name), encoding="utf-8") as fh:
         first = fh.readline()
