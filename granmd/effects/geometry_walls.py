@@ -226,8 +226,8 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving):
         F_d,x, F_d,y, F_t,x, F_t,y, torque); its wall power into ``hist``."""
         fx = fy = u = gx = gy = hx = hy = tq = 0.0
         pw = pwd = pwt = 0.0
-        ncx, ncy = int(prm[P_NCX]), int(prm[P_NCY])
-        mask = ws.cell_walls(x, y, prm, G, ncx, ncy, prm[P_ICX], prm[P_ICY])
+        mask = ws.cell_walls(x, y, prm, G, int(prm[P_NCX]), int(prm[P_NCY]), prm[P_ICX],
+                             prm[P_ICY])
         k = 0
         while mask != 0:
             if mask & 1:
@@ -253,10 +253,10 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving):
                     xi0 = hist[i, SLOTS + c] if c >= 0 else 0.0
                     ft, xi1 = stick_or_slide(vt, fn, xi0, dt, prm[P_KT], prm[P_IKT], gt,
                                              prm[r + ws.MU])
-                    tr = psi1 = 0.0
                     if ROLL:  # μ_r,w of wall k: after the grid's cells
                         tr, psi1 = roll_term(a, w, om, fn, hist[i, PSI0 + c] if c >= 0 else 0.0,
-                                             dt, prm[G + ncx * ncy + k], prm)
+                                             dt, prm[G + int(prm[P_NCX]) * int(prm[P_NCY]) + k],
+                                             prm)
                     if c < 0:  # a new contact: the first free slot (none: no history kept)
                         for e in range(SLOTS):
                             if hist[i, e] == 0.0:
