@@ -100,7 +100,7 @@ def machine_code(tree: Path, case) -> dict:
     import tempfile
 
     with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=cache)
+        env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=cache, PYTHONHASHSEED="0")
         out = subprocess.run([sys.executable, "-c", ASM, json.dumps(case[:3])], env=env,
                              check=True, capture_output=True, text=True, cwd=tree)
     return json.loads(out.stdout.strip().splitlines()[-1])
