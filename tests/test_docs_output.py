@@ -68,7 +68,8 @@ def test_recorder_writes_nothing_on_an_exception_or_without_a_path(tmp_path):
                                          ("drum_sweep.md", "drum_sweep.py"),
                                          ("bench_walls.md", "bench.py"),
                                          ("bench_walls_asm.md", "bench_ab.py"),
-                                         ("bench_walls_asm_drum.md", "bench_ab.py")])
+                                         ("bench_walls_asm_drum.md", "bench_ab.py"),
+                                         ("lammps_walls.md", "lammps_walls.py")])
 def test_measured_tables_name_their_command_and_commit(name, script):
     with open(os.path.join(ROOT, "docs", "generated", name), encoding="utf-8") as fh:
         first = fh.readline()
