@@ -175,7 +175,7 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving, radius_lever
     P_NCX, P_NCY, P_ICX, P_ICY = (P["wall_cells_x"], P["wall_cells_y"], P["wall_inv_cell_x"],
                                   P["wall_inv_cell_y"])
     P_KT, P_IKT, P_GT = P["wall_kt"], P["wall_inv_kt"], P["wall_gamma_t"]
-    PAIR_GT, MOVING = pair_gamma_t(scene), moving
+    PAIR_GT, MOVING, RADIUS_LEVER = pair_gamma_t(scene), moving, radius_lever
     ROLL = wall_rolling(scene)
     roll_term = make_wall_rolling(s) if ROLL else _no_rolling
 
