@@ -1,5 +1,7 @@
-"""The start of configs/drum.toml: grains of a 1 : 1.4 mixture on a triangular lattice in the lower
-part of the drum's circle, at rest, written as an H5MD file for ``initial.file``.
+"""A lattice start for a drum: grains of a 1 : 1.4 mixture on a triangular lattice in the lower part
+of the drum's circle, at rest, written as an H5MD file for ``initial.file`` (the walls'
+benchmark, scripts/bench_walls.py, and tests/test_drum_resume.py start from it; configs/drum.toml
+inserts its grains itself):
 
     python scripts/drum_start.py configs/drum.toml drum-start.h5
 

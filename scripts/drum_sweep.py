@@ -7,9 +7,9 @@ Froude numbers Fr = Ω²R/g, each analysed by `granmd analyze`'s drum section
         --images docs/generated
 
 Each point is the scene with ``walls[0].angular_velocity`` = Ω = √(Fr·g/R), run for 60τ of
-settling and then a rotation of 3 rad (``run.steps``), a frame every 1/150 of the run; the
-steady window the analysis uses starts after 60τ and a rotation of 1 rad. The start is
-scripts/drum_start.py's lattice, the same for every point.
+settling and then a rotation of 3 rad (``run.steps``), a frame every 1/150 of the run, from the
+scene's own start (the grains inserted at random in the lower part of the circle, the same for
+every point: the same ``run.seed``); `granmd analyze` finds the steady window (MSER-5 on θ(t)).
 """
 
 from __future__ import annotations
@@ -27,7 +27,6 @@ ROOT = Path(__file__).resolve().parent.parent
 FROUDE = (0.001, 0.003, 0.01, 0.03)
 SETTLE = 60.0
 TURN = 3.0
-WINDOW_START_TURN = 1.0
 
 
 def point_scene(base: dict, froude: float) -> dict:
@@ -43,20 +42,13 @@ def point_scene(base: dict, froude: float) -> dict:
     scene["run"] = {**base.get("run", {}), "steps": steps, "threads": 1}
     scene["output"] = {**base.get("output", {}), "path": f"fr-{froude:g}.h5",
                        "steps_per_display": steps // 150, "observables_every": 100}
-    scene["initial"] = {**base.get("initial", {}), "file": "drum-start.h5"}
     return scene
-
-
-def window_start(scene: dict) -> float:
-    return SETTLE + WINDOW_START_TURN / scene["walls"][0]["angular_velocity"]
 
 
 def run(directory: Path, base_path: Path) -> None:
     directory.mkdir(parents=True, exist_ok=True)
     base = tomllib.loads(base_path.read_text())
     python = sys.executable
-    subprocess.run([python, str(ROOT / "scripts" / "drum_start.py"), str(base_path),
-                    str(directory / "drum-start.h5")], check=True)
     for fr in FROUDE:
         scene = point_scene(base, fr)
         name = f"fr-{fr:g}"
