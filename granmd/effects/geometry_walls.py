@@ -35,6 +35,13 @@ into ``dissipated_work`` and ``friction_work``, which then hold the work relativ
 (what the contacts dissipate). Each step books the trapezoid ½dt(P(n) + P(n+1)) of the two
 half kicks that apply F(n) and F(n+1), so the budget total − wall_work + … closes to the
 integrator's own error. Walls need rotating grains: a scene with walls integrates spins.
+
+Cost: a grain whose cell lists no wall and that keeps no wall contact (most grains) gets zero
+wall terms inline, from its cell and its four history slots alone; the others call ``near``,
+compiled as a function of its own. Inlined into the engine's per-grain code, the walls' loops
+kept numba from pairing up the reference counts of the arrays the engine passes (atomic
+increments and decrements on every grain, measured at 35 % of a silo of [[walls]]' step by
+perf; scripts/bench_walls.py).
 """
 
 from __future__ import annotations
@@ -227,8 +234,8 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving, radius_lever
                 return c
         return -1
 
-    @jit(inline="always")
-    def contact(i, x, y, vx, vy, w, a, size, m, hist, prm, lx, ly, dt):
+    @jit  # (a call, not inlined: see the module docstring, "Cost")
+    def near(i, x, y, vx, vy, w, a, size, m, hist, prm, lx, ly, dt):
         """Σ over the walls near grain i: (F_x, F_y, U (a pair's: the engine halves it),
         F_d,x, F_d,y, F_t,x, F_t,y, torque); its wall power into ``hist``."""
         fx = fy = u = gx = gy = hx = hy = tq = 0.0
@@ -305,6 +312,22 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving, radius_lever
             hist[i, 2 * SLOTS + 1] = pwd
             hist[i, 2 * SLOTS + 2] = pwt
         return fx, fy, u, gx, gy, hx, hy, tq
+
+    @jit(inline="always")
+    def contact(i, x, y, vx, vy, w, a, size, m, hist, prm, lx, ly, dt):
+        """Grain i's wall terms: zero, without a call, when its cell lists no wall and it keeps
+        no wall contact (most grains); else those of :func:`near`."""
+        ncx = int(prm[P_NCX])
+        ci = min(max(int(x * prm[P_ICX]), 0), ncx - 1)
+        cj = min(max(int(y * prm[P_ICY]), 0), int(prm[P_NCY]) - 1)
+        kept = abs(hist[i, 0]) + abs(hist[i, 1]) + abs(hist[i, 2]) + abs(hist[i, 3])
+        if prm[G + cj * ncx + ci] == 0.0 and kept == 0.0:
+            if MOVING:
+                hist[i, 2 * SLOTS] = 0.0
+                hist[i, 2 * SLOTS + 1] = 0.0
+                hist[i, 2 * SLOTS + 2] = 0.0
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return near(i, x, y, vx, vy, w, a, size, m, hist, prm, lx, ly, dt)
 
     return contact
 
