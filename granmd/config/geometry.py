@@ -77,7 +77,9 @@ class RoughBase(_Table):
 
 class Wall(_Table):
     """One wall: a segment (``from``, ``to``) or a circle (``center``, ``radius``, the grains
-    ``inside`` or outside), its friction μ_w and at most one motion."""
+    ``inside`` or outside), its friction μ_w, its rolling resistance μ_r,w (``rolling_friction``,
+    default the grains' ``friction.rolling_mu``; granmd/effects/wall_rolling.py) and at most one
+    motion."""
 
     start: Point | None = Field(None, alias="from", min_length=2, max_length=2)
     to: Point | None = Field(None, min_length=2, max_length=2)
@@ -85,6 +87,7 @@ class Wall(_Table):
     radius: float | None = Field(None, le=1e6)
     inside: bool = True
     friction: float = Field(0.0, ge=0.0, le=1e3)
+    rolling_friction: float | None = Field(None, ge=0.0, le=1e3)
     velocity: Point | None = Field(None, min_length=2, max_length=2)
     angular_velocity: float | None = Field(None, ge=-1e6, le=1e6)
     pivot: Point | None = Field(None, min_length=2, max_length=2)
@@ -229,7 +232,9 @@ def wall_partners(walls) -> list[tuple[int, int]]:
 
 def check_walls(scene, where: str) -> None:
     """The walls against each other and the box: corners of at most two segments, rough bases
-    that can be built (granmd/effects/rough_base.py); one line naming what is wrong."""
+    that can be built (granmd/effects/rough_base.py), a wall's rolling resistance (its
+    ``rolling_friction`` needs the grains' rolling resistance: k_r and γ_r); one line naming what
+    is wrong."""
     from granmd.effects.rough_base import check_rough_bases
 
     try:
@@ -237,3 +242,9 @@ def check_walls(scene, where: str) -> None:
     except ValueError as err:
         raise ConfigError(f"{where}: [[walls]]: {err}") from None
     check_rough_bases(scene, where)
+    rolling = scene.friction.enabled and scene.friction.rolling_mu > 0.0
+    for k, w in enumerate(scene.walls):
+        if w.rolling_friction is not None and not rolling:
+            raise ConfigError(f"{where}: walls[{k}]: rolling_friction = {w.rolling_friction:g} "
+                              f"needs the grains' rolling resistance (friction.enabled = true, "
+                              f"friction.rolling_mu > 0: its k_r and γ_r)")

@@ -35,6 +35,13 @@ into ``dissipated_work`` and ``friction_work``, which then hold the work relativ
 (what the contacts dissipate). Each step books the trapezoid ½dt(P(n) + P(n+1)) of the two
 half kicks that apply F(n) and F(n+1), so the budget total − wall_work + … closes to the
 integrator's own error. Walls need rotating grains: a scene with walls integrates spins.
+
+Cost: a grain whose cell lists no wall and that keeps no wall contact (most grains) gets zero
+wall terms inline, from its cell and its four history slots alone; the others call ``near``,
+compiled as a function of its own. Inlined into the engine's per-grain code, the walls' loops
+kept numba from pairing up the reference counts of the arrays the engine passes (atomic
+increments and decrements on every grain, measured at 35 % of a silo of [[walls]]' step by
+perf; scripts/bench_walls.py).
 """
 
 from __future__ import annotations
@@ -47,6 +54,7 @@ from granmd.effects.base import Effect, Observable
 from granmd.effects.friction import friction_numbers, pair_gamma_t, stick_or_slide
 from granmd.effects import rough_base as rb
 from granmd.effects import wall_shapes as ws
+from granmd.effects.wall_rolling import PSI0, make_wall_rolling, wall_rolling, wall_rolling_mu
 from granmd.jit import jit
 
 #: Wall contacts a grain keeps a history of at once; columns of ``wxi``: their wall indices + 1,
@@ -79,7 +87,8 @@ class GeometryWalls(Effect):
 
         key = (self.name, ws.kinds(scene.walls), ws.motions(scene.walls),
                tuple(w.inside for w in scene.walls), tuple(wall_partners(scene.walls)),
-               pair_gamma_t(scene), scene.sized, self.lever_arm)
+               pair_gamma_t(scene), scene.sized, self.lever_arm) + (
+                   ("rolling",) if wall_rolling(scene) else ())
         if rb.has_rough_base(scene):  # (granmd/effects/rough_base.py)
             key += (tuple(w.rough_base is not None for w in scene.walls),
                     tuple(rb.endless(w, scene.system.lx) for w in scene.walls))
@@ -93,9 +102,13 @@ class GeometryWalls(Effect):
                 "wall_kt": fr["kt"], "wall_inv_kt": 1.0 / fr["kt"], "wall_gamma_t": fr["gamma_t"]}
 
     def prm_tail(self, scene):
+        """The walls' rows and grid (granmd/effects/wall_shapes.py), then, with rolling
+        resistance at the walls, each wall's μ_r,w (granmd/effects/wall_rolling.py)."""
         ncx, ncy = ws.grid_shape(scene)
         table = ws.wall_table(scene.walls, ncx * ncy)
-        if rb.has_rough_base(scene):  # the rough bases' rows after the grid
+        if wall_rolling(scene):  # each wall's μ_r,w after the grid's cells
+            table = np.concatenate([table, wall_rolling_mu(scene)])
+        if rb.has_rough_base(scene):  # the rough bases' rows after them
             table = np.concatenate([table, rb.rough_table(scene)])
         return table
 
@@ -160,6 +173,11 @@ class GeometryWalls(Effect):
                              self.moving(scene), self.lever_arm == "radius")
 
 
+@jit(inline="always")
+def _no_rolling(a, w, om_w, fn, psi, dt, mu_r, prm):
+    return 0.0, 0.0
+
+
 def _make_contact(s, scene, pair, normal_damping, partners, moving, radius_lever=False):
     """The body_contact hook: grain i's contacts with the walls listed in its cell."""
     NW, T0 = len(scene.walls), len(s.prm)
@@ -175,8 +193,11 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving, radius_lever
     PAIR_GT, MOVING, RADIUS_LEVER = pair_gamma_t(scene), moving, radius_lever
     ROUGH = tuple(w.rough_base is not None for w in scene.walls)
     ANY_ROUGH = any(ROUGH)
+    ROLL = wall_rolling(scene)
+    roll_term = make_wall_rolling(s) if ROLL else _no_rolling
     ncx, ncy = ws.grid_shape(scene)
-    bumps = (rb.make_bumps(scene, T0, G + ncx * ncy, pair, normal_damping, PAIR_GT, moving,
+    rough_rows = G + ncx * ncy + (NW if ROLL else 0)
+    bumps = (rb.make_bumps(scene, T0, rough_rows, pair, normal_damping, PAIR_GT, moving,
                            SLOTS) if ANY_ROUGH else rb.no_bumps)
 
     @jit(inline="always")
@@ -227,8 +248,8 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving, radius_lever
                 return c
         return -1
 
-    @jit(inline="always")
-    def contact(i, x, y, vx, vy, w, a, size, m, hist, prm, lx, ly, dt):
+    @jit  # (a call, not inlined: see the module docstring, "Cost")
+    def near(i, x, y, vx, vy, w, a, size, m, hist, prm, lx, ly, dt):
         """Σ over the walls near grain i: (F_x, F_y, U (a pair's: the engine halves it),
         F_d,x, F_d,y, F_t,x, F_t,y, torque); its wall power into ``hist``."""
         fx = fy = u = gx = gy = hx = hy = tq = 0.0
@@ -260,6 +281,10 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving, radius_lever
                     xi0 = hist[i, SLOTS + c] if c >= 0 else 0.0
                     ft, xi1 = stick_or_slide(vt, fn, xi0, dt, prm[P_KT], prm[P_IKT], gt,
                                              prm[r + ws.MU])
+                    if ROLL:  # μ_r,w of wall k: after the grid's cells
+                        tr, psi1 = roll_term(a, w, om, fn, hist[i, PSI0 + c] if c >= 0 else 0.0,
+                                             dt, prm[G + int(prm[P_NCX]) * int(prm[P_NCY]) + k],
+                                             prm)
                     if c < 0:  # a new contact: the first free slot (none: no history kept)
                         for e in range(SLOTS):
                             if hist[i, e] == 0.0:
@@ -268,6 +293,8 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving, radius_lever
                     if c >= 0:
                         hist[i, c] = -(k + 1.0)  # (negative: touched in this pass)
                         hist[i, SLOTS + c] = xi1
+                        if ROLL:
+                            hist[i, PSI0 + c] = psi1
                     fx += cx
                     fy += cy
                     u += cu
@@ -280,6 +307,10 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving, radius_lever
                         pwd += dx * ux + dy * uy
                         pwt += ft * (tx * ux + ty * uy)
                         pw += cx * ux + cy * uy
+                    if ROLL:  # the rolling torque, and its power at the wall's spin Ω_w
+                        tq += tr
+                        if MOVING:
+                            pwt += tr * om
                 if ANY_ROUGH and ROUGH[k]:  # the bumps of its rough base
                     b = bumps(i, k, x, y, vx, vy, w, a, size, m, hist, prm, dt, prm[P_KT],
                               prm[P_IKT], prm[P_GT])
@@ -300,6 +331,8 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving, radius_lever
             if hist[i, c] > 0.0:
                 hist[i, c] = 0.0
                 hist[i, SLOTS + c] = 0.0
+                if ROLL:
+                    hist[i, PSI0 + c] = 0.0
             elif hist[i, c] < 0.0:
                 hist[i, c] = -hist[i, c]
         if MOVING:
@@ -307,6 +340,22 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving, radius_lever
             hist[i, 2 * SLOTS + 1] = pwd
             hist[i, 2 * SLOTS + 2] = pwt
         return fx, fy, u, gx, gy, hx, hy, tq
+
+    @jit(inline="always")
+    def contact(i, x, y, vx, vy, w, a, size, m, hist, prm, lx, ly, dt):
+        """Grain i's wall terms: zero, without a call, when its cell lists no wall and it keeps
+        no wall contact (most grains); else those of :func:`near`."""
+        ncx = int(prm[P_NCX])
+        ci = min(max(int(x * prm[P_ICX]), 0), ncx - 1)
+        cj = min(max(int(y * prm[P_ICY]), 0), int(prm[P_NCY]) - 1)
+        kept = abs(hist[i, 0]) + abs(hist[i, 1]) + abs(hist[i, 2]) + abs(hist[i, 3])
+        if prm[G + cj * ncx + ci] == 0.0 and kept == 0.0:
+            if MOVING:
+                hist[i, 2 * SLOTS] = 0.0
+                hist[i, 2 * SLOTS + 1] = 0.0
+                hist[i, 2 * SLOTS + 2] = 0.0
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return near(i, x, y, vx, vy, w, a, size, m, hist, prm, lx, ly, dt)
 
     return contact
 
