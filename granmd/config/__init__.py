@@ -328,16 +328,16 @@ def _contact_checks(scene: Scene, where: str) -> None:
 def validate(data: dict, where: str, overridden=()) -> Scene:
     """Validate a raw dict (from TOML plus overrides) into a :class:`Scene`; a refused value of a
     key in ``overridden`` is named as coming from ``--set``."""
-    from granmd.config.geometry import validate_walls
-
-    data = dict(data)
-    walls = validate_walls(data.pop("walls"), where) if "walls" in data else ()
+    from granmd.config.openings import openings_checks, pop_tables
+    data = dict(data)  # (the arrays of tables [[walls]], [[sinks]], [[sources]] taken out)
+    tables = pop_tables(data, where)
     _check_unknown(data, where)
     try:
-        scene = Scene.model_validate({**data, "walls": walls})
+        scene = Scene.model_validate({**data, **tables})
     except ValidationError as err:
         raise ConfigError(_validation_message(err, data, where, overridden)) from None
     cross_check(scene, where)
+    openings_checks(scene, where)
     return scene
 
 

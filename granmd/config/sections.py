@@ -10,6 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from granmd.config.base import _Section, _key
 from granmd.config.geometry import Gravity, Shear, Wall
+from granmd.config.openings import Sink, Source
 from granmd.config.start_section import Initial
 
 TWO_SIXTH = 2.0 ** (1.0 / 6.0)
@@ -267,6 +268,10 @@ class Drag(_Section):
                               unit="(mε)^(1/2)/σ", ge=0.0, le=1e8)
 
 
+#: The scene's arrays of tables ([[walls]], [[sinks]], [[sources]]), validated apart.
+TABLE_ARRAYS = ("walls", "sinks", "sources")
+
+
 class Scene(BaseModel):
     """A whole scene: every section with its defaults."""
 
@@ -290,6 +295,8 @@ class Scene(BaseModel):
     shear: Shear = Shear()
     gravity: Gravity = Gravity()
     walls: tuple[Wall, ...] = ()  # [[walls]]: validated apart (config.geometry)
+    sinks: tuple[Sink, ...] = ()  # [[sinks]], [[sources]]: validated apart (config.openings)
+    sources: tuple[Source, ...] = ()
 
     # Derived numbers used throughout.
     @property
@@ -356,18 +363,20 @@ class Scene(BaseModel):
 
     def flat(self) -> dict[str, Any]:
         """``{"section.key": value}`` for every key, in the documented order."""
-        return {f"{sec}.{k}": v for sec, model in self if sec != "walls"
+        return {f"{sec}.{k}": v for sec, model in self if sec not in TABLE_ARRAYS
                 for k, v in model.model_dump().items()}
 
     def to_toml(self) -> str:
         import tomli_w
 
-        data = self.model_dump(exclude={"walls"})
-        if self.walls:
-            data["walls"] = [w.table() for w in self.walls]
+        data = self.model_dump(exclude=set(TABLE_ARRAYS))
+        for name in TABLE_ARRAYS:
+            if getattr(self, name):
+                data[name] = [w.table() for w in getattr(self, name)]
         return tomli_w.dumps(data)
 
 
 SECTIONS: dict[str, type[_Section]] = {
-    name: field.annotation for name, field in Scene.model_fields.items() if name != "walls"
+    name: field.annotation for name, field in Scene.model_fields.items()
+    if name not in TABLE_ARRAYS
 }

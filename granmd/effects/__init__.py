@@ -23,6 +23,7 @@ from granmd.effects.lj import ShiftedForceLJ
 from granmd.effects.refeed import Refeed
 from granmd.effects.rolling import RollingResistance
 from granmd.effects.shear import LeesEdwardsShear
+from granmd.effects.sinks import Sinks
 from granmd.effects.slow_time_down import SlowTimeDown
 from granmd.effects.stokes_drag import StokesDrag
 from granmd.effects.temperature_reduction import TemperatureReduction
@@ -44,6 +45,7 @@ REGISTRY: list[type[Effect]] = [
     FrictionalWalls,
     GeometryWalls,
     Refeed,
+    Sinks,
     Unclog,
     RandomKicks,
     CloseCutoff,

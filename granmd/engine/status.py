@@ -53,7 +53,8 @@ _ADVICE = {
     Status.FAULT_OUTSIDE: "lower dynamics.dt (a grain crossed the box in one step)",
     Status.FAULT_KE_JUMP: "lower dynamics.dt, turn on dynamics.adaptive, or raise "
                           "guards.ke_jump_factor if the heating is physical",
-    Status.FAULT_REFEED: "the silo is full to the top; lower system.n_particles",
+    Status.FAULT_REFEED: "the silo is full to the top, or a sink's source is full; lower "
+                         "system.n_particles or enlarge the source",
 }
 
 # Plain integers for the jitted code (numba compiles them as constants).

@@ -1,0 +1,85 @@
+"""A start file for a scene of walls: the grains on a triangular lattice in a rectangle, at
+rest, each at least its radius from every wall, written as the one-frame H5MD file
+``initial.file`` reads (positions, velocities, box).
+
+    python scripts/opening_start.py SCENE.toml --region X0 Y0 X1 Y1 --out START.h5
+        [--set section.key=value ...] [--spacing 1.05]
+
+The lattice's spacing is ``--spacing`` grain diameters (rows bottom-up, each row offset by half
+a spacing); the first N free sites are taken. Too few sites: one line naming how many fit,
+exit 2. (A fresh start of a walls scene inserts its grains around the walls itself once
+granmd's insertion knows the walls' inside; until then the hopper and obstacle-silo scenes
+start from this file.)
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+import h5py
+import numpy as np
+
+from granmd.config import load_scene
+from granmd.config.openings import distance_to_wall, largest_size
+from granmd.errors import GranmdError
+from granmd.io import layout
+
+
+def lattice_sites(region, n: int, spacing: float, radius: float, walls) -> np.ndarray:
+    """The first ``n`` sites of a triangular lattice in ``region`` (bottom row first) at least
+    ``radius`` from every wall; ValueError saying how many fit when fewer do."""
+    x0, y0, x1, y1 = region
+    dy = spacing * math.sqrt(3.0) / 2.0
+    sites = []
+    row = 0
+    y = y0 + radius
+    while y <= y1 - radius and len(sites) < n:
+        x = x0 + radius + (0.5 * spacing if row % 2 else 0.0)
+        while x <= x1 - radius and len(sites) < n:
+            if all(distance_to_wall(w, (x, y)) >= radius for w in walls):
+                sites.append((x, y))
+            x += spacing
+        y += dy
+        row += 1
+    if len(sites) < n:
+        raise ValueError(f"{len(sites)} grains fit in the region {list(region)} at spacing "
+                         f"{spacing:.4g}σ, not {n}")
+    return np.array(sites)
+
+
+def write_start(path: str, x: np.ndarray, box) -> None:
+    with h5py.File(path, "w") as f:
+        f.create_dataset(layout.POSITION + "/value", data=x[None])
+        f.create_dataset(layout.VELOCITY + "/value", data=np.zeros_like(x)[None])
+        f.create_dataset(layout.BOX + "/edges", data=np.asarray(box, float))
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("scene")
+    p.add_argument("--region", type=float, nargs=4, required=True)
+    p.add_argument("--out", required=True)
+    p.add_argument("--set", action="append", default=[])
+    p.add_argument("--spacing", type=float, default=1.05)
+    a = p.parse_args(argv)
+    try:
+        scene = load_scene(a.scene, a.set)
+    except GranmdError as err:
+        print(f"opening_start: {err}", file=sys.stderr)
+        return 2
+    d = scene.cutoff * largest_size(scene)
+    try:
+        x = lattice_sites(a.region, scene.system.n_particles, a.spacing * d, 0.5 * d,
+                          scene.walls)
+    except ValueError as err:
+        print(f"opening_start: {a.scene}: {err}", file=sys.stderr)
+        return 2
+    write_start(a.out, x, (scene.system.lx, scene.system.ly))
+    print(f"{a.out}: {len(x)} grains at rest in {list(a.region)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
