@@ -209,9 +209,9 @@ def exit_times(run, t_from: float | None = None, t_to: float | None = None):
     """The times of the exits of a silo file and its window (start, end): the exit log's steps
     turned into times by the observables' (step, time) rows (see the module docstring).
     InputFileError for a periodic run, a file without an exit log, or exits it did not log."""
-    if not run.is_silo:
-        raise InputFileError(f"{run.path}: not a silo scene (silo.enabled is false), so it has "
-                             f"no exits to find clogs in")
+    if not run.drains:
+        raise InputFileError(f"{run.path}: not a silo scene (silo.enabled is false, no "
+                             f"[[sinks]]), so it has no exits to find clogs in")
     if not run.has_events("exit"):
         raise InputFileError(f"{run.path}: no exit log (/granmd/events/exit; written by granmd "
                              f"since the clogging analysis), so no clogging statistics")

@@ -65,9 +65,9 @@ def finite_or_none(value):
 
 def silo_flow(run: RunFile, t_from: float | None = None, t_to: float | None = None) -> SiloFlow:
     """The flow rate of a silo file; InputFileError for a scene without a silo."""
-    if not run.is_silo:
-        raise InputFileError(f"{run.path}: not a silo scene (silo.enabled is false), "
-                             f"so it has no flow rate")
+    if not run.drains:
+        raise InputFileError(f"{run.path}: not a silo scene (silo.enabled is false, no "
+                             f"[[sinks]]), so it has no flow rate")
     count = run.observable("silo_count")
     try:
         return SiloFlow(t_from, t_to).compute(count.time, count.value)
@@ -343,7 +343,7 @@ def analyse_file(path, t_from: float | None = None, t_to: float | None = None,
         if not driven and analysis.cooling.haff_tau is not None:
             result["temperature"].update(haff_theory(run, analysis.cooling, temperature, notes))
         result["silo"] = None
-        if run.is_silo:
+        if run.drains:
             if run.polydisperse:
                 notes.append(aperture_note(run))
             try:
@@ -354,7 +354,7 @@ def analyse_file(path, t_from: float | None = None, t_to: float | None = None,
         result["shear"] = _shear(run, analysis, t_from, t_to, notes)
         result["overlaps"] = _overlaps(run, t_from, t_to, notes)
         result["clogging"] = None
-        if run.is_silo and run.has_events("exit"):
+        if run.drains and run.has_events("exit"):
             try:
                 result["clogging"] = clogging_section(run, analysis, t_from, t_to, clog_time,
                                                       notes)
@@ -362,7 +362,7 @@ def analyse_file(path, t_from: float | None = None, t_to: float | None = None,
                 if asked:
                     raise
                 notes.append(str(err))
-        elif run.is_silo:
+        elif run.drains:
             notes.append("clogging: no exit log in the file (written by granmd since the "
                          "clogging analysis)")
     analysis.result = finite_or_none(result)

@@ -145,9 +145,9 @@ def cross_check(scene: Scene, where: str) -> None:
             f"{where}: silo.wall_friction = {scene.silo.wall_friction:g} needs "
             f"{'friction.enabled = true' if scene.silo.enabled else 'silo.enabled = true'} "
             f"(frictional walls act on rotating grains in a silo)")
-    if scene.silo.unclog and not scene.silo.enabled:
-        raise ConfigError(f"{where}: silo.unclog = true needs silo.enabled = true (the blast "
-                          f"unclogs a silo's aperture)")
+    if scene.silo.unclog and not (scene.silo.enabled or (scene.sinks and scene.sinks[0].outlet)):
+        raise ConfigError(f"{where}: silo.unclog = true needs silo.enabled = true or a first "
+                          f"[[sinks]] with an outlet = [x, y] (the blast unclogs an outlet)")
     _contact_checks(scene, where)
     _shear_checks(scene, where)
     _geometry_checks(scene, where)
@@ -328,12 +328,12 @@ def _contact_checks(scene: Scene, where: str) -> None:
 def validate(data: dict, where: str, overridden=()) -> Scene:
     """Validate a raw dict (from TOML plus overrides) into a :class:`Scene`; a refused value of a
     key in ``overridden`` is named as coming from ``--set``."""
-    from granmd.config.openings import openings_checks, pop_tables
+    from granmd.config.openings import openings_checks, pop_tables, with_hopper
     data = dict(data)  # (the arrays of tables [[walls]], [[sinks]], [[sources]] taken out)
     tables = pop_tables(data, where)
     _check_unknown(data, where)
     try:
-        scene = Scene.model_validate({**data, **tables})
+        scene = with_hopper(Scene.model_validate({**data, **tables}), where)
     except ValidationError as err:
         raise ConfigError(_validation_message(err, data, where, overridden)) from None
     cross_check(scene, where)

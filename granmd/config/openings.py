@@ -16,6 +16,7 @@ import math
 from pydantic import Field, ValidationError, model_validator
 
 from granmd.config.geometry import Point, _Table
+from granmd.config.hopper import with_hopper  # noqa: F401  (validate's step after the tables)
 from granmd.errors import ConfigError
 
 #: At most this many sinks and this many sources (each has its run-time numbers in ``prm``).
@@ -26,12 +27,14 @@ Rectangle = list[float]
 
 class Sink(_Table):
     """One sink: a rectangle (``region``) or a circle (``center``, ``radius``) and the index of
-    the source that re-feeds it."""
+    the source that re-feeds it; ``outlet``, the centre of the opening it drains (where
+    ``silo.unclog``'s blast is centred, granmd/effects/unclog.py)."""
 
     region: Rectangle | None = Field(None, min_length=4, max_length=4)
     center: Point | None = Field(None, min_length=2, max_length=2)
     radius: float | None = Field(None, le=1e6)
     source: int = Field(0, ge=0)
+    outlet: Point | None = Field(None, min_length=2, max_length=2)
 
     @model_validator(mode="after")
     def _shape(self):

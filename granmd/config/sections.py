@@ -10,6 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from granmd.config.base import _Section, _key
 from granmd.config.geometry import Gravity, Shear, Wall
+from granmd.config.hopper import Hopper
 from granmd.config.openings import Sink, Source
 from granmd.config.start_section import Initial
 
@@ -294,6 +295,7 @@ class Scene(BaseModel):
     drag: Drag = Drag()
     shear: Shear = Shear()
     gravity: Gravity = Gravity()
+    hopper: Hopper = Hopper()
     walls: tuple[Wall, ...] = ()  # [[walls]]: validated apart (config.geometry)
     sinks: tuple[Sink, ...] = ()  # [[sinks]], [[sources]]: validated apart (config.openings)
     sources: tuple[Source, ...] = ()
@@ -370,8 +372,8 @@ class Scene(BaseModel):
         import tomli_w
 
         data = self.model_dump(exclude=set(TABLE_ARRAYS))
-        for name in TABLE_ARRAYS:
-            if getattr(self, name):
+        for name in TABLE_ARRAYS:  # (a [hopper] makes its own: granmd/config/hopper.py)
+            if getattr(self, name) and not self.hopper.enabled:
                 data[name] = [w.table() for w in getattr(self, name)]
         return tomli_w.dumps(data)
 

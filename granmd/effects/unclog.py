@@ -23,6 +23,10 @@ Each kicked grain is one event of the log ``unclog`` (step, grain, the ΔKE it r
 counters ``unclog_blasts`` and ``unclog_kicked`` count the blasts and the grains kicked. Grains
 of several sizes: R is in mean diameters ⟨d⟩ (the unit of ``silo.aperture``) and the masses are
 read (``scene.sized``); otherwise every mass is 1 and none is read.
+
+A container of walls (``[[sinks]]``, granmd/effects/sinks.py) is unclogged the same way, the
+blast centred on its first sink's ``outlet`` (x, y) instead of (L_x/2, 0): the exits are the
+grains entering the sinks.
 """
 
 import numpy as np
@@ -46,7 +50,10 @@ class Unclog(Effect):
 
     @staticmethod
     def enabled(scene):
-        return scene.silo.enabled and scene.silo.unclog
+        return scene.silo.unclog and (scene.silo.enabled or sink_outlet(scene) is not None)
+
+    def key(self, scene):
+        return (self.name,) if scene.silo.enabled else (self.name, sink_outlet(scene))
 
     def parameter_values(self, scene):
         radius = scene.silo.unclog_radius * scene.cutoff * scene.mean_size
@@ -64,17 +71,20 @@ class Unclog(Effect):
         A_DT = s.accumulator["dt_current"]
         LOG = s.event_log[self.events.name]
         SIZED = scene.sized
+        AT_SINK = not scene.silo.enabled
+        OX, OY = sink_outlet(scene) if AT_SINK else (0.0, 0.0)
 
         @jit
         def blast(step, x, v, mass, prm, state, facc, icnt, events):
             n = x.shape[0]
-            cx = 0.5 * prm[I_LX]
+            cx = OX if AT_SINK else 0.5 * prm[I_LX]
             r2 = prm[I_R2]
             near = np.empty(n, np.int64)
             k = 0
             for i in range(n):
                 dx = x[i, 0] - cx
-                if dx * dx + x[i, 1] * x[i, 1] <= r2:
+                dy = x[i, 1] - OY if AT_SINK else x[i, 1]
+                if dx * dx + dy * dy <= r2:
                     near[k] = i
                     k += 1
             icnt[C_BLASTS] += 1
@@ -117,3 +127,10 @@ class Unclog(Effect):
                 blast(step, x, v, mass, prm, state, facc, icnt, events)
 
         return unclog
+
+
+def sink_outlet(scene):
+    """The ``outlet`` (x, y) of the scene's first sink (None: no sink, or none given)."""
+    if not scene.sinks or scene.sinks[0].outlet is None:
+        return None
+    return tuple(float(c) for c in scene.sinks[0].outlet)

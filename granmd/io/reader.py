@@ -180,8 +180,17 @@ class RunFile(ImageCounts, LiveFile):
         return bool(self.parameter("silo.enabled", False))
 
     @property
+    def drains(self) -> bool:
+        """Whether grains leave and are re-fed: a silo, or a scene of ``[[sinks]]`` (its
+        ``silo_count`` and exit log are the silo's)."""
+        return self.is_silo or self.has_observable("silo_count")
+
+    @property
     def aperture(self) -> float:
-        """Aperture D in grain diameters (``silo.aperture``)."""
+        """Aperture D in grain diameters (``silo.aperture``; a ``[hopper]``'s
+        ``hopper.outlet``, the width between the walls' points)."""
+        if not self.is_silo and self.parameter("hopper.enabled", False):
+            return float(self.parameter("hopper.outlet", math.nan))
         return float(self.parameter("silo.aperture", math.nan))
 
     def _read_box(self) -> tuple[tuple[float, float], bool]:

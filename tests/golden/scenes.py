@@ -57,7 +57,10 @@ ADDED_KEYS = {"initial.relax": False, "dynamics.restitution": 0.0,
               "shear.start": "ramp", "gravity.g": 0.0, "gravity.angle": 0.0,
               "output.contacts_every": 0, "initial.protocol": "insert",
               "initial.force_tolerance": 1e-3, "initial.compression_rate": 1e-3,
-              "initial.compression_drag": 1.0}
+              "initial.compression_drag": 1.0, "hopper.enabled": False,
+              "hopper.half_angle": 90.0, "hopper.outlet": 6.0, "hopper.outlet_height": 2.0,
+              "hopper.source_height": 4.0, "hopper.wall_friction": 0.0,
+              "hopper.obstacle_radius": 0.0, "hopper.obstacle_height": 3.0}
 ATTR_GROUPS = ("/granmd/summary", "/granmd/counters", "/granmd/neighbors")
 
 
