@@ -3,6 +3,8 @@ with the minimum image in a periodic box."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 

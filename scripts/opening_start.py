@@ -1,6 +1,7 @@
 """A start file for a scene of walls: the grains on a triangular lattice in a rectangle, at
-rest, each at least its radius from every wall, written as the one-frame H5MD file
-``initial.file`` reads (positions, velocities, box).
+rest, each at least its radius from every wall (the largest grain's lattice), written as the
+one-frame H5MD file ``initial.file`` reads (positions, velocities, box; for grains of several
+sizes their diameters, drawn as the scene's own start draws them).
 
     python scripts/opening_start.py SCENE.toml --region X0 Y0 X1 Y1 --out START.h5
         [--set section.key=value ...] [--spacing 1.05]
@@ -49,11 +50,13 @@ def lattice_sites(region, n: int, spacing: float, radius: float, walls) -> np.nd
     return np.array(sites)
 
 
-def write_start(path: str, x: np.ndarray, box) -> None:
+def write_start(path: str, x: np.ndarray, box, diameter: np.ndarray | None = None) -> None:
     with h5py.File(path, "w") as f:
         f.create_dataset(layout.POSITION + "/value", data=x[None])
         f.create_dataset(layout.VELOCITY + "/value", data=np.zeros_like(x)[None])
         f.create_dataset(layout.BOX + "/edges", data=np.asarray(box, float))
+        if diameter is not None:
+            f.create_dataset(layout.DIAMETER, data=diameter)
 
 
 def main(argv=None) -> int:
@@ -76,7 +79,13 @@ def main(argv=None) -> int:
     except ValueError as err:
         print(f"opening_start: {a.scene}: {err}", file=sys.stderr)
         return 2
-    write_start(a.out, x, (scene.system.lx, scene.system.ly))
+    diameter = None
+    if scene.sized:  # the sizes the scene's own start would draw (from run.seed)
+        from granmd.rng import new_state
+        from granmd.scene import draw_sizes
+
+        diameter = scene.cutoff * draw_sizes(scene, new_state(scene.run.seed))
+    write_start(a.out, x, (scene.system.lx, scene.system.ly), diameter)
     print(f"{a.out}: {len(x)} grains at rest in {list(a.region)}")
     return 0
 

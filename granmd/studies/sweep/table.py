@@ -4,7 +4,8 @@
 ``seconds``, ``error``) and every number of ``granmd analyze --json`` of its file, flattened with
 dotted column names (``silo.flow_rate``, ``summary.final_temperature``, ``velocity.vx.sigma``...).
 
-``beverloo_fits``: for a sweep over ``silo.aperture``, the finished points are grouped by every
+``beverloo_fits``: for a sweep over ``silo.aperture`` (or a ``[hopper]``'s ``hopper.outlet``, so
+a grid over ``hopper.half_angle`` gets one fit per angle), the finished points are grouped by every
 other grid key except ``run.seed``; in each group the flow rates of the seeds of one aperture are
 averaged, with the standard error of the mean from their spread (std/√n, ddof = 1) as the error
 (a single seed keeps its own fit error, a lower bound: the samples are correlated in time), and
@@ -28,6 +29,13 @@ import numpy as np
 import pandas as pd
 
 APERTURE, SEED = "silo.aperture", "run.seed"
+#: The keys a sweep's apertures may be swept by: the silo's, or a [hopper]'s outlet.
+APERTURES = (APERTURE, "hopper.outlet")
+
+
+def aperture_key(keys) -> str | None:
+    """The aperture key among a sweep's ``keys`` (None: no aperture is swept)."""
+    return next((k for k in APERTURES if k in keys), None)
 FLOW, FLOW_ERR = "silo.flow_rate", "silo.flow_rate_err"
 SIZES, MEAN_DIAMETER = "summary.sizes.sizes", "summary.sizes.diameter_mean"
 MEAN_S, MEAN_S_ERR, AVALANCHES, S_STD = ("clogging.mean_size", "clogging.mean_size_err",
@@ -93,9 +101,9 @@ class BeverlooGroup:
                 "table": self.table.to_dict(orient="records")}
 
 
-def _averaged(rows: pd.DataFrame) -> pd.DataFrame:
+def _averaged(rows: pd.DataFrame, key: str) -> pd.DataFrame:
     out = []
-    for aperture, part in rows.groupby(APERTURE, sort=True):
+    for aperture, part in rows.groupby(key, sort=True):
         w = part[FLOW].to_numpy(float)
         n = len(w)
         std = float(np.std(w, ddof=1)) if n > 1 else math.nan
@@ -108,10 +116,10 @@ def _averaged(rows: pd.DataFrame) -> pd.DataFrame:
 
 def _aperture_groups(frame: pd.DataFrame, keys: list[str], measured: str):
     """The finished points with ``measured`` known, grouped by the swept keys other than
-    silo.aperture and the seed: (that group's key → value, its rows) each."""
+    the aperture and the seed: (that group's key → value, its rows) each."""
     done = frame[(frame["action"] != "failed") & (frame["action"] != "invalid")
                  & frame[measured].notna()]
-    others = [k for k in keys if k not in (APERTURE, SEED)]
+    others = [k for k in keys if k not in (aperture_key(keys), SEED)]
     groups = done.groupby(others, sort=False, dropna=False) if others else [((), done)]
     for values, rows in groups:
         values = values if isinstance(values, tuple) else (values,)
@@ -123,11 +131,12 @@ def beverloo_fits(frame: pd.DataFrame, keys: list[str]) -> list[BeverlooGroup]:
     from granmd.analysis.beverloo import BeverlooFit
     from granmd.analysis.report import finite_or_none
 
-    if APERTURE not in keys or FLOW not in frame.columns:
+    key = aperture_key(keys)
+    if key is None or FLOW not in frame.columns:
         return []
     fits = []
     for group, rows in _aperture_groups(frame, keys, FLOW):
-        table = _averaged(rows)
+        table = _averaged(rows, key)
         fit = BeverlooFit().compute(table["aperture"], table["flow_rate"], table["flow_rate_err"])
         result = finite_or_none(fit.as_dict())
         notes = _unit_notes(rows)
@@ -180,9 +189,9 @@ class CloggingGroup:
                 "table": self.table.to_dict(orient="records")}
 
 
-def _pooled(rows: pd.DataFrame) -> pd.DataFrame:
+def _pooled(rows: pd.DataFrame, key: str) -> pd.DataFrame:
     out = []
-    for aperture, part in rows.groupby(APERTURE, sort=True):
+    for aperture, part in rows.groupby(key, sort=True):
         n = part[AVALANCHES].fillna(0).to_numpy(float)
         m = part[MEAN_S].to_numpy(float)
         sd = part[S_STD].to_numpy(float) if S_STD in part else np.full(n.shape, math.nan)
@@ -204,11 +213,12 @@ def clogging_fits(frame: pd.DataFrame, keys: list[str]) -> list[CloggingGroup]:
     from granmd.analysis.clogging import CriticalApertureFit
     from granmd.analysis.report import finite_or_none
 
-    if APERTURE not in keys or MEAN_S not in frame.columns:
+    key = aperture_key(keys)
+    if key is None or MEAN_S not in frame.columns:
         return []
     fits = []
     for group, rows in _aperture_groups(frame, keys, AVALANCHES):
-        table = _pooled(rows)
+        table = _pooled(rows, key)
         fit = CriticalApertureFit().compute(table["aperture"], table["mean_size"],
                                             table["mean_size_err"])
         fits.append(CloggingGroup(group, table, finite_or_none(fit.as_dict())))
