@@ -30,7 +30,7 @@ from granmd.io import layout
 
 def lattice_sites(region, n: int, spacing: float, radius: float, walls) -> np.ndarray:
     """The first ``n`` sites of a triangular lattice in ``region`` (bottom row first) at least
-    ``radius`` from every wall; ValueError saying how many fit when fewer do."""
+    ``radius`` from every wall and on the grains' side of every circle; ValueError saying how many fit when fewer do."""
     x0, y0, x1, y1 = region
     dy = spacing * math.sqrt(3.0) / 2.0
     sites = []
@@ -39,7 +39,7 @@ def lattice_sites(region, n: int, spacing: float, radius: float, walls) -> np.nd
     while y <= y1 - radius and len(sites) < n:
         x = x0 + radius + (0.5 * spacing if row % 2 else 0.0)
         while x <= x1 - radius and len(sites) < n:
-            if all(distance_to_wall(w, (x, y)) >= radius for w in walls):
+            if all(clear_of(w, (x, y), radius) for w in walls):
                 sites.append((x, y))
             x += spacing
         y += dy
@@ -48,6 +48,16 @@ def lattice_sites(region, n: int, spacing: float, radius: float, walls) -> np.nd
         raise ValueError(f"{len(sites)} grains fit in the region {list(region)} at spacing "
                          f"{spacing:.4g}σ, not {n}")
     return np.array(sites)
+
+
+def clear_of(wall, p, radius: float) -> bool:
+    """Whether a grain of ``radius`` at ``p`` keeps its radius from the wall and is on the
+    grains' side of a circle (inside it, or outside an obstacle)."""
+    if distance_to_wall(wall, p) < radius:
+        return False
+    if wall.kind == "circle":
+        return (math.dist(wall.center, p) < wall.radius) == wall.inside
+    return True
 
 
 def write_start(path: str, x: np.ndarray, box, diameter: np.ndarray | None = None) -> None:

@@ -321,3 +321,42 @@ def test_a_hopper_scene_round_trips_through_its_stored_toml():
     assert "[[walls]]" not in sc.to_toml()
     assert (again.walls, again.sinks, again.sources) == (sc.walls, sc.sinks, sc.sources)
     assert len(sc.walls) == 5 and sc.sinks[0].outlet == [12.0, 2.0]
+
+
+# --- the hopper study (granmd/analysis/hopper.py) ----------------------------------------------
+def _fake(angle, outlet, w, err=0.01, sizes=(), obstacle=None):
+    from types import SimpleNamespace
+
+    from granmd.analysis.hopper import HopperFile
+
+    flow = SimpleNamespace(flow_rate=w, flow_rate_err=err)
+    clog = SimpleNamespace(sizes=np.asarray(sizes, np.int64))
+    return HopperFile(angle, outlet, obstacle, SimpleNamespace(flow=flow, clogging=clog))
+
+
+def test_the_hopper_study_fits_beverloo_per_angle_and_pools_avalanches_per_obstacle():
+    """Flow rates made by W = C(D − k)^{3/2} with C = 0.9, k = 1.2 at θ = 30° and C = 0.6,
+    k = 0.8 at 60° (two 'seeds' each, ±1 % apart): each angle's fit gets its own C and k back to
+    the seeds' scatter (1e-2), the seeds' mean and standard error are the table's; the avalanches
+    of the files of one obstacle are pooled (mean of the union, std/√n)."""
+    from granmd.analysis.hopper import HopperStudy
+
+    files = []
+    for angle, c, k in ((30.0, 0.9, 1.2), (60.0, 0.6, 0.8)):
+        for d in (4.0, 5.0, 6.0, 8.0):
+            w = c * (d - k) ** 1.5
+            files += [_fake(angle, d, 1.01 * w), _fake(angle, d, 0.99 * w)]
+    files += [_fake(90.0, 3.0, 2.0, sizes=[3, 5]), _fake(90.0, 3.0, 2.0, sizes=[4]),
+              _fake(90.0, 3.0, 2.0, sizes=[30, 50], obstacle=(2.0, 1.0))]
+    study = HopperStudy(files).compute()
+    for angle, c, k in ((30.0, 0.9, 1.2), (60.0, 0.6, 0.8)):
+        fit = study.flow.fits[angle]
+        assert fit.C == pytest.approx(c, rel=1e-2) and fit.k == pytest.approx(k, abs=2e-2)
+        d, n, w, e = study.flow.table[angle][0]
+        assert (d, n) == (4.0, 2) and w == pytest.approx(c * (4.0 - k) ** 1.5)
+        assert e == pytest.approx(np.std([1.01, 0.99], ddof=1) * w / math.sqrt(2))
+    assert 90.0 not in study.flow.fits  # one outlet: no fit
+    (none, ob) = study.clogging.table[3.0]
+    assert none[:4] == (None, 2, 3, 4.0) and none[4] == pytest.approx(1.0 / math.sqrt(3))
+    assert ob[0] == (2.0, 1.0) and ob[3] == 40.0
+    assert "θ = 30°" in study.text() and "obstacle h = 2" in study.text()

@@ -79,13 +79,15 @@ class Batch:
     dynamics: list | None = None  # granmd.analysis.dynamics.GrainDynamics, one per file
     rheology_fit: object = None  # granmd.analysis.mu_of_i.RheologyFit
     rheology: dict | None = None
+    hopper: object = None  # granmd.analysis.hopper.HopperStudy, for several [hopper] files
 
     def document(self) -> dict:
         """What ``--json`` prints (stable keys)."""
         if len(self.analyses) == 1:
             return {**self.analyses[0].result, "beverloo": self.beverloo}
+        hopper = {"hopper": self.hopper.as_dict()} if self.hopper is not None else {}
         return {"files": [a.result for a in self.analyses], "beverloo": self.beverloo,
-                "rheology": self.rheology}
+                "rheology": self.rheology, **hopper}
 
     def text(self) -> str:
         """The tables printed without ``--json``."""
@@ -101,6 +103,8 @@ class Batch:
             from granmd.analysis.table import rheology_block
 
             blocks.append(rheology_block(self.rheology))
+        if self.hopper is not None:
+            blocks.append(self.hopper.text())
         return "\n\n".join(blocks)
 
     def write(self, csv_dir: Path | None = None, plots_dir: Path | None = None,
@@ -126,6 +130,8 @@ class Batch:
 
             written += write_plots(plots_dir, self.analyses, self.fit, self.t_from, self.t_to,
                                    self.rheology_fit)
+            if self.hopper is not None:
+                written += self.hopper.write_plots(plots_dir)
             if self.networks:
                 from granmd.analysis.network_plot import write_network_plots
 
@@ -154,8 +160,14 @@ def analyse_files(files, t_from: float | None = None, t_to: float | None = None,
         check_clog_time(clog_time)
         clogging = True
     analyses = [analyse_file(path, t_from, t_to, clog_time, clogging) for path in files]
-    fit = None
-    if len(analyses) > 1 and any(a.result["silo"] is not None for a in analyses):
+    fit = study = None
+    if len(analyses) > 1:  # [hopper] files: a fit per half-angle instead of one across all
+        from granmd.analysis.hopper import HopperStudy, hopper_files
+
+        hoppers = hopper_files(files, analyses)
+        study = HopperStudy(hoppers).compute() if hoppers else None
+    if len(analyses) > 1 and study is None and any(a.result["silo"] is not None
+                                                   for a in analyses):
         fit = beverloo_over(analyses)
     beverloo = finite_or_none(fit.as_dict()) if fit is not None else None
     if beverloo is not None:
@@ -165,7 +177,7 @@ def analyse_files(files, t_from: float | None = None, t_to: float | None = None,
                            [a.aperture_unit for a in analyses]) + unsteady_notes(analyses)
         if notes:
             beverloo["notes"] = notes
-    batch = Batch(analyses, fit, beverloo, t_from, t_to)
+    batch = Batch(analyses, fit, beverloo, t_from, t_to, hopper=study)
     sheared = [a for a in analyses if a.shear is not None]
     if len(analyses) > 1 and sheared:
         batch.rheology_fit, batch.rheology = rheology_over(analyses)

@@ -2,14 +2,16 @@
 sweep can vary its angle, outlet and obstacle like any scene key (docs/geometry_hopper.md).
 
 With ``enabled = true`` the scene's ``[[walls]]``, ``[[sinks]]`` and ``[[sources]]`` are made
-from the box (L_x, L_y), the grain diameter d (r_c; a mixture's largest) and these keys:
+from the box (L_x, L_y), the grain diameter d (r_c; a mixture's largest), the unit of
+lengths u (the grain diameter; a mixture's number-mean diameter ⟨d⟩, as ``silo.aperture``'s)
+and these keys:
 
 - two inclined segments, the funnel, at the half-angle θ from the vertical, from the outlet's
-  ends (L_x/2 ∓ D·d/2, y_o) up to the side walls x = 0 and x = L_x, which they meet at
-  y_t = y_o + (L_x − D·d)/(2 tan θ) (θ = 90°: a flat floor at y_o, the silo);
+  ends (L_x/2 ∓ D·u/2, y_o) up to the side walls x = 0 and x = L_x, which they meet at
+  y_t = y_o + (L_x − D·u)/(2 tan θ) (θ = 90°: a flat floor at y_o, the silo);
 - the side walls x = 0 and x = L_x from y_t up to the ceiling y = L_y, and the ceiling;
-- an obstacle (``obstacle_radius`` > 0): a circle wall of that radius (in d), grains outside,
-  its centre ``obstacle_height`` (in d) above the outlet's centre (Zuriguel et al., Phys. Rev.
+- an obstacle (``obstacle_radius`` > 0): a circle wall of that radius (in u), grains outside,
+  its centre ``obstacle_height`` (in u) above the outlet's centre (Zuriguel et al., Phys. Rev.
   Lett. 107, 278001 (2011));
 - one sink, the whole width of the box below the outlet, [0, 0, L_x, y_o − d/2], whose outlet
   (the unclogging blast's centre) is (L_x/2, y_o);
@@ -38,8 +40,8 @@ class Hopper(_Section):
     half_angle: float = _key(90.0, "hopper: half-angle θ of the funnel from the vertical (90: a "
                                    "flat floor)", unit="degrees", gt=0.0, le=90.0)
     outlet: float = _key(6.0, "hopper: width D of the outlet between the walls' points (a grain's "
-                              "centre passes through D − 1)", unit="grain diameters", gt=1.0,
-                         le=1e6)
+                              "centre passes through D − 1; a mixture: in mean diameters ⟨d⟩)",
+                         unit="grain diameters", gt=1.0, le=1e6)
     outlet_height: float = _key(2.0, "hopper: height y_o of the outlet above the box's bottom "
                                      "(the sink is below it)", unit="σ", gt=0.0, le=1e6)
     source_height: float = _key(4.0, "hopper: height of the source band below the ceiling",
@@ -60,7 +62,8 @@ def hopper_tables(scene, where: str) -> dict:
 
     h, lx, ly = scene.hopper, scene.system.lx, scene.system.ly
     d = scene.cutoff * largest_size(scene)
-    half = 0.5 * h.outlet * d
+    unit = scene.cutoff * scene.mean_size  # (the silo's aperture unit: ⟨d⟩ for a mixture)
+    half = 0.5 * h.outlet * unit
     yo = h.outlet_height
     if half >= 0.5 * lx:
         raise ConfigError(f"{where}: hopper.outlet = {h.outlet:g} diameters ({2 * half:.4g}σ) is "
@@ -87,7 +90,7 @@ def hopper_tables(scene, where: str) -> dict:
              segment((0.0, yt), (0.0, ly)), segment((lx, yt), (lx, ly)),
              segment((0.0, ly), (lx, ly))]
     if h.obstacle_radius > 0.0:
-        r, y_ob = h.obstacle_radius * d, yo + h.obstacle_height * d
+        r, y_ob = h.obstacle_radius * unit, yo + h.obstacle_height * unit
         if y_ob - r <= yo or y_ob + r >= src_lo:
             raise ConfigError(f"{where}: the hopper's obstacle spans y = [{y_ob - r:.4g}, "
                               f"{y_ob + r:.4g}]σ, not between the outlet ({yo:g}σ) and the "
