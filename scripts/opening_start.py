@@ -28,9 +28,11 @@ from granmd.errors import GranmdError
 from granmd.io import layout
 
 
-def lattice_sites(region, n: int, spacing: float, radius: float, walls) -> np.ndarray:
+def lattice_sites(region, n: int, spacing: float, radius: float, walls,
+                  inside=None) -> np.ndarray:
     """The first ``n`` sites of a triangular lattice in ``region`` (bottom row first) at least
-    ``radius`` from every wall and on the grains' side of every circle; ValueError saying how many fit when fewer do."""
+    ``radius`` from every wall, on the grains' side of every circle and, when given,
+    ``inside(p)``; ValueError saying how many fit when fewer do."""
     x0, y0, x1, y1 = region
     dy = spacing * math.sqrt(3.0) / 2.0
     sites = []
@@ -39,7 +41,8 @@ def lattice_sites(region, n: int, spacing: float, radius: float, walls) -> np.nd
     while y <= y1 - radius and len(sites) < n:
         x = x0 + radius + (0.5 * spacing if row % 2 else 0.0)
         while x <= x1 - radius and len(sites) < n:
-            if all(clear_of(w, (x, y), radius) for w in walls):
+            if (inside is None or inside((x, y))) and all(clear_of(w, (x, y), radius)
+                                                          for w in walls):
                 sites.append((x, y))
             x += spacing
         y += dy
@@ -84,8 +87,14 @@ def main(argv=None) -> int:
         return 2
     d = scene.cutoff * largest_size(scene)
     try:
+        inside = None
+        if scene.hopper.enabled:  # (not below the funnel, outside the container)
+            from granmd.config.hopper import inside_hopper
+
+            def inside(p):
+                return inside_hopper(scene, p)
         x = lattice_sites(a.region, scene.system.n_particles, a.spacing * d, 0.5 * d,
-                          scene.walls)
+                          scene.walls, inside)
     except ValueError as err:
         print(f"opening_start: {a.scene}: {err}", file=sys.stderr)
         return 2

@@ -186,7 +186,7 @@ def test_clogging_asked_for_a_periodic_run_is_one_line_and_writes_nothing(small_
     assert result.exit_code == 2
     assert result.output.strip().splitlines() == [
         f"granmd: error: {small_runs['periodic']}: clogging statistics asked for a periodic run "
-        f"(not a silo scene: silo.enabled is false)"]
+        f"(not a silo scene: silo.enabled is false, no [[sinks]])"]
     assert not out.exists()
 
 

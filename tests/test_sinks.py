@@ -44,8 +44,10 @@ def segment(p, q, mu=0.5):
 #: The silo compared: N = 350 frictional grains (μ = μ_w = 0.5) in 30σ × 30σ, aperture D = 5
 #: diameters, 50 τ; the flow rate fitted from t = 10 τ (the pile has settled by then).
 LX, LY, D, N, STEPS, T_FIT = 30.0, 30.0, 5.0, 350, 50000, 10.0
-#: The floor of the walls' silo is Y_F above the box's bottom: the sink [0, 0, L_x, Y_F] is below.
-Y_F = 1.1
+#: The floor of the walls' silo is Y_F above the box's bottom (the sink [0, 0, L_x, Y_F] is
+#: below), its side walls and ceiling M from the box's edges (a grain pressed against one side
+#: wall then never meets one pressed against the other through the periodic boundary).
+Y_F, M = 1.1, 1.0
 
 
 def frictional_silo(seed: int) -> str:
@@ -58,18 +60,19 @@ def frictional_silo(seed: int) -> str:
 
 
 def walls_silo(seed: int) -> str:
-    """The same silo of [[walls]] (shifted up by Y_F in a periodic box): the floor's two
+    """The same silo of [[walls]] (shifted by (M, Y_F) in a periodic box): the floor's two
     segments leave the aperture D·d between their ends, the side walls and the ceiling; a sink
     below the floor (a centre that crossed the floor's line) and the silo's re-feed band, a
     radius from the walls, as the source."""
-    lx, ly, c, half = LX, LY + Y_F, 0.5 * LX, 0.5 * D * RC
-    return (f"[system]\nn_particles = {N}\nlx = {lx}\nly = {ly!r}\ninitial_ke = 0.0\n{FRICTION}"
-            f"[gravity]\ng = 1.0\n[run]\nseed = {seed}\n" + OUTPUT
-            + segment((0.0, Y_F), (c - half, Y_F)) + segment((c + half, Y_F), (lx, Y_F))
-            + segment((0.0, Y_F), (0.0, ly)) + segment((lx, Y_F), (lx, ly))
-            + segment((0.0, ly), (lx, ly))
-            + f"[[sinks]]\nregion = [0.0, 0.0, {lx}, {Y_F}]\n"
-            + f"[[sources]]\nregion = [{A!r}, {ly - A - RC!r}, {lx - A!r}, {ly - A!r}]\n")
+    x0, x1, top = M, M + LX, LY + Y_F
+    c, half = 0.5 * (x0 + x1), 0.5 * D * RC
+    return (f"[system]\nn_particles = {N}\nlx = {LX + 2 * M}\nly = {top + M!r}\n"
+            f"initial_ke = 0.0\n{FRICTION}[gravity]\ng = 1.0\n[run]\nseed = {seed}\n" + OUTPUT
+            + segment((x0, Y_F), (c - half, Y_F)) + segment((c + half, Y_F), (x1, Y_F))
+            + segment((x0, Y_F), (x0, top)) + segment((x1, Y_F), (x1, top))
+            + segment((x0, top), (x1, top))
+            + f"[[sinks]]\nregion = [0.0, 0.0, {LX + 2 * M}, {Y_F}]\n"
+            + f"[[sources]]\nregion = [{x0 + A!r}, {top - A - RC!r}, {x1 - A!r}, {top - A!r}]\n")
 
 
 def lattice_start(sc, region, seed: int, speed: float = 0.3) -> InitialState:
@@ -95,14 +98,16 @@ def flow_rate(sim, steps: int) -> float:
 def test_a_silo_of_walls_with_a_sink_discharges_as_the_frictional_silo():
     """Four seeds of each; W from the silo count's slope after 10 τ; each mean's error is the
     standard error of its four seeds (the seeds are independent runs). The two means agree within
-    3 combined standard errors (measured: W = 3.84 ± 0.15 for [silo], 3.95 ± 0.01 for the walls
-    at 60 τ, three seeds; a 20 % wider aperture would change W by ~35 %, W ∝ (D − k)^{3/2})."""
+    3 combined standard errors (measured: W = 3.80 ± 0.09 for [silo], 3.80 ± 0.05 for the walls;
+    with the side walls at the box's edges, where grains pressed into opposite walls repel each
+    other through the periodic boundary, the walls gave 4.04 ± 0.05, which this test fails; a
+    20 % wider aperture would change W by ~35 %, W ∝ (D − k)^{3/2})."""
     silo, walls = [], []
     for seed in (1, 2, 3, 4):
         silo.append(flow_rate(Simulation(scene_from_toml_text(frictional_silo(seed), "silo")),
                               STEPS))
         sc = scene_from_toml_text(walls_silo(seed), "walls")
-        start = lattice_start(sc, (0.0, Y_F, LX, 0.9 * LY), seed)
+        start = lattice_start(sc, (M, Y_F, M + LX, 0.9 * LY), seed)
         walls.append(flow_rate(Simulation(sc, initial=start), STEPS))
     se = [np.std(w, ddof=1) / math.sqrt(len(w)) for w in (silo, walls)]
     diff = abs(np.mean(silo) - np.mean(walls))
@@ -287,8 +292,8 @@ BAD = [
     ("[hopper]\nenabled = true\n" + SINK + SOURCE,
      "hopper.enabled = true makes the walls, sink and source; the scene cannot also give "
      "[[sinks]] and [[sources]]"),
-    ("[hopper]\nenabled = true\noutlet = 20.0\n", "hopper.outlet = 20 diameters (22.45σ) is not "
-     "narrower than the box, system.lx = 20"),
+    ("[hopper]\nenabled = true\noutlet = 17.0\n", "hopper.outlet = 17 diameters (19.08σ) is not "
+     "narrower than the container, system.lx = 20 less 1.122σ"),
     ("[hopper]\nenabled = true\nhalf_angle = 10.0\n", "the hopper's funnel reaches y = "),
     ("[silo]\nunclog = true\n" + SINK + SOURCE, "silo.unclog = true needs silo.enabled = true "
      "or a first [[sinks]] with an outlet = [x, y]"),

@@ -311,9 +311,9 @@ def analyse_file(path, t_from: float | None = None, t_to: float | None = None,
     analysis = FileAnalysis(str(path))
     notes: list[str] = []
     with RunFile(path) as run:
-        if asked and not run.is_silo:
+        if asked and not run.drains:
             raise InputFileError(f"{path}: clogging statistics asked for a periodic run (not a "
-                                 f"silo scene: silo.enabled is false)")
+                                 f"silo scene: silo.enabled is false, no [[sinks]])")
         if asked and not run.has_events("exit"):
             raise InputFileError(f"{path}: clogging statistics asked for, but the file has no "
                                  f"exit log (/granmd/events/exit; written by granmd since the "
