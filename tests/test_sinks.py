@@ -100,8 +100,9 @@ def test_a_silo_of_walls_with_a_sink_discharges_as_the_frictional_silo():
     standard error of its four seeds (the seeds are independent runs). The two means agree within
     3 combined standard errors (measured: W = 3.80 ± 0.09 for [silo], 3.80 ± 0.05 for the walls;
     with the side walls at the box's edges, where grains pressed into opposite walls repel each
-    other through the periodic boundary, the walls gave 4.04 ± 0.05, which this test fails; a
-    20 % wider aperture would change W by ~35 %, W ∝ (D − k)^{3/2})."""
+    other through the periodic boundary, the walls gave 4.04 ± 0.05, 2.4 combined standard
+    errors off: four seeds resolve a 6 % difference only marginally; a 20 % wider aperture
+    would change W by ~35 %, W ∝ (D − k)^{3/2})."""
     silo, walls = [], []
     for seed in (1, 2, 3, 4):
         silo.append(flow_rate(Simulation(scene_from_toml_text(frictional_silo(seed), "silo")),
