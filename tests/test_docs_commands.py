@@ -56,6 +56,10 @@ EXCLUDED = {
         "a sweep of ~30 min on 2 cores; tests/test_rheology.py fits a sweep's table the same way",
     ("rheology.md", "python scripts/rheology_table.py out-rheology"):
         "tabulates the sweep above, whose directory the docs' runner does not make",
+    ("geometry_hopper.md", "for a in 30 60 90; do"):
+        "a sweep of ~30 min on 2 shared cores; tests/test_sweep.py runs a small grid the same way",
+    ("geometry_obstacle.md", "python scripts/opening_start.py configs/obstacle-silo.toml --set"):
+        "a sweep of ~40 min on 2 shared cores; tests/test_sweep.py runs a small grid the same way",
     ("write_an_effect.md", "# granmd/"):
         "pieces of granmd's files to write, not code to run: tests/test_write_an_effect.py "
         "builds granmd with them",

@@ -366,3 +366,35 @@ def test_the_hopper_study_fits_beverloo_per_angle_and_pools_avalanches_per_obsta
     assert none[:4] == (None, 2, 3, 4.0) and none[4] == pytest.approx(1.0 / math.sqrt(3))
     assert ob[0] == (2.0, 1.0) and ob[3] == 40.0
     assert "θ = 30°" in study.text() and "obstacle h = 2" in study.text()
+
+
+def test_the_start_script_places_the_grains_inside_the_hopper_and_refuses_too_many(tmp_path,
+                                                                                 capsys):
+    """scripts/opening_start.py on configs/hopper.toml: every grain inside the hopper (above its
+    funnel), its radius from every wall, no pair closer than the largest diameter (its lattice);
+    asked for more grains than fit, one line naming how many do, exit 2, no file."""
+    import h5py
+
+    from granmd.config import load_scene
+    from granmd.config.hopper import inside_hopper
+    from granmd.config.openings import largest_size
+
+    out = tmp_path / "start.h5"
+    args = [str(ROOT / "configs" / "hopper.toml"), "--region", "0", "0", "30", "50",
+            "--spacing", "1.0", "--set", "hopper.half_angle=30", "--out", str(out)]
+    assert opening_start.main(args) == 0
+    sc = load_scene(ROOT / "configs" / "hopper.toml", ["hopper.half_angle=30"])
+    d = sc.cutoff * largest_size(sc)
+    with h5py.File(out) as f:
+        x = f["/particles/all/position/value"][-1]
+        assert f["/particles/all/diameter"].shape == (450,)
+    assert all(inside_hopper(sc, p) for p in x)
+    assert min(distance_to_wall(w, p) for w in sc.walls for p in x) >= 0.5 * d
+    gaps = np.hypot(*(x[:, None] - x[None]).transpose(2, 0, 1))
+    assert gaps[np.triu_indices(len(x), 1)].min() >= d * (1 - 1e-12)
+    capsys.readouterr()
+    assert opening_start.main(args[:-1] + [str(tmp_path / "no.h5"), "--set",
+                                           "system.n_particles=900"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "grains fit in the region" in err
+    assert not (tmp_path / "no.h5").exists()
