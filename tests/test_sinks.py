@@ -398,3 +398,26 @@ def test_the_start_script_places_the_grains_inside_the_hopper_and_refuses_too_ma
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "grains fit in the region" in err
     assert not (tmp_path / "no.h5").exists()
+
+
+def test_a_sweep_over_a_hoppers_outlet_gets_a_beverloo_fit_per_angle():
+    """granmd/studies/sweep/table.py: the points of a grid over hopper.half_angle ×
+    hopper.outlet × run.seed are grouped by the angle, the seeds of an outlet averaged, and W(D)
+    fitted per angle (W made by C(D − k)^{3/2}: C and k come back)."""
+    import pandas as pd
+
+    from granmd.studies.sweep.table import beverloo_fits
+
+    keys = ["hopper.half_angle", "hopper.outlet", "run.seed"]
+    rows = []
+    for angle, c, k in ((30.0, 1.4, 0.9), (60.0, 1.3, 1.5)):
+        for d in (5.0, 6.0, 7.0, 8.0):
+            for seed, f in ((1, 1.01), (2, 0.99)):
+                rows.append({"hopper.half_angle": angle, "hopper.outlet": d, "run.seed": seed,
+                             "action": "ran", "silo.flow_rate": f * c * (d - k) ** 1.5,
+                             "silo.flow_rate_err": 0.01})
+    fits = beverloo_fits(pd.DataFrame(rows), keys)
+    assert [g.group for g in fits] == [{"hopper.half_angle": 30.0}, {"hopper.half_angle": 60.0}]
+    for g, (c, k) in zip(fits, ((1.4, 0.9), (1.3, 1.5))):
+        assert g.fit["C"] == pytest.approx(c, rel=1e-2) and g.fit["k"] == pytest.approx(k, abs=3e-2)
+        assert list(g.table["seeds"]) == [2, 2, 2, 2]
