@@ -155,6 +155,8 @@ class ObstacleClogging:
                             label=f"D = {outlet:g}: with the obstacle")
             for r in rows:
                 if r[0] is None and math.isfinite(r[3]):
+                    if math.isfinite(r[4]):
+                        ax.axhspan(r[3] - r[4], r[3] + r[4], color=colour, alpha=0.12, lw=0)
                     ax.axhline(r[3], color=colour, ls="--", lw=1,
                                label=f"D = {outlet:g}: no obstacle, ⟨s⟩ = {r[3]:.3g} ± "
                                      f"{r[4]:.2g}")
