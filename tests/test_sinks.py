@@ -421,3 +421,36 @@ def test_a_sweep_over_a_hoppers_outlet_gets_a_beverloo_fit_per_angle():
     for g, (c, k) in zip(fits, ((1.4, 0.9), (1.3, 1.5))):
         assert g.fit["C"] == pytest.approx(c, rel=1e-2) and g.fit["k"] == pytest.approx(k, abs=3e-2)
         assert list(g.table["seeds"]) == [2, 2, 2, 2]
+
+
+@pytest.mark.slow  # (a kernel of its own: ~1 min to compile)
+def test_unclogging_blasts_the_grains_near_the_sinks_outlet():
+    """silo.unclog with a [hopper] (granmd/effects/unclog.py): a flat floor with an outlet of
+    1.2 diameters between the walls' points (one grain at a time, often none); after each
+    unclog_after = 0.5 τ without an exit a blast kicks exactly the grains whose centres are within
+    unclog_radius·d of the sink's outlet (L_x/2, y_o) — read from the frame of the blast's step,
+    taken before the kick moved them (the kick changes velocities only)."""
+    text = (HOPPER.format(n=80, steps=3000).replace("half_angle = 45.0", "half_angle = 90.0")
+            .replace("outlet = 5.0", "outlet = 1.2").replace("checkpoint_every = 1000\n", "")
+            .replace("steps_per_display = 1000", "steps_per_display = 1")
+            + "[silo]\nunclog = true\nunclog_after = 0.5\nunclog_radius = 3.0\n")
+    sc = scene_from_toml_text(text, "clogged")
+    x = opening_start.lattice_sites((0.0, 2.6, 24.0, 20.0), 80, 1.05 * RC, A, sc.walls)
+    sim = Simulation(sc, initial=InitialState(x, np.zeros_like(x), "file"))
+    sim.start()
+    frames, events = {}, []
+
+    def take(batch):
+        for step, pos in zip(batch.frames[0], batch.frames[2]):
+            frames[int(step)] = pos
+        events.append(batch.events)
+
+    sim.run_until(3000, sink=take)
+    ev = np.concatenate(events)
+    kicked = ev[ev[:, 3] == 1]  # the unclog log (the exit log is 0)
+    assert len(np.unique(kicked[:, 0])) >= 4
+    outlet, r = np.array([12.0, 2.0]), 3.0 * RC
+    for step in np.unique(kicked[:, 0]):
+        pos = frames[int(step)]
+        near = set(np.flatnonzero(np.hypot(*(pos - outlet).T) <= r))
+        assert set(kicked[kicked[:, 0] == step, 1].astype(int)) == near
