@@ -64,6 +64,10 @@ EXCLUDED = {
         "a benchmark of minutes; test_docs_output checks what it writes",
     ("geometry_drum.md", "python scripts/bench_ab.py --base /tmp/granmd-base-fc481cd"):
         "needs a checkout of the base commit at that path",
+    ("geometry_hopper.md", "for a in 30 60 90; do"):
+        "a sweep of ~30 min on 2 shared cores; tests/test_sweep.py runs a small grid the same way",
+    ("geometry_obstacle.md", "python scripts/opening_start.py configs/obstacle-silo.toml --set"):
+        "a sweep of ~40 min on 2 shared cores; tests/test_sweep.py runs a small grid the same way",
     ("write_an_effect.md", "# granmd/"):
         "pieces of granmd's files to write, not code to run: tests/test_write_an_effect.py "
         "builds granmd with them",
