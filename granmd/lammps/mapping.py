@@ -132,15 +132,28 @@ TABLE: dict[str, tuple[str, str]] = {
                            "draws)"),
     "gravity.g": (REFUSED, "`fix gravity` is not cross-checked against granmd's field yet"),
     "gravity.angle": (REFUSED, "only with gravity.g > 0"),
+    "hopper.enabled": (REFUSED, "the [hopper] builds [[walls]], a sink and a source: not mapped "
+                                "to LAMMPS yet"),
+    **{f"hopper.{k}": (REFUSED, "only with hopper.enabled") for k in (
+        "half_angle", "outlet", "outlet_height", "source_height", "wall_friction",
+        "obstacle_radius", "obstacle_height")},
 }
 
 #: Parts of a scene that are not keys of :meth:`Scene.flat` (an array of tables): part → why.
-TABLES = {"walls": "granmd's [[walls]] (segments and circles with the scene's contact law and "
-                   "its histories, moving or fixed) are not `fix wall/gran`: not mapped to "
-                   "LAMMPS yet"}
+TABLES = {"walls": "granmd's [[walls]] are `fix wall/gran` and `wall/gran/region` with the "
+                   "normal coefficients doubled (the mirror image: k_L = 2k_n, γ_L = 2γ) and "
+                   "x_γt = ¼ (the torque's lever arm aside: docs/geometry_lammps.md, with the "
+                   "cross-check); `granmd lammps` does "
+                   "not write them yet (a segment has no LAMMPS region)",
+          "sinks": "granmd's re-feed from a sink to a source (granmd/effects/sinks.py): no "
+                   "LAMMPS command (`fix deposit`/`fix evaporate` insert and delete, not move)",
+          "sources": "only with [[sinks]]"}
 
 #: Keys shaping a part only while their part is enabled: key → the key that enables it.
 DEPENDS = {
+    **{f"hopper.{k}": "hopper.enabled" for k in (
+        "half_angle", "outlet", "outlet_height", "source_height", "wall_friction",
+        "obstacle_radius", "obstacle_height")},
     "initial.force_tolerance": "initial.protocol", "initial.compression_rate": "initial.protocol",
     "initial.compression_drag": "initial.protocol",
     "friction.model": "friction.enabled", "friction.mu": "friction.enabled",
