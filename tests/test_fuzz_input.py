@@ -79,6 +79,11 @@ def scene_cases() -> list[tuple[str, bytes]]:
         if ann == float | str:  # "auto" or a number in range
             values = dict.fromkeys(FLOAT_BAD + ["-1", '"AUTO"', '"auto "', '""', "[1.0]"]
                                    + (["0"] if name == "kt" else []))
+        elif ann == list[float]:  # a list of numbers (initial.region's rectangle)
+            values = dict.fromkeys(['"1"', "1.0", "true", "[1.0]", "[1.0, 2.0, 3.0]",
+                                    '[1.0, 2.0, 3.0, "4"]', "[nan, 0.0, 1.0, 1.0]",
+                                    "[3.0, 0.0, 1.0, 1.0]", "[0.0, 0.0, 1e9, 1.0]",
+                                    "[[0.0], 0.0, 1.0, 1.0]"])
         elif choices:  # one of named values: anything else, and a near miss of each
             values = dict.fromkeys(STR_BAD + ['""', '"other"']
                                    + [f'"{c.upper()}"' for c in choices] + [f'"{c} "' for c in choices])

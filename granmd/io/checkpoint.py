@@ -291,6 +291,10 @@ def _plain(value):
 def _same(stored, value) -> bool:
     """Equal values of the same kind (a bool is not a number here, a text never one)."""
     stored = _plain(stored)
+    if isinstance(stored, np.ndarray) or isinstance(value, (list, tuple)):  # a list of numbers
+        if not (isinstance(stored, np.ndarray) and isinstance(value, (list, tuple))):
+            return False
+        return stored.dtype.kind in "fiu" and stored.tolist() == [float(v) for v in value]
     kinds = [bool if isinstance(v, bool) else str if isinstance(v, str) else float
              for v in (stored, value)]
     return kinds[0] == kinds[1] and stored == value
