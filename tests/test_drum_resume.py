@@ -77,3 +77,24 @@ def test_kill9_then_resume_of_a_rotating_drum_is_bitwise(tmp_path):
     with RunFile(reference) as run:  # the drum did carry the grains round: they move
         speeds = np.hypot(*run.frame(run.n_frames - 1)[3].T)
     assert np.median(speeds) > 0.1
+
+
+@pytest.mark.parametrize("region", ["[]", "[0.0, 0.0, 28.0, 24.0]"])
+def test_a_list_key_read_back_from_the_file_is_the_scenes(tmp_path, region):
+    """``initial.region`` (a list) is stored in /parameters as an array; read back, it equals the
+    scene's list (a resume compares them) and differs from another list."""
+    import h5py
+
+    from granmd.config import scene_from_toml_text
+    from granmd.io import checkpoint
+    from granmd.io.writer import _set_attrs
+
+    text = SCENE.format(start="").replace('file = ""', f"region = {region}")
+    scene = scene_from_toml_text(text, "test")
+    with h5py.File(tmp_path / "p.h5", "w") as f:
+        _set_attrs(f.create_group("p"), scene.flat())
+        stored = dict(f["p"].attrs)
+    assert checkpoint.differences(stored, scene) == []
+    other = scene_from_toml_text(text.replace(f"region = {region}",
+                                              "region = [0.0, 0.0, 28.0, 26.0]"), "test")
+    assert [d for d in checkpoint.differences(stored, other) if d.startswith("initial.region")]

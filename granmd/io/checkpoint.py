@@ -285,12 +285,18 @@ def _plain(value):
         return value.decode()
     if isinstance(value, np.generic):
         return value.item()
+    if isinstance(value, np.ndarray):  # a list key (initial.region), stored as an array
+        return value.tolist()
     return value
 
 
 def _same(stored, value) -> bool:
-    """Equal values of the same kind (a bool is not a number here, a text never one)."""
+    """Equal values of the same kind (a bool is not a number here, a text never one; a list
+    of numbers equals a list of the same numbers)."""
     stored = _plain(stored)
+    if isinstance(stored, list) or isinstance(value, (list, tuple)):
+        return (isinstance(stored, list) and isinstance(value, (list, tuple))
+                and [float(v) for v in stored] == [float(v) for v in value])
     kinds = [bool if isinstance(v, bool) else str if isinstance(v, str) else float
              for v in (stored, value)]
     return kinds[0] == kinds[1] and stored == value
