@@ -39,9 +39,9 @@ integrator's own error. Walls need rotating grains: a scene with walls integrate
 Cost: a grain whose cell lists no wall and that keeps no wall contact (most grains) gets zero
 wall terms inline, from its cell and its four history slots alone; the others call ``near``,
 compiled as a function of its own. Inlined into the engine's per-grain code, the walls' loops
-kept numba from pairing up the reference counts of the arrays the engine passes (atomic
-increments and decrements on every grain, measured at 35 % of a silo of [[walls]]' step by
-perf; scripts/bench_walls.py).
+kept numba from pairing up the reference counts of the arrays the engine passes: atomic
+increments and decrements on every grain, 67 % of the samples perf took of a silo of [[walls]]
+of 20 000 grains (33 % of the silo's; scripts/bench_walls.py's scenes).
 """
 
 from __future__ import annotations
