@@ -8,9 +8,9 @@ sizes their diameters, drawn as the scene's own start draws them).
 
 The lattice's spacing is ``--spacing`` grain diameters (rows bottom-up, each row offset by half
 a spacing); the first N free sites are taken. Too few sites: one line naming how many fit,
-exit 2. (A fresh start of a walls scene inserts its grains around the walls itself once
-granmd's insertion knows the walls' inside; until then the hopper and obstacle-silo scenes
-start from this file.)
+exit 2. (A fresh start of a walls scene now inserts its grains around the walls itself,
+``initial.region``; the hopper and obstacle sweeps of the manual ran from this script's starts,
+which keep them as they were.)
 """
 
 from __future__ import annotations
