@@ -285,14 +285,19 @@ def _plain(value):
         return value.decode()
     if isinstance(value, np.generic):
         return value.item()
+    if isinstance(value, np.ndarray):  # a list-valued key (initial.region), stored as an array
+        return value.tolist()
     return value
 
 
 def _same(stored, value) -> bool:
-    """Equal values of the same kind (a bool is not a number here, a text never one)."""
+    """Equal values of the same kind (a bool is not a number here, a text never one, a list only
+    a list)."""
     stored = _plain(stored)
-    kinds = [bool if isinstance(v, bool) else str if isinstance(v, str) else float
-             for v in (stored, value)]
+    kinds = [bool if isinstance(v, bool) else str if isinstance(v, str) else
+             list if isinstance(v, (list, tuple)) else float for v in (stored, value)]
+    if kinds[0] is list:
+        return kinds[1] is list and list(stored) == list(value)
     return kinds[0] == kinds[1] and stored == value
 
 
