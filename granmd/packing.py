@@ -49,8 +49,6 @@ HOLD_TIME = 2000.0
 
 
 @locked_cache
-
-
 @njit(cache=True)
 def _uniform_positions(n, lx, ly, state):
     """N positions uniform in the box, x then y of each grain."""

@@ -27,8 +27,6 @@ def _rotl(x, k):
 
 
 @locked_cache
-
-
 @njit(cache=True)
 def next_u64(s):
     """Advance the state ``s`` (uint64[4]) and return the next 64-bit output."""
@@ -44,8 +42,6 @@ def next_u64(s):
 
 
 @locked_cache
-
-
 @njit(cache=True)
 def uniform(s):
     """A double uniform in [0, 1) from the top 53 bits."""
@@ -53,8 +49,6 @@ def uniform(s):
 
 
 @locked_cache
-
-
 @njit(cache=True)
 def below(s, n):
     """An integer uniform in [0, n): floor(u·n) with a 53-bit uniform u (bias < n/2^53)."""
@@ -62,8 +56,6 @@ def below(s, n):
 
 
 @locked_cache
-
-
 @njit(cache=True)
 def normal_pair(s):
     """Two independent standard normals by the Box–Muller transform."""

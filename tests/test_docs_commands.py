@@ -40,6 +40,8 @@ EXCLUDED = {
     ("benchmarks.md", "python scripts/bench_vs_lammps.py"):
         "the measuring scripts take minutes to hours; test_docs_output checks what they write",
     ("clogging.md", "python scripts/clogging.py silo"): "a measuring script (minutes)",
+    ("geometry_lammps.md", "python scripts/lammps_walls.py"):
+        "a measuring script (10 min); tests/test_lammps_walls.py runs its cases",
     ("clogging.md", "granmd sweep configs/clogging-sweep.toml"):
         "a sweep of hours; tests/test_sweep.py runs a small grid the same way",
     ("seed_calibration.md", "python scripts/calibrate_seed.py"): "a calibration of hours",
@@ -56,6 +58,16 @@ EXCLUDED = {
         "a sweep of ~30 min on 2 cores; tests/test_rheology.py fits a sweep's table the same way",
     ("rheology.md", "python scripts/rheology_table.py out-rheology"):
         "tabulates the sweep above, whose directory the docs' runner does not make",
+    ("geometry_drum.md", "python scripts/drum_sweep.py run out-drum"):
+        "four runs of minutes; tests/test_drum_analysis.py checks the analysis they feed",
+    ("geometry_drum.md", "python scripts/bench.py --only walls"):
+        "a benchmark of minutes; test_docs_output checks what it writes",
+    ("geometry_drum.md", "python scripts/bench_ab.py --base /tmp/granmd-base-fc481cd"):
+        "needs a checkout of the base commit at that path",
+    ("geometry_hopper.md", "for a in 30 60 90; do"):
+        "a sweep of ~30 min on 2 shared cores; tests/test_sweep.py runs a small grid the same way",
+    ("geometry_obstacle.md", "python scripts/opening_start.py configs/obstacle-silo.toml --set"):
+        "a sweep of ~40 min on 2 shared cores; tests/test_sweep.py runs a small grid the same way",
     ("write_an_effect.md", "# granmd/"):
         "pieces of granmd's files to write, not code to run: tests/test_write_an_effect.py "
         "builds granmd with them",

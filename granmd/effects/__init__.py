@@ -23,11 +23,13 @@ from granmd.effects.lj import ShiftedForceLJ
 from granmd.effects.refeed import Refeed
 from granmd.effects.rolling import RollingResistance
 from granmd.effects.shear import LeesEdwardsShear
+from granmd.effects.sinks import Sinks
 from granmd.effects.slow_time_down import SlowTimeDown
 from granmd.effects.stokes_drag import StokesDrag
 from granmd.effects.temperature_reduction import TemperatureReduction
 from granmd.effects.unclog import Unclog
 from granmd.effects.wall_friction import FrictionalWalls
+from granmd.effects.wall_rolling import WallRolling
 from granmd.effects.walls import SiloWalls
 
 #: Every effect granmd knows, in the order their hooks apply.
@@ -43,7 +45,9 @@ REGISTRY: list[type[Effect]] = [
     SiloWalls,
     FrictionalWalls,
     GeometryWalls,
+    WallRolling,
     Refeed,
+    Sinks,
     Unclog,
     RandomKicks,
     CloseCutoff,

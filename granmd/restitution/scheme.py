@@ -25,8 +25,6 @@ MAX_STEPS = 10_000_000
 
 
 @locked_cache
-
-
 @njit(cache=True)
 def _head_on(rc, f_rc, gamma, v_rel, dt, t_max, sij=1.0, inv_mu=2.0):
     """r̈ = (F_sf(r/s)/s − γṙ)/μ from contact r = s·r_c; (e, contact time)."""
