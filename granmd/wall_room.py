@@ -5,8 +5,9 @@ A grain of radius a fits at a point p when p lies in the insertion region shrunk
 (``initial.region`` = [x₀, y₀, x₁, y₁]; none: the whole periodic box, unshrunk) and its
 *clearance* c(p) ≥ a: c(p) is the smallest, over the walls at t = 0, of the distance from p to a
 segment (its closest point, ends included), R − |p − C| for a circle holding the grains inside,
-|p − C| − R for one holding them outside. So a grain starts clear of every wall (no contact) and
-on the inner side of each ``inside`` circle (the drum's grains in the drum).
+|p − C| − R for one holding them outside (a segment with a rough base: its distance less the
+bumps' radius R_b, as if the row were solid). So a grain starts clear of every wall (no
+contact) and on the inner side of each ``inside`` circle (the drum's grains in the drum).
 
 The start is random sequential insertion in the region (:func:`granmd.scene._insert_random`
 with the clearance), and where it cannot place every grain the densest start there is: the
@@ -40,6 +41,9 @@ def wall_geometry(scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     sides = np.array([0 if w.kind == "segment" else (1 if w.inside else -1) for w in walls],
                      dtype=np.int64)
     table = ws.wall_table(walls, 0)
+    for k, w in enumerate(walls):  # a rough base: the segment thickened by its bumps' radius
+        if w.rough_base is not None:
+            table[k * ws.WCOL + ws.RAD] = 0.5 * w.rough_base.diameter * scene.cutoff
     _place_at_start(motions, table)
     return kinds, sides, table
 
@@ -59,8 +63,8 @@ def clearance(x, y, kinds, sides, table):
         if kinds[k] == ws.CIRCLE:
             d = math.hypot(x - table[r + ws.AX], y - table[r + ws.AY])
             h = (table[r + ws.RAD] - d) if sides[k] > 0 else (d - table[r + ws.RAD])
-        else:
-            h = ws.distance_to(kinds[k], x, y, table, r)
+        else:  # (less a rough base's bump radius, kept in the segment's RAD column here)
+            h = ws.distance_to(kinds[k], x, y, table, r) - table[r + ws.RAD]
         c = min(c, h)
     return c
 
