@@ -41,10 +41,9 @@ wall terms inline, from its cell and its four history slots alone; the others ca
 compiled as a function of its own. Inlined into the engine's per-grain code, the walls' loops
 kept numba from pairing up the reference counts of the arrays the engine passes: atomic
 increments and decrements on every grain, 67 % of the samples perf took of a silo of [[walls]]
-of 20 000 grains (33 % of the silo's; scripts/bench_walls.py's scenes). The call still costs
-8 increments and 8 decrements per grain (numba's exception check after it breaks the pruning's
-pattern; the silo's force pass has none): an inlined contact whose helpers take numbers, not
-arrays, would remove them (docs/geometry_drum.md).
+of 20 000 grains (33 % of the silo's; scripts/bench_walls.py's scenes). 8 increments and 8
+decrements per grain stay around the engine's per-grain code (the silo's force pass has none;
+an inlined contact whose helpers take numbers keeps them too: docs/geometry_drum.md).
 """
 
 from __future__ import annotations
