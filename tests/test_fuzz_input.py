@@ -82,6 +82,9 @@ def scene_cases() -> list[tuple[str, bytes]]:
         elif choices:  # one of named values: anything else, and a near miss of each
             values = dict.fromkeys(STR_BAD + ['""', '"other"']
                                    + [f'"{c.upper()}"' for c in choices] + [f'"{c} "' for c in choices])
+        elif ann == list[float]:  # a rectangle [x0, y0, x1, y1] (initial.region) or []
+            values = dict.fromkeys(['"x"', "true", "1.0", "[1.0]", "[1.0, 2.0, 3.0]",
+                                    '["a", "b", "c", "d"]', "[1.0, 1.0, 0.0, 2.0]"])
         else:
             values = dict.fromkeys({bool: BOOL_BAD, int: INT_BAD + _bounds(key),
                                     float: FLOAT_BAD, str: STR_BAD}[ann])
