@@ -132,12 +132,21 @@ TABLE: dict[str, tuple[str, str]] = {
                            "draws)"),
     "gravity.g": (REFUSED, "`fix gravity` is not cross-checked against granmd's field yet"),
     "gravity.angle": (REFUSED, "only with gravity.g > 0"),
+    "hopper.enabled": (REFUSED, "[hopper] makes [[walls]], [[sinks]] and [[sources]]: not "
+                                "mapped to LAMMPS yet"),
+    **{f"hopper.{k}": (REFUSED, "only with hopper.enabled") for k in (
+        "half_angle", "outlet", "outlet_height", "source_height", "wall_friction",
+        "obstacle_radius", "obstacle_height")},
 }
 
 #: Parts of a scene that are not keys of :meth:`Scene.flat` (an array of tables): part → why.
 TABLES = {"walls": "granmd's [[walls]] (segments and circles with the scene's contact law and "
                    "its histories, moving or fixed) are not `fix wall/gran`: not mapped to "
-                   "LAMMPS yet"}
+                   "LAMMPS yet",
+          "sinks": "granmd's [[sinks]] re-feed a grain at a free spot of a [[sources]] region "
+                   "within the step, its energy booked (LAMMPS deletes and inserts with other "
+                   "fixes): not mapped to LAMMPS yet",
+          "sources": "the regions of granmd's re-feed ([[sinks]]): not mapped to LAMMPS yet"}
 
 #: Keys shaping a part only while their part is enabled: key → the key that enables it.
 DEPENDS = {
@@ -160,6 +169,9 @@ DEPENDS = {
     "shear.rate": "shear.enabled", "shear.pressure": "shear.enabled",
     "shear.pressure_time": "shear.pressure", "shear.start": "shear.enabled",
     "gravity.angle": "gravity.g",
+    **{f"hopper.{k}": "hopper.enabled" for k in (
+        "half_angle", "outlet", "outlet_height", "source_height", "wall_friction",
+        "obstacle_radius", "obstacle_height")},
 }
 NOT_YET = "not mapped to LAMMPS yet"
 
