@@ -83,7 +83,8 @@ def scene_cases() -> list[tuple[str, bytes]]:
             values = dict.fromkeys(['"1"', "1.0", "true", "[1.0]", "[1.0, 2.0, 3.0]",
                                     '[1.0, 2.0, 3.0, "4"]', "[nan, 0.0, 1.0, 1.0]",
                                     "[3.0, 0.0, 1.0, 1.0]", "[0.0, 0.0, 1e9, 1.0]",
-                                    "[[0.0], 0.0, 1.0, 1.0]"])
+                                    "[[0.0], 0.0, 1.0, 1.0]", '"x"', '["a", "b", "c", "d"]',
+                                    "[1.0, 1.0, 0.0, 2.0]"])
         elif choices:  # one of named values: anything else, and a near miss of each
             values = dict.fromkeys(STR_BAD + ['""', '"other"']
                                    + [f'"{c.upper()}"' for c in choices] + [f'"{c} "' for c in choices])

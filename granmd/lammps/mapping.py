@@ -151,9 +151,6 @@ TABLES = {"walls": "granmd's [[walls]] are `fix wall/gran` and `wall/gran/region
 
 #: Keys shaping a part only while their part is enabled: key → the key that enables it.
 DEPENDS = {
-    **{f"hopper.{k}": "hopper.enabled" for k in (
-        "half_angle", "outlet", "outlet_height", "source_height", "wall_friction",
-        "obstacle_radius", "obstacle_height")},
     "initial.force_tolerance": "initial.protocol", "initial.compression_rate": "initial.protocol",
     "initial.compression_drag": "initial.protocol",
     "friction.model": "friction.enabled", "friction.mu": "friction.enabled",
@@ -173,6 +170,9 @@ DEPENDS = {
     "shear.rate": "shear.enabled", "shear.pressure": "shear.enabled",
     "shear.pressure_time": "shear.pressure", "shear.start": "shear.enabled",
     "gravity.angle": "gravity.g",
+    **{f"hopper.{k}": "hopper.enabled" for k in (
+        "half_angle", "outlet", "outlet_height", "source_height", "wall_friction",
+        "obstacle_radius", "obstacle_height")},
 }
 NOT_YET = "not mapped to LAMMPS yet"
 
