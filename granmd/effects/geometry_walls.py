@@ -48,8 +48,6 @@ an inlined contact whose helpers take numbers keeps them too: docs/geometry_drum
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from granmd.effects.base import Effect, Observable
@@ -169,9 +167,7 @@ class GeometryWalls(Effect):
         return book
 
     def body_contact(self, s, scene, pair, normal_damping):
-        from granmd.config.geometry import wall_partners
-
-        return _make_contact(s, scene, pair, normal_damping, wall_partners(scene.walls),
+        return _make_contact(s, scene, pair, normal_damping,
                              self.moving(scene), self.lever_arm == "radius")
 
 
@@ -180,14 +176,10 @@ def _no_rolling(a, w, om_w, fn, psi, dt, mu_r, prm):
     return 0.0, 0.0
 
 
-def _make_contact(s, scene, pair, normal_damping, partners, moving, radius_lever=False):
+def _make_contact(s, scene, pair, normal_damping, moving, radius_lever=False):
     """The body_contact hook: grain i's contacts with the walls listed in its cell."""
     NW, T0 = len(scene.walls), len(s.prm)
     G = T0 + NW * ws.WCOL
-    KINDS = ws.kinds(scene.walls)
-    INSIDE = tuple(bool(w.inside) for w in scene.walls)
-    PA = tuple(p[0] for p in partners)
-    PB = tuple(p[1] for p in partners)
     P = s.prm
     P_NCX, P_NCY, P_ICX, P_ICY = (P["wall_cells_x"], P["wall_cells_y"], P["wall_inv_cell_x"],
                                   P["wall_inv_cell_y"])
@@ -202,45 +194,7 @@ def _make_contact(s, scene, pair, normal_damping, partners, moving, radius_lever
     bumps = (rb.make_bumps(scene, T0, rough_rows, pair, normal_damping, PAIR_GT, moving,
                            SLOTS) if ANY_ROUGH else rb.no_bumps)
 
-    @jit(inline="always")
-    def closest(k, x, y, prm):
-        """(touching candidate, qx, qy, h, nx, ny) of the grain at (x, y) and wall k (see the
-        module docstring for corners); h ≤ 0 or no candidate: no contact."""
-        r = T0 + k * ws.WCOL
-        if KINDS[k] == ws.CIRCLE:
-            dx = x - prm[r + ws.AX]
-            dy = y - prm[r + ws.AY]
-            d = math.hypot(dx, dy)
-            if d == 0.0:
-                return False, 0.0, 0.0, 0.0, 0.0, 0.0
-            rad = prm[r + ws.RAD]
-            qx = prm[r + ws.AX] + rad * dx / d
-            qy = prm[r + ws.AY] + rad * dy / d
-            if INSIDE[k]:
-                return True, qx, qy, rad - d, -dx / d, -dy / d
-            return True, qx, qy, d - rad, dx / d, dy / d
-        t = ws.segment_parameter(x, y, prm, r)
-        partner = -1
-        if t <= 0.0:
-            t = 0.0
-            partner = PA[k]
-        elif t >= 1.0:
-            t = 1.0
-            partner = PB[k]
-        if partner >= 0:  # a shared corner: the lower index's, when in neither slab
-            if partner < k:
-                return False, 0.0, 0.0, 0.0, 0.0, 0.0
-            tp = ws.segment_parameter(x, y, prm, T0 + partner * ws.WCOL)
-            if 0.0 < tp < 1.0:
-                return False, 0.0, 0.0, 0.0, 0.0, 0.0
-        qx = prm[r + ws.AX] + t * (prm[r + ws.BX] - prm[r + ws.AX])
-        qy = prm[r + ws.AY] + t * (prm[r + ws.BY] - prm[r + ws.AY])
-        dx = x - qx
-        dy = y - qy
-        h = math.hypot(dx, dy)
-        if h == 0.0:
-            return False, 0.0, 0.0, 0.0, 0.0, 0.0
-        return True, qx, qy, h, dx / h, dy / h
+    closest = ws.make_closest(scene, T0)
 
     @jit(inline="always")
     def slot_of(i, k, hist):

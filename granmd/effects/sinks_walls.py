@@ -11,56 +11,23 @@ checked (no grid: a re-feed is rare), at its present place (the table at the tai
 
 from __future__ import annotations
 
-import math
-
 from granmd.effects import wall_shapes as ws
 from granmd.jit import jit
 
 
 def make_wall_energy(s, scene, pair_energy):
     """(wall_energy(x, y, a, size, m, prm) -> U, wall_near(x, y, a, prm) -> bool)."""
-    from granmd.config.geometry import wall_partners
-
     NW, T0 = len(scene.walls), len(s.prm)
     KINDS = ws.kinds(scene.walls) or (0,)
-    INSIDE = tuple(bool(w.inside) for w in scene.walls) or (False,)
-    partners = wall_partners(scene.walls)
-    PA = tuple(p[0] for p in partners) or (-1,)
-    PB = tuple(p[1] for p in partners) or (-1,)
+    closest = ws.make_closest(scene, T0)
 
     @jit(inline="always")
     def distance(k, x, y, prm):
         """(h, n_x, n_y) of the grain at (x, y) from wall k's contact point (h ≤ 0: none)."""
-        r = T0 + k * ws.WCOL
-        if KINDS[k] == ws.CIRCLE:
-            dx = x - prm[r + ws.AX]
-            dy = y - prm[r + ws.AY]
-            d = math.hypot(dx, dy)
-            if d == 0.0:
-                return 0.0, 0.0, 0.0
-            if INSIDE[k]:
-                return prm[r + ws.RAD] - d, -dx / d, -dy / d
-            return d - prm[r + ws.RAD], dx / d, dy / d
-        t = ws.segment_parameter(x, y, prm, r)
-        partner = -1
-        if t <= 0.0:
-            t = 0.0
-            partner = PA[k]
-        elif t >= 1.0:
-            t = 1.0
-            partner = PB[k]
-        if partner >= 0:
-            if partner < k:
-                return 0.0, 0.0, 0.0
-            tp = ws.segment_parameter(x, y, prm, T0 + partner * ws.WCOL)
-            if 0.0 < tp < 1.0:
-                return 0.0, 0.0, 0.0
-        dx = x - (prm[r + ws.AX] + t * (prm[r + ws.BX] - prm[r + ws.AX]))
-        dy = y - (prm[r + ws.AY] + t * (prm[r + ws.BY] - prm[r + ws.AY]))
-        h = math.hypot(dx, dy)
-        if h == 0.0:
+        ok, _, _, h, nx, ny = closest(k, x, y, prm)
+        if not ok:
             return 0.0, 0.0, 0.0
-        return h, dx / h, dy / h
+        return h, nx, ny
 
     @jit(inline="always")
     def wall_energy(x, y, a, size, m, prm):

@@ -85,6 +85,65 @@ def wall_table(walls, cells: int) -> np.ndarray:
     return out
 
 
+def make_closest(scene, t0: int):
+    """``closest(k, x, y, prm) -> (touching candidate, qx, qy, h, nx, ny)``: the closest point q
+    of wall k (its row at ``prm[t0 + k·WCOL]``) to a grain at (x, y), its distance h on the
+    grain's side and the unit normal from q to the grain; h ≤ 0 or no candidate: no contact.
+    Corners (granmd/effects/geometry_walls.py's docstring): a segment's end shared with another
+    segment is a candidate only when the grain is in neither segment's slab, and then of the
+    lower-indexed segment alone. Used by the walls' contacts and the sinks' re-feed energy."""
+    from granmd.config.geometry import wall_partners
+
+    T0 = t0
+    KINDS = kinds(scene.walls) or (SEGMENT,)
+    INSIDE = tuple(bool(w.inside) for w in scene.walls) or (False,)
+    partners = wall_partners(scene.walls)
+    PA = tuple(p[0] for p in partners) or (-1,)
+    PB = tuple(p[1] for p in partners) or (-1,)
+
+    @jit(inline="always")
+    def closest(k, x, y, prm):
+        """(touching candidate, qx, qy, h, nx, ny) of the grain at (x, y) and wall k (see the
+        factory's docstring)."""
+        r = T0 + k * WCOL
+        if KINDS[k] == CIRCLE:
+            dx = x - prm[r + AX]
+            dy = y - prm[r + AY]
+            d = math.hypot(dx, dy)
+            if d == 0.0:
+                return False, 0.0, 0.0, 0.0, 0.0, 0.0
+            rad = prm[r + RAD]
+            qx = prm[r + AX] + rad * dx / d
+            qy = prm[r + AY] + rad * dy / d
+            if INSIDE[k]:
+                return True, qx, qy, rad - d, -dx / d, -dy / d
+            return True, qx, qy, d - rad, dx / d, dy / d
+        t = segment_parameter(x, y, prm, r)
+        partner = -1
+        if t <= 0.0:
+            t = 0.0
+            partner = PA[k]
+        elif t >= 1.0:
+            t = 1.0
+            partner = PB[k]
+        if partner >= 0:  # a shared corner: the lower index's, when in neither slab
+            if partner < k:
+                return False, 0.0, 0.0, 0.0, 0.0, 0.0
+            tp = segment_parameter(x, y, prm, T0 + partner * WCOL)
+            if 0.0 < tp < 1.0:
+                return False, 0.0, 0.0, 0.0, 0.0, 0.0
+        qx = prm[r + AX] + t * (prm[r + BX] - prm[r + AX])
+        qy = prm[r + AY] + t * (prm[r + BY] - prm[r + AY])
+        dx = x - qx
+        dy = y - qy
+        h = math.hypot(dx, dy)
+        if h == 0.0:
+            return False, 0.0, 0.0, 0.0, 0.0, 0.0
+        return True, qx, qy, h, dx / h, dy / h
+
+    return closest
+
+
 @jit(inline="always")
 def moved_point(x0, y0, motion, prm, r, t):
     """Where the wall point p₀ = (x0, y0) of the wall whose row starts at r is at time t."""
