@@ -196,14 +196,6 @@ def _make_contact(s, scene, pair, normal_damping, moving, radius_lever=False):
 
     closest = ws.make_closest(scene, T0)
 
-    @jit(inline="always")
-    def slot_of(i, k, hist):
-        """The history slot of grain i's contact with wall k (−1: none yet)."""
-        for c in range(SLOTS):
-            if abs(hist[i, c]) == k + 1.0:
-                return c
-        return -1
-
     @jit  # (a call, not inlined: see the module docstring, "Cost")
     def near(i, x, y, vx, vy, w, a, size, m, hist, prm, lx, ly, dt):
         """Σ over the walls near grain i: (F_x, F_y, U (a pair's: the engine halves it),
@@ -233,7 +225,7 @@ def _make_contact(s, scene, pair, normal_damping, moving, radius_lever=False):
                     vt = rvx * tx + rvy * ty - a * w
                     gt = (0.5 * normal_damping(2.0 * (a - h), 0.5 * a, 0.5 * m, prm) if PAIR_GT
                           else prm[P_GT])
-                    c = slot_of(i, k, hist)
+                    c = ws.history_slot(i, k + 1.0, hist, SLOTS)
                     xi0 = hist[i, SLOTS + c] if c >= 0 else 0.0
                     ft, xi1 = stick_or_slide(vt, fn, xi0, dt, prm[P_KT], prm[P_IKT], gt,
                                              prm[r + ws.MU])
@@ -242,10 +234,7 @@ def _make_contact(s, scene, pair, normal_damping, moving, radius_lever=False):
                                              dt, prm[G + int(prm[P_NCX]) * int(prm[P_NCY]) + k],
                                              prm)
                     if c < 0:  # a new contact: the first free slot (none: no history kept)
-                        for e in range(SLOTS):
-                            if hist[i, e] == 0.0:
-                                c = e
-                                break
+                        c = ws.free_slot(i, hist, SLOTS)
                     if c >= 0:
                         hist[i, c] = -(k + 1.0)  # (negative: touched in this pass)
                         hist[i, SLOTS + c] = xi1

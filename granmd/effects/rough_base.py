@@ -132,13 +132,6 @@ def make_bumps(scene, t0: int, table: int, pair, normal_damping, gamma_t, moving
     ABS = any(getattr(e, "coulomb_abs", False) for e in enabled_effects(scene))
 
     @jit(inline="always")
-    def slot_of(i, code, hist):
-        for c in range(SLOTS):
-            if abs(hist[i, c]) == code:
-                return c
-        return -1
-
-    @jit(inline="always")
     def bumps(i, k, x, y, vx, vy, w, a, size, m, hist, prm, dt, kt, ikt, gt0):
         fx = fy = u = gx = gy = hx = hy = tq = pw = pwd = pwt = 0.0
         r = t0 + k * ws.WCOL
@@ -190,14 +183,11 @@ def make_bumps(scene, t0: int, table: int, pair, normal_damping, gamma_t, moving
             gt = 0.5 * normal_damping(delta, reff, m, prm) if PAIR_GT else gt0
             bm = b % last if ENDLESS[k] else b
             code = k + 1.0 + CODE * (bm + 1.0)
-            c = slot_of(i, code, hist)
+            c = ws.history_slot(i, code, hist, SLOTS)
             xi0 = hist[i, SLOTS + c] if c >= 0 else 0.0
             ft, xi1 = stick_or_slide(vt, fn, xi0, dt, kt, ikt, gt, prm[r + ws.MU])
             if c < 0:  # a new contact: the first free slot (none: no history kept)
-                for e in range(SLOTS):
-                    if hist[i, e] == 0.0:
-                        c = e
-                        break
+                c = ws.free_slot(i, hist, SLOTS)
             if c >= 0:
                 hist[i, c] = -code  # (negative: touched in this pass)
                 hist[i, SLOTS + c] = xi1

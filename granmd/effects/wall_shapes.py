@@ -145,6 +145,25 @@ def make_closest(scene, t0: int):
 
 
 @jit(inline="always")
+def history_slot(i, code, hist, slots):
+    """The column of grain i's wall history (its first ``slots`` columns: the contacts' codes)
+    that holds the contact ``code`` (touched in this pass or not); −1: none yet."""
+    for c in range(slots):
+        if abs(hist[i, c]) == code:
+            return c
+    return -1
+
+
+@jit(inline="always")
+def free_slot(i, hist, slots):
+    """The first free column of grain i's wall history (−1: all taken, no history kept)."""
+    for e in range(slots):
+        if hist[i, e] == 0.0:
+            return e
+    return -1
+
+
+@jit(inline="always")
 def moved_point(x0, y0, motion, prm, r, t):
     """Where the wall point p₀ = (x0, y0) of the wall whose row starts at r is at time t."""
     if motion == VELOCITY:
